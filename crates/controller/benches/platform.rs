@@ -1,0 +1,85 @@
+//! Model and plant costs on one control tick. Figures go in docs/PERFORMANCE.md.
+//!
+//! `cargo bench -p controller --bench platform`
+
+use std::f64::consts::PI;
+use std::hint::black_box;
+
+use controller::{
+    ForwardKinematics, LegVector, PlantConfig, PlantSimulator, PlatformConfig, PlatformModel, Pose,
+    Twist,
+};
+use criterion::{Criterion, criterion_group, criterion_main};
+
+fn reference() -> PlatformModel {
+    PlatformConfig::reference_hexapod()
+        .validate()
+        .expect("reference hexapod is valid")
+}
+
+/// The paper's reference, x = y = 0.5 sin(2 pi t), sampled at 1 kHz for one period.
+fn paper_trajectory() -> Vec<(Pose, Twist)> {
+    (0..1000)
+        .map(|tick| {
+            let t = f64::from(tick) * 1e-3;
+            let position = 0.5 * (2.0 * PI * t).sin();
+            let speed = PI * (2.0 * PI * t).cos();
+            (
+                Pose::new(position, position, 0.0, 0.0, 0.0, 0.0),
+                Twist::new(speed, speed, 0.0, 0.0, 0.0, 0.0),
+            )
+        })
+        .collect()
+}
+
+fn model_at_one_pose(c: &mut Criterion) {
+    let model = reference();
+    let trajectory = paper_trajectory();
+    let mut tick = 0;
+    c.bench_function("model/ik_j_jdot_ml_hl", |b| {
+        b.iter(|| {
+            let (pose, twist) = &trajectory[tick % trajectory.len()];
+            tick += 1;
+            let legs = model.legs(black_box(pose));
+            let dynamics = model.joint_space_dynamics(&legs, black_box(twist));
+            black_box((legs, dynamics))
+        })
+    });
+}
+
+fn warm_forward_kinematics(c: &mut Criterion) {
+    let model = reference();
+    let legs: Vec<LegVector> = paper_trajectory()
+        .iter()
+        .map(|(pose, _)| model.legs(pose).lengths_m)
+        .collect();
+    let mut solver = ForwardKinematics::new();
+    let mut tick = 0;
+    c.bench_function("fk/warm_started", |b| {
+        b.iter(|| {
+            let lengths = &legs[tick % legs.len()];
+            tick += 1;
+            black_box(solver.solve(&model, black_box(lengths)))
+        })
+    });
+}
+
+fn plant_step(c: &mut Criterion) {
+    let model = reference();
+    let hold = model
+        .static_leg_forces(&model.legs(&Pose::zeros()))
+        .expect("regular");
+    let mut plant =
+        PlantSimulator::new(model, PlantConfig::default(), &Pose::zeros()).expect("plant");
+    c.bench_function("plant/step_1ms_4_substeps", |b| {
+        b.iter(|| black_box(plant.step(black_box(&hold))))
+    });
+}
+
+criterion_group!(
+    benches,
+    model_at_one_pose,
+    warm_forward_kinematics,
+    plant_step
+);
+criterion_main!(benches);

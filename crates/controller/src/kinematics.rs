@@ -1,0 +1,303 @@
+//! Inverse kinematics, the Jacobian and its derivative (paper eq. 3), and forward
+//! kinematics by Newton-Raphson.
+
+use nalgebra::{Matrix3, Matrix6, Vector3};
+
+use crate::model::{
+    LegVector, PlatformModel, Pose, Twist, euler_from_rotation, euler_rate_matrix,
+    rotation_from_euler,
+};
+
+/// A kinematics failure. Every variant names the offending quantity.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum KinematicsError {
+    #[error("{quantity}: {element} = {value} is not a finite number")]
+    NonFinite {
+        quantity: &'static str,
+        /// Which element: a pose axis (`x` .. `yaw`), a twist axis or a leg (`leg 1` ..).
+        element: &'static str,
+        value: f64,
+    },
+    #[error("leg {leg} would be {length_m:.6} m long, outside the stroke [{min_m}, {max_m}] m")]
+    OutOfStroke {
+        /// 1-based leg number.
+        leg: usize,
+        length_m: f64,
+        min_m: f64,
+        max_m: f64,
+    },
+    #[error(
+        "forward kinematics did not converge in {iterations} iterations (largest leg residual {residual_m:.3e} m)"
+    )]
+    NoConvergence { iterations: usize, residual_m: f64 },
+    #[error("the Jacobian is singular at this pose")]
+    Singular,
+}
+
+/// Everything the inverse kinematics yields at one pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegKinematics {
+    /// Moving-frame origin `p` in the base frame (m).
+    pub position_m: Vector3<f64>,
+    /// Orientation `R` of the moving frame.
+    pub rotation: Matrix3<f64>,
+    /// Platform joints relative to `p`, base-frame axes: `q_i = R a_i` (m).
+    pub arms_m: [Vector3<f64>; 6],
+    /// Leg lengths `L_i = |p + q_i - b_i|` (m).
+    pub lengths_m: LegVector,
+    /// Unit leg vectors `s_i`, base joint towards platform joint.
+    pub directions: [Vector3<f64>; 6],
+    /// `J`, row i = `[s_i^T, (q_i x s_i)^T]`, so `Ldot = J [v; omega]`.
+    pub jacobian: Matrix6<f64>,
+}
+
+impl LegKinematics {
+    /// Leg speeds `Ldot = J twist` (m/s).
+    pub fn leg_velocities(&self, twist: &Twist) -> LegVector {
+        self.jacobian * twist
+    }
+
+    /// `Jdot` for the platform moving with `twist`, paper eq. 3: with the leg angular
+    /// velocity `w_i = s_i x (v + omega x q_i) / L_i`, row i is
+    /// `[(w_i x s_i)^T, ((omega x q_i) x s_i + q_i x (w_i x s_i))^T]`.
+    pub fn jacobian_dot(&self, twist: &Twist) -> Matrix6<f64> {
+        let velocity = twist.fixed_rows::<3>(0).into_owned();
+        let omega = twist.fixed_rows::<3>(3).into_owned();
+        let mut jacobian_dot = Matrix6::zeros();
+        for leg in 0..6 {
+            let direction = self.directions[leg];
+            let arm = self.arms_m[leg];
+            let arm_velocity = omega.cross(&arm);
+            let leg_omega = direction.cross(&(velocity + arm_velocity)) / self.lengths_m[leg];
+            let direction_rate = leg_omega.cross(&direction);
+            let angular_part = arm_velocity.cross(&direction) + arm.cross(&direction_rate);
+            for axis in 0..3 {
+                jacobian_dot[(leg, axis)] = direction_rate[axis];
+                jacobian_dot[(leg, axis + 3)] = angular_part[axis];
+            }
+        }
+        jacobian_dot
+    }
+
+    /// Wrench `J^T F` on the platform from leg forces `F` (N, positive extends),
+    /// as `[force; moment about p]` in base-frame axes.
+    pub fn wrench_from_leg_forces(&self, leg_forces_n: &LegVector) -> Twist {
+        self.jacobian.tr_mul(leg_forces_n)
+    }
+}
+
+impl PlatformModel {
+    /// Inverse kinematics at `pose`, without any check. Use it where the pose is
+    /// known to be sane (inside the plant and controller); use
+    /// [`Self::inverse_kinematics`] for input from outside.
+    pub fn legs(&self, pose: &Pose) -> LegKinematics {
+        let rotation = rotation_from_euler(pose[3], pose[4], pose[5]);
+        let position = self.neutral_position_m() + Vector3::new(pose[0], pose[1], pose[2]);
+        self.legs_at(&position, &rotation)
+    }
+
+    /// Inverse kinematics for the moving frame at `position_m` (base frame, not
+    /// relative to neutral) with orientation `rotation`.
+    pub fn legs_at(&self, position_m: &Vector3<f64>, rotation: &Matrix3<f64>) -> LegKinematics {
+        let mut arms_m = [Vector3::zeros(); 6];
+        let mut directions = [Vector3::zeros(); 6];
+        let mut lengths_m = LegVector::zeros();
+        let mut jacobian = Matrix6::zeros();
+        for leg in 0..6 {
+            let arm = rotation * self.platform_joints_m[leg];
+            let leg_vector = position_m + arm - self.base_joints_m[leg];
+            let length = leg_vector.norm();
+            let direction = leg_vector / length;
+            let moment_arm = arm.cross(&direction);
+            for axis in 0..3 {
+                jacobian[(leg, axis)] = direction[axis];
+                jacobian[(leg, axis + 3)] = moment_arm[axis];
+            }
+            arms_m[leg] = arm;
+            directions[leg] = direction;
+            lengths_m[leg] = length;
+        }
+        LegKinematics {
+            position_m: *position_m,
+            rotation: *rotation,
+            arms_m,
+            lengths_m,
+            directions,
+            jacobian,
+        }
+    }
+
+    /// Checked inverse kinematics: the pose must be finite and every leg inside the stroke.
+    pub fn inverse_kinematics(&self, pose: &Pose) -> Result<LegKinematics, KinematicsError> {
+        check_finite("pose", &POSE_ELEMENTS, pose.as_slice())?;
+        let legs = self.legs(pose);
+        self.check_stroke(&legs.lengths_m, 0.0)?;
+        Ok(legs)
+    }
+
+    /// Fails if any leg length is outside the stroke widened by `margin_m`.
+    pub fn check_stroke(
+        &self,
+        lengths_m: &LegVector,
+        margin_m: f64,
+    ) -> Result<(), KinematicsError> {
+        let [min_m, max_m] = self.stroke_m;
+        for (index, &length_m) in lengths_m.iter().enumerate() {
+            if !(length_m >= min_m - margin_m && length_m <= max_m + margin_m) {
+                return Err(KinematicsError::OutOfStroke {
+                    leg: index + 1,
+                    length_m,
+                    min_m,
+                    max_m,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Names of pose elements, in order.
+pub(crate) const POSE_ELEMENTS: [&str; 6] = ["x", "y", "z", "roll", "pitch", "yaw"];
+/// Names of twist elements, in order.
+pub(crate) const TWIST_ELEMENTS: [&str; 6] = ["vx", "vy", "vz", "wx", "wy", "wz"];
+/// Names of leg elements, in order.
+pub(crate) const LEG_ELEMENTS: [&str; 6] = ["leg 1", "leg 2", "leg 3", "leg 4", "leg 5", "leg 6"];
+
+/// Fails on the first non-finite entry, naming it from `elements`.
+pub(crate) fn check_finite(
+    quantity: &'static str,
+    elements: &[&'static str; 6],
+    values: &[f64],
+) -> Result<(), KinematicsError> {
+    match values.iter().position(|value| !value.is_finite()) {
+        Some(index) => Err(KinematicsError::NonFinite {
+            quantity,
+            element: elements[index],
+            value: values[index],
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Forward kinematics by Newton-Raphson on the IK residual, warm-started from the
+/// last solution.
+///
+/// Each iteration solves `(J T(X)) dX = L_measured - L(X)`, where `T` maps pose
+/// rates to twists (identity for position, [`euler_rate_matrix`] for the angles).
+#[derive(Debug, Clone)]
+pub struct ForwardKinematics {
+    last_pose: Pose,
+    tolerance_m: f64,
+    max_iterations: usize,
+    stroke_margin_m: f64,
+}
+
+impl Default for ForwardKinematics {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl ForwardKinematics {
+    /// Starts from the neutral pose, converges to a 1e-12 m leg residual in at most
+    /// 25 iterations, and rejects legs outside the stroke.
+    pub fn new() -> Self {
+        Self {
+            last_pose: Pose::zeros(),
+            tolerance_m: 1e-12,
+            max_iterations: 25,
+            stroke_margin_m: 0.0,
+        }
+    }
+
+    /// Accepts measured legs up to `margin_m` beyond the stroke, as an end stop
+    /// compressed under load reads.
+    pub fn with_stroke_margin(mut self, margin_m: f64) -> Self {
+        self.stroke_margin_m = margin_m.max(0.0);
+        self
+    }
+
+    /// Gives up after `iterations` Newton steps (at least one).
+    pub fn with_max_iterations(mut self, iterations: usize) -> Self {
+        self.max_iterations = iterations.max(1);
+        self
+    }
+
+    /// Starts the next solve from `pose`.
+    pub fn warm_start(&mut self, pose: Pose) {
+        self.last_pose = pose;
+    }
+
+    /// The last pose found.
+    pub fn last_pose(&self) -> Pose {
+        self.last_pose
+    }
+
+    /// The pose whose legs have `lengths_m`. On failure the warm start is kept.
+    pub fn solve(
+        &mut self,
+        model: &PlatformModel,
+        lengths_m: &LegVector,
+    ) -> Result<Pose, KinematicsError> {
+        check_finite("leg lengths", &LEG_ELEMENTS, lengths_m.as_slice())?;
+        model.check_stroke(lengths_m, self.stroke_margin_m)?;
+        let result = match self.newton(model, lengths_m, self.last_pose) {
+            Ok(pose) => Ok(pose),
+            Err(_) if self.last_pose != Pose::zeros() => {
+                self.newton(model, lengths_m, Pose::zeros())
+            }
+            Err(error) => Err(error),
+        };
+        if let Ok(pose) = result {
+            self.last_pose = pose;
+        }
+        result
+    }
+
+    fn newton(
+        &self,
+        model: &PlatformModel,
+        lengths_m: &LegVector,
+        start: Pose,
+    ) -> Result<Pose, KinematicsError> {
+        let mut pose = start;
+        let mut residual_m = f64::INFINITY;
+        for _ in 0..self.max_iterations {
+            let legs = model.legs(&pose);
+            let residual = lengths_m - legs.lengths_m;
+            residual_m = residual.amax();
+            if residual_m <= self.tolerance_m {
+                return Ok(pose);
+            }
+            let mut pose_jacobian = legs.jacobian;
+            let euler_rates = euler_rate_matrix(pose[4], pose[5]);
+            let angular = legs.jacobian.fixed_columns::<3>(3) * euler_rates;
+            pose_jacobian.fixed_columns_mut::<3>(3).copy_from(&angular);
+            let step = pose_jacobian
+                .lu()
+                .solve(&residual)
+                .ok_or(KinematicsError::Singular)?;
+            pose += step;
+            // A pitch of +-90 degrees is an Euler singularity no platform reaches;
+            // an iterate there has diverged.
+            if !pose.iter().all(|value| value.is_finite()) || pose[4].abs() > 1.5 {
+                break;
+            }
+        }
+        Err(KinematicsError::NoConvergence {
+            iterations: self.max_iterations,
+            residual_m,
+        })
+    }
+}
+
+/// Pose relative to neutral of a moving frame at `position_m` with `rotation`.
+pub fn pose_from_frame(
+    model: &PlatformModel,
+    position_m: &Vector3<f64>,
+    rotation: &Matrix3<f64>,
+) -> Pose {
+    let offset = position_m - model.neutral_position_m();
+    let euler = euler_from_rotation(rotation);
+    Pose::new(offset.x, offset.y, offset.z, euler.x, euler.y, euler.z)
+}

@@ -1,0 +1,35 @@
+//! The Stewart-platform model and the plant simulator; the paper's controllers
+//! (Wu, Gu and Li, "Adaptive Fuzzy Control of Stewart Platform under Actuator
+//! Saturation") build on them.
+//!
+//! - [`PlatformConfig`] loads geometry and mass properties from TOML and validates
+//!   them into a [`PlatformModel`].
+//! - [`PlatformModel::legs`] is the inverse kinematics with the Jacobian `J`;
+//!   [`LegKinematics::jacobian_dot`] is `Jdot` (eq. 3); [`ForwardKinematics`] solves
+//!   the pose from leg lengths by Newton-Raphson.
+//! - [`PlatformModel::task_space_dynamics`] gives `M` and `H` (eq. 1) and
+//!   [`PlatformModel::joint_space_dynamics`] gives `M_l` and `H_l` (eq. 4).
+//! - [`PlantSimulator`] integrates the rigid body under saturated leg forces.
+//!
+//! This crate does no I/O beyond reading a config file on request, and nothing in
+//! it allocates per control tick.
+
+mod config;
+mod dynamics;
+mod kinematics;
+mod model;
+mod plant;
+
+pub use config::{
+    ActuatorConfig, CircularLayout, ConfigError, ExplicitJoints, GeometryConfig, PayloadConfig,
+    PlatformConfig, REFERENCE_HEXAPOD_TOML,
+};
+pub use dynamics::{JointSpaceDynamics, TaskSpaceDynamics};
+pub use kinematics::{ForwardKinematics, KinematicsError, LegKinematics, pose_from_frame};
+pub use model::{
+    GRAVITY_MPS2, LegVector, PlatformModel, Pose, Twist, euler_from_rotation, euler_rate_matrix,
+    rotation_from_euler, twist_from_pose_rate,
+};
+pub use plant::{
+    EncoderConfig, LegDisturbance, PlantConfig, PlantError, PlantSimulator, PlantTruth,
+};

@@ -1,0 +1,207 @@
+//! The Stewart-platform model: geometry, mass properties, and the pose and twist
+//! conventions shared by the kinematics and dynamics.
+//!
+//! Frames (DESIGN.md section 2): base frame x forward, y right, z down, origin at the
+//! centre of the base joint plane. The moving frame's origin is at the centre of the
+//! platform joint plane; at the neutral pose it sits at `[0, 0, -neutral_height]`.
+
+use nalgebra::{Matrix3, Vector3, Vector6};
+
+/// Standard gravity (m/s^2), along +z of the inertial (base) frame.
+pub const GRAVITY_MPS2: f64 = 9.80665;
+
+/// Platform pose relative to neutral: `[x, y, z, roll, pitch, yaw]` in m and rad,
+/// base-frame axes, Euler angles in ZYX order (R = Rz(yaw) Ry(pitch) Rx(roll)).
+pub type Pose = Vector6<f64>;
+
+/// Platform twist `[v; omega]`: velocity of the moving-frame origin (m/s) and
+/// angular velocity (rad/s), both in base-frame axes. This is the `Xdot` of the
+/// paper's Jacobian; its time derivative is the `Xddot` of eq. 1.
+pub type Twist = Vector6<f64>;
+
+/// Leg quantities, one entry per leg (lengths in m, speeds in m/s, forces in N).
+pub type LegVector = Vector6<f64>;
+
+/// Geometry and mass properties of a six-legged Stewart platform, validated.
+///
+/// Build one with [`crate::PlatformConfig::validate`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlatformModel {
+    pub(crate) name: String,
+    pub(crate) base_joints_m: [Vector3<f64>; 6],
+    pub(crate) platform_joints_m: [Vector3<f64>; 6],
+    pub(crate) neutral_height_m: f64,
+    pub(crate) stroke_m: [f64; 2],
+    pub(crate) force_limit_n: f64,
+    pub(crate) velocity_limit_mps: f64,
+    pub(crate) mass_kg: f64,
+    pub(crate) centre_of_mass_m: Vector3<f64>,
+    pub(crate) inertia_kg_m2: Matrix3<f64>,
+    pub(crate) inverse_inertia: Matrix3<f64>,
+    pub(crate) gravity_mps2: f64,
+}
+
+impl PlatformModel {
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn new(
+        name: String,
+        base_joints_m: [Vector3<f64>; 6],
+        platform_joints_m: [Vector3<f64>; 6],
+        neutral_height_m: f64,
+        stroke_m: [f64; 2],
+        force_limit_n: f64,
+        velocity_limit_mps: f64,
+        mass_kg: f64,
+        centre_of_mass_m: Vector3<f64>,
+        inertia_kg_m2: Matrix3<f64>,
+        gravity_mps2: f64,
+    ) -> Self {
+        let inverse_inertia = inertia_kg_m2
+            .try_inverse()
+            .unwrap_or_else(Matrix3::identity);
+        Self {
+            name,
+            base_joints_m,
+            platform_joints_m,
+            neutral_height_m,
+            stroke_m,
+            force_limit_n,
+            velocity_limit_mps,
+            mass_kg,
+            centre_of_mass_m,
+            inertia_kg_m2,
+            inverse_inertia,
+            gravity_mps2,
+        }
+    }
+
+    /// Checks that the neutral pose is inside the stroke and not singular.
+    pub(crate) fn check_neutral(&self) -> Result<(), String> {
+        let legs = self.legs(&Pose::zeros());
+        for (leg, length) in legs.lengths_m.iter().enumerate() {
+            if !(self.stroke_m[0]..=self.stroke_m[1]).contains(length) {
+                return Err(format!(
+                    "leg {} is {length:.4} m long at the neutral pose, outside the stroke [{}, {}] m",
+                    leg + 1,
+                    self.stroke_m[0],
+                    self.stroke_m[1]
+                ));
+            }
+        }
+        let singular_values = legs.jacobian.singular_values();
+        let condition = singular_values.max() / singular_values.min();
+        if !condition.is_finite() || condition > 1e4 {
+            return Err(format!(
+                "the Jacobian at the neutral pose is singular or nearly so (condition number {condition:.3e})"
+            ));
+        }
+        Ok(())
+    }
+
+    /// A copy of this model with a different gravity (m/s^2); 0 turns gravity off.
+    pub fn with_gravity(mut self, gravity_mps2: f64) -> Self {
+        self.gravity_mps2 = gravity_mps2;
+        self
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    /// Base joints `b_i` in the base frame (m).
+    pub fn base_joints_m(&self) -> &[Vector3<f64>; 6] {
+        &self.base_joints_m
+    }
+    /// Platform joints `a_i` in the moving frame (m).
+    pub fn platform_joints_m(&self) -> &[Vector3<f64>; 6] {
+        &self.platform_joints_m
+    }
+    /// Height of the moving-frame origin above the base-frame origin at neutral (m).
+    pub fn neutral_height_m(&self) -> f64 {
+        self.neutral_height_m
+    }
+    /// Moving-frame origin in the base frame at the neutral pose (m).
+    pub fn neutral_position_m(&self) -> Vector3<f64> {
+        Vector3::new(0.0, 0.0, -self.neutral_height_m)
+    }
+    /// Joint-to-joint leg length limits `[min, max]` (m).
+    pub fn stroke_m(&self) -> [f64; 2] {
+        self.stroke_m
+    }
+    /// Per-leg actuator force limit `u_max` (N), either sign.
+    pub fn force_limit_n(&self) -> f64 {
+        self.force_limit_n
+    }
+    /// Per-leg speed limit (m/s).
+    pub fn velocity_limit_mps(&self) -> f64 {
+        self.velocity_limit_mps
+    }
+    pub fn mass_kg(&self) -> f64 {
+        self.mass_kg
+    }
+    /// Centre of mass `c` in the moving frame (m).
+    pub fn centre_of_mass_m(&self) -> Vector3<f64> {
+        self.centre_of_mass_m
+    }
+    /// Inertia `I_c` about the centre of mass, moving-frame axes (kg m^2).
+    pub fn inertia_kg_m2(&self) -> Matrix3<f64> {
+        self.inertia_kg_m2
+    }
+    pub fn gravity_mps2(&self) -> f64 {
+        self.gravity_mps2
+    }
+}
+
+/// Rotation matrix of ZYX Euler angles: `R = Rz(yaw) Ry(pitch) Rx(roll)`.
+pub fn rotation_from_euler(roll: f64, pitch: f64, yaw: f64) -> Matrix3<f64> {
+    let (sr, cr) = roll.sin_cos();
+    let (sp, cp) = pitch.sin_cos();
+    let (sy, cy) = yaw.sin_cos();
+    Matrix3::new(
+        cy * cp,
+        cy * sp * sr - sy * cr,
+        cy * sp * cr + sy * sr,
+        sy * cp,
+        sy * sp * sr + cy * cr,
+        sy * sp * cr - cy * sr,
+        -sp,
+        cp * sr,
+        cp * cr,
+    )
+}
+
+/// ZYX Euler angles `[roll, pitch, yaw]` of a rotation matrix.
+pub fn euler_from_rotation(rotation: &Matrix3<f64>) -> Vector3<f64> {
+    let pitch = (-rotation[(2, 0)]).clamp(-1.0, 1.0).asin();
+    let roll = rotation[(2, 1)].atan2(rotation[(2, 2)]);
+    let yaw = rotation[(1, 0)].atan2(rotation[(0, 0)]);
+    Vector3::new(roll, pitch, yaw)
+}
+
+/// The matrix `E` with `omega = E [roll_rate, pitch_rate, yaw_rate]` for ZYX Euler
+/// angles, omega in base-frame axes.
+/// Roll does not enter `E`.
+pub fn euler_rate_matrix(pitch: f64, yaw: f64) -> Matrix3<f64> {
+    let (sp, cp) = pitch.sin_cos();
+    let (sy, cy) = yaw.sin_cos();
+    Matrix3::new(cy * cp, -sy, 0.0, sy * cp, cy, 0.0, -sp, 0.0, 1.0)
+}
+
+/// Converts a pose rate `[xdot, ydot, zdot, roll_rate, pitch_rate, yaw_rate]` at
+/// `pose` into the twist `[v; omega]`.
+pub fn twist_from_pose_rate(pose: &Pose, pose_rate: &Vector6<f64>) -> Twist {
+    let euler_rates = Vector3::new(pose_rate[3], pose_rate[4], pose_rate[5]);
+    let omega = euler_rate_matrix(pose[4], pose[5]) * euler_rates;
+    Twist::new(
+        pose_rate[0],
+        pose_rate[1],
+        pose_rate[2],
+        omega.x,
+        omega.y,
+        omega.z,
+    )
+}
+
+/// The skew-symmetric matrix `[v]x` with `[v]x w = v x w`.
+pub(crate) fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}

@@ -1,0 +1,480 @@
+//! The simulated plant: the rigid platform driven by six force-controlled legs.
+//!
+//! Each control period the plant takes six force commands, saturates them at the
+//! actuator limit, adds the injected leg disturbances, the stroke end stops and (when
+//! engaged) the leg brakes, and integrates the rigid body (eq. 1) with RK4 over
+//! `substeps` sub-steps. It reports only leg lengths, as encoders would.
+
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+
+use crate::kinematics::{
+    KinematicsError, LEG_ELEMENTS, LegKinematics, TWIST_ELEMENTS, check_finite, pose_from_frame,
+};
+use crate::model::{LegVector, PlatformModel, Pose, Twist, rotation_from_euler};
+
+/// Plant settings. All have defaults; TOML tables use these key names.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantConfig {
+    /// Control period: the time one [`PlantSimulator::step`] advances (s).
+    pub control_period_s: f64,
+    /// RK4 sub-steps per control period.
+    pub substeps: u32,
+    /// End-stop spring stiffness beyond the stroke (N/m).
+    pub end_stop_stiffness_n_per_m: f64,
+    /// End-stop damping while compressed (N s/m).
+    pub end_stop_damping_n_s_per_m: f64,
+    /// Leg brake stiffness when the legs are locked (N/m).
+    pub brake_stiffness_n_per_m: f64,
+    /// Leg brake damping when the legs are locked (N s/m).
+    pub brake_damping_n_s_per_m: f64,
+    pub encoder: EncoderConfig,
+    /// Forces added along the legs over time.
+    pub disturbances: Vec<LegDisturbance>,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        Self {
+            control_period_s: 1e-3,
+            substeps: 4,
+            end_stop_stiffness_n_per_m: 2.0e6,
+            end_stop_damping_n_s_per_m: 2.0e4,
+            brake_stiffness_n_per_m: 1.0e7,
+            brake_damping_n_s_per_m: 5.0e4,
+            encoder: EncoderConfig::default(),
+            disturbances: Vec::new(),
+        }
+    }
+}
+
+/// Leg-length encoder model.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct EncoderConfig {
+    /// Quantisation step (m); 0 reads the exact length.
+    pub resolution_m: f64,
+    /// Standard deviation of Gaussian read noise (m); 0 is noiseless.
+    pub noise_std_m: f64,
+    /// Seed of the noise generator, so runs repeat exactly.
+    pub seed: u64,
+}
+
+impl Default for EncoderConfig {
+    fn default() -> Self {
+        Self {
+            resolution_m: 0.0,
+            noise_std_m: 0.0,
+            seed: 1,
+        }
+    }
+}
+
+/// A force along one leg (positive extends it) from `start_s` until `end_s`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LegDisturbance {
+    /// Leg number, 1 to 6.
+    pub leg: u8,
+    pub force_n: f64,
+    pub start_s: f64,
+    /// End of the disturbance; absent means it lasts forever.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end_s: Option<f64>,
+}
+
+impl LegDisturbance {
+    fn force_at(&self, time_s: f64) -> f64 {
+        let after_start = time_s >= self.start_s;
+        let before_end = self.end_s.is_none_or(|end| time_s < end);
+        if after_start && before_end {
+            self.force_n
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A plant failure.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    #[error("plant config key `{key}` = {value} is out of range: expected {expected}")]
+    Config {
+        key: String,
+        value: String,
+        expected: String,
+    },
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    #[error("the plant state became non-finite at t = {time_s} s")]
+    Diverged { time_s: f64 },
+}
+
+/// The true state of the simulated platform, for logging and tests. The controller
+/// sees only [`PlantSimulator::measured_lengths`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantTruth {
+    pub time_s: f64,
+    /// Moving-frame origin in the base frame (m).
+    pub position_m: Vector3<f64>,
+    pub orientation: UnitQuaternion<f64>,
+    /// Twist `[v; omega]`, base-frame axes.
+    pub twist: Twist,
+    /// Pose relative to neutral.
+    pub pose: Pose,
+    pub leg_lengths_m: LegVector,
+    pub leg_velocities_mps: LegVector,
+    /// Total force along each leg at the end of the step: actuator, disturbance,
+    /// end stop and brake (N).
+    pub leg_forces_n: LegVector,
+    /// The actuator part after saturation (N).
+    pub actuator_forces_n: LegVector,
+    /// The injected disturbance part (N).
+    pub disturbance_forces_n: LegVector,
+    /// Bit i set when leg i+1's command exceeded the force limit this step.
+    pub saturated_mask: u32,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct BodyState {
+    position: Vector3<f64>,
+    orientation: Quaternion<f64>,
+    twist: Twist,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct BodyRate {
+    velocity: Vector3<f64>,
+    orientation_rate: Quaternion<f64>,
+    twist_rate: Twist,
+}
+
+impl BodyState {
+    fn advanced(&self, rate: &BodyRate, dt: f64) -> Self {
+        Self {
+            position: self.position + rate.velocity * dt,
+            orientation: self.orientation + rate.orientation_rate * dt,
+            twist: self.twist + rate.twist_rate * dt,
+        }
+    }
+}
+
+/// Forces along the legs at one state.
+struct LegForces {
+    total: LegVector,
+    disturbance: LegVector,
+}
+
+/// The simulated Stewart platform.
+#[derive(Debug, Clone)]
+pub struct PlantSimulator {
+    model: PlatformModel,
+    config: PlantConfig,
+    state: BodyState,
+    steps: u64,
+    actuator_forces_n: LegVector,
+    saturated_mask: u32,
+    brake_lengths_m: Option<LegVector>,
+    noise: Option<(Pcg64Mcg, Normal<f64>)>,
+}
+
+impl PlantSimulator {
+    /// A plant at rest at `initial_pose` (relative to neutral), time 0.
+    pub fn new(
+        model: PlatformModel,
+        config: PlantConfig,
+        initial_pose: &Pose,
+    ) -> Result<Self, PlantError> {
+        validate(&config)?;
+        model.inverse_kinematics(initial_pose)?;
+        let rotation = rotation_from_euler(initial_pose[3], initial_pose[4], initial_pose[5]);
+        let orientation = UnitQuaternion::from_matrix(&rotation).into_inner();
+        let position = model.neutral_position_m()
+            + Vector3::new(initial_pose[0], initial_pose[1], initial_pose[2]);
+        let noise = if config.encoder.noise_std_m > 0.0 {
+            let normal = Normal::new(0.0, config.encoder.noise_std_m).map_err(|error| {
+                PlantError::Config {
+                    key: "encoder.noise_std_m".into(),
+                    value: config.encoder.noise_std_m.to_string(),
+                    expected: format!("a valid standard deviation ({error})"),
+                }
+            })?;
+            Some((Pcg64Mcg::seed_from_u64(config.encoder.seed), normal))
+        } else {
+            None
+        };
+        Ok(Self {
+            model,
+            config,
+            state: BodyState {
+                position,
+                orientation,
+                twist: Twist::zeros(),
+            },
+            steps: 0,
+            actuator_forces_n: LegVector::zeros(),
+            saturated_mask: 0,
+            brake_lengths_m: None,
+            noise,
+        })
+    }
+
+    /// Simulated time since the start (s).
+    pub fn time_s(&self) -> f64 {
+        self.steps as f64 * self.config.control_period_s
+    }
+
+    pub fn model(&self) -> &PlatformModel {
+        &self.model
+    }
+
+    pub fn config(&self) -> &PlantConfig {
+        &self.config
+    }
+
+    /// Sets the twist `[v; omega]` (base-frame axes), for tests and initial conditions.
+    pub fn set_twist(&mut self, twist: &Twist) -> Result<(), PlantError> {
+        check_finite("twist", &TWIST_ELEMENTS, twist.as_slice())?;
+        self.state.twist = *twist;
+        Ok(())
+    }
+
+    /// Engages the leg brakes at the current leg lengths. While locked, actuator
+    /// commands are ignored; disturbances still act.
+    pub fn lock_legs(&mut self) {
+        let legs = self.current_legs();
+        self.brake_lengths_m = Some(legs.lengths_m);
+    }
+
+    /// Releases the leg brakes.
+    pub fn unlock_legs(&mut self) {
+        self.brake_lengths_m = None;
+    }
+
+    /// Advances one control period with leg force commands `force_command_n` (N) and
+    /// returns the encoder readings. A non-finite command is rejected and the plant
+    /// does not move.
+    pub fn step(&mut self, force_command_n: &LegVector) -> Result<LegVector, PlantError> {
+        check_finite("force command", &LEG_ELEMENTS, force_command_n.as_slice())?;
+        let limit = self.model.force_limit_n;
+        let mut saturated_mask = 0;
+        for (leg, command) in force_command_n.iter().enumerate() {
+            if command.abs() > limit {
+                saturated_mask |= 1 << leg;
+            }
+        }
+        let actuator = force_command_n.map(|command| command.clamp(-limit, limit));
+        let dt = self.config.control_period_s / f64::from(self.config.substeps);
+        let start_s = self.time_s();
+        let mut state = self.state;
+        for substep in 0..self.config.substeps {
+            state = self.rk4(&state, start_s + f64::from(substep) * dt, dt, &actuator);
+        }
+        let time_s = (self.steps + 1) as f64 * self.config.control_period_s;
+        let finite = state.position.iter().all(|v| v.is_finite())
+            && state.orientation.coords.iter().all(|v| v.is_finite())
+            && state.twist.iter().all(|v| v.is_finite());
+        if !finite {
+            return Err(PlantError::Diverged { time_s });
+        }
+        self.state = state;
+        self.steps += 1;
+        self.actuator_forces_n = actuator;
+        self.saturated_mask = saturated_mask;
+        Ok(self.measured_lengths())
+    }
+
+    /// Encoder readings of the current leg lengths: quantised and noisy as configured.
+    pub fn measured_lengths(&mut self) -> LegVector {
+        let mut lengths = self.current_legs().lengths_m;
+        let resolution = self.config.encoder.resolution_m;
+        for length in lengths.iter_mut() {
+            if let Some((rng, normal)) = self.noise.as_mut() {
+                *length += normal.sample(rng);
+            }
+            if resolution > 0.0 {
+                *length = (*length / resolution).round() * resolution;
+            }
+        }
+        lengths
+    }
+
+    /// The true state, which the controller must not use.
+    pub fn truth(&self) -> PlantTruth {
+        let legs = self.current_legs();
+        let forces = self.leg_forces(&self.state, &legs, self.time_s(), &self.actuator_forces_n);
+        let rotation = legs.rotation;
+        PlantTruth {
+            time_s: self.time_s(),
+            position_m: self.state.position,
+            orientation: UnitQuaternion::new_normalize(self.state.orientation),
+            twist: self.state.twist,
+            pose: pose_from_frame(&self.model, &self.state.position, &rotation),
+            leg_lengths_m: legs.lengths_m,
+            leg_velocities_mps: legs.leg_velocities(&self.state.twist),
+            leg_forces_n: forces.total,
+            actuator_forces_n: self.actuator_forces_n,
+            disturbance_forces_n: forces.disturbance,
+            saturated_mask: self.saturated_mask,
+        }
+    }
+
+    fn current_legs(&self) -> LegKinematics {
+        let rotation = UnitQuaternion::new_normalize(self.state.orientation)
+            .to_rotation_matrix()
+            .into_inner();
+        self.model.legs_at(&self.state.position, &rotation)
+    }
+
+    fn rk4(&self, state: &BodyState, time_s: f64, dt: f64, actuator: &LegVector) -> BodyState {
+        let k1 = self.rate(state, time_s, actuator);
+        let k2 = self.rate(&state.advanced(&k1, dt / 2.0), time_s + dt / 2.0, actuator);
+        let k3 = self.rate(&state.advanced(&k2, dt / 2.0), time_s + dt / 2.0, actuator);
+        let k4 = self.rate(&state.advanced(&k3, dt), time_s + dt, actuator);
+        // The RK4 weighted mean, applied as four linear updates.
+        let mut next = state
+            .advanced(&k1, dt / 6.0)
+            .advanced(&k2, dt / 3.0)
+            .advanced(&k3, dt / 3.0)
+            .advanced(&k4, dt / 6.0);
+        next.orientation = next.orientation.normalize();
+        next
+    }
+
+    /// The state derivative: `pdot = v`, `qdot = 1/2 omega q`, `Xddot` from eq. 1.
+    fn rate(&self, state: &BodyState, time_s: f64, actuator: &LegVector) -> BodyRate {
+        let unit = state.orientation.normalize();
+        let rotation = UnitQuaternion::new_unchecked(unit)
+            .to_rotation_matrix()
+            .into_inner();
+        let legs = self.model.legs_at(&state.position, &rotation);
+        let forces = self.leg_forces(state, &legs, time_s, actuator);
+        let wrench = legs.wrench_from_leg_forces(&forces.total);
+        let twist_rate = self.model.twist_rate(&legs, &state.twist, &wrench);
+        let omega = Quaternion::new(0.0, state.twist[3], state.twist[4], state.twist[5]);
+        BodyRate {
+            velocity: Vector3::new(state.twist[0], state.twist[1], state.twist[2]),
+            orientation_rate: omega * state.orientation * 0.5,
+            twist_rate,
+        }
+    }
+
+    fn leg_forces(
+        &self,
+        state: &BodyState,
+        legs: &LegKinematics,
+        time_s: f64,
+        actuator: &LegVector,
+    ) -> LegForces {
+        let velocities = legs.leg_velocities(&state.twist);
+        let [min_m, max_m] = self.model.stroke_m;
+        let config = &self.config;
+        let mut disturbance = LegVector::zeros();
+        for entry in &config.disturbances {
+            disturbance[usize::from(entry.leg - 1)] += entry.force_at(time_s);
+        }
+        let mut total = disturbance;
+        for leg in 0..6 {
+            let length = legs.lengths_m[leg];
+            let speed = velocities[leg];
+            total[leg] += match self.brake_lengths_m {
+                Some(locked) => {
+                    -config.brake_stiffness_n_per_m * (length - locked[leg])
+                        - config.brake_damping_n_s_per_m * speed
+                }
+                None => actuator[leg],
+            };
+            // End stops push back, never pull.
+            if length < min_m {
+                let push = config.end_stop_stiffness_n_per_m * (min_m - length)
+                    - config.end_stop_damping_n_s_per_m * speed;
+                total[leg] += push.max(0.0);
+            } else if length > max_m {
+                let push = config.end_stop_stiffness_n_per_m * (length - max_m)
+                    + config.end_stop_damping_n_s_per_m * speed;
+                total[leg] -= push.max(0.0);
+            }
+        }
+        LegForces { total, disturbance }
+    }
+}
+
+fn validate(config: &PlantConfig) -> Result<(), PlantError> {
+    let range = |key: &str, value: f64, min: f64, max: f64| {
+        if value.is_finite() && (min..=max).contains(&value) {
+            Ok(())
+        } else {
+            Err(PlantError::Config {
+                key: key.into(),
+                value: value.to_string(),
+                expected: format!("a number in [{min}, {max}]"),
+            })
+        }
+    };
+    range("control_period_s", config.control_period_s, 1e-5, 0.1)?;
+    range("substeps", f64::from(config.substeps), 1.0, 1000.0)?;
+    range(
+        "end_stop_stiffness_n_per_m",
+        config.end_stop_stiffness_n_per_m,
+        0.0,
+        1e9,
+    )?;
+    range(
+        "end_stop_damping_n_s_per_m",
+        config.end_stop_damping_n_s_per_m,
+        0.0,
+        1e8,
+    )?;
+    range(
+        "brake_stiffness_n_per_m",
+        config.brake_stiffness_n_per_m,
+        0.0,
+        1e9,
+    )?;
+    range(
+        "brake_damping_n_s_per_m",
+        config.brake_damping_n_s_per_m,
+        0.0,
+        1e8,
+    )?;
+    range(
+        "encoder.resolution_m",
+        config.encoder.resolution_m,
+        0.0,
+        0.01,
+    )?;
+    range("encoder.noise_std_m", config.encoder.noise_std_m, 0.0, 0.01)?;
+    for (index, disturbance) in config.disturbances.iter().enumerate() {
+        range(
+            &format!("disturbances[{index}].leg"),
+            f64::from(disturbance.leg),
+            1.0,
+            6.0,
+        )?;
+        range(
+            &format!("disturbances[{index}].force_n"),
+            disturbance.force_n,
+            -1e6,
+            1e6,
+        )?;
+        range(
+            &format!("disturbances[{index}].start_s"),
+            disturbance.start_s,
+            0.0,
+            1e9,
+        )?;
+        if let Some(end) = disturbance.end_s {
+            range(
+                &format!("disturbances[{index}].end_s"),
+                end,
+                disturbance.start_s,
+                1e9,
+            )?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,231 @@
+//! The messages that motioncue's stages exchange.
+//!
+//! ```text
+//! AircraftMotion -> [cueing] -> PlatformReference -> [controller] -> ActuatorCommand
+//!                                     LegFeedback <- [plant or driver]
+//! every stage -> Telemetry
+//! ```
+//!
+//! Every message is `#[repr(C)]` and fixed size: arrays of `f64`, `u64` sequence
+//! numbers and time stamps, `u32` codes. Nothing owns heap memory and nothing is a
+//! `usize`, so a message can live in iceoryx2 shared memory ([`ZeroCopySend`]),
+//! cross processes of any word size, and go into a recording as it is. All
+//! quantities are SI; the field names carry the unit and the docs the frame.
+//!
+//! Conventions (DESIGN.md section 2): right-handed, x forward, y right, z down;
+//! Euler angles roll, pitch, yaw in ZYX order; specific force `f = a - g`.
+//!
+//! Every message starts with the same header: `sequence` counts messages from one
+//! publisher from 0 with no gaps, so a subscriber sees overwritten samples as a
+//! jump; `time_ns` is simulation time since the start of the run.
+
+use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
+
+/// Aircraft motion at the pilot's head, in the aircraft body frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("motioncue::AircraftMotion")]
+#[repr(C)]
+pub struct AircraftMotion {
+    pub sequence: u64,
+    pub time_ns: u64,
+    /// Specific force `a - g` at the pilot's head, body axes (m/s^2). At rest on
+    /// level ground it reads `[0, 0, -9.81]`.
+    pub specific_force_body_mps2: [f64; 3],
+    /// Body angular velocity `[p, q, r]` (rad/s).
+    pub angular_velocity_body_rad_s: [f64; 3],
+    /// Body angular acceleration `[pdot, qdot, rdot]` (rad/s^2).
+    pub angular_acceleration_body_rad_s2: [f64; 3],
+    /// Attitude of the body frame relative to local north-east-down,
+    /// `[roll, pitch, yaw]` (rad).
+    pub attitude_rad: [f64; 3],
+}
+
+/// A platform reference: pose, twist and twist rate of the moving frame relative to
+/// its neutral pose, base-frame axes.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("motioncue::PlatformReference")]
+#[repr(C)]
+pub struct PlatformReference {
+    pub sequence: u64,
+    pub time_ns: u64,
+    /// `X = [x, y, z, roll, pitch, yaw]` relative to neutral (m, rad).
+    pub pose: [f64; 6],
+    /// `Xdot = [v; omega]`: velocity of the moving-frame origin (m/s) and angular
+    /// velocity (rad/s), base-frame axes. Not Euler-angle rates.
+    pub twist: [f64; 6],
+    /// `Xddot = [vdot; omegadot]` (m/s^2, rad/s^2), base-frame axes.
+    pub twist_rate: [f64; 6],
+}
+
+/// The controller's output: one force per leg.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("motioncue::ActuatorCommand")]
+#[repr(C)]
+pub struct ActuatorCommand {
+    pub sequence: u64,
+    pub time_ns: u64,
+    /// Force along each leg, legs 1 to 6 (N); positive extends the leg. Already
+    /// inside the actuator limit.
+    pub leg_force_n: [f64; 6],
+    /// Bit i set when leg i+1's demand exceeded the force limit and was clipped.
+    pub saturated_mask: u32,
+    /// A [`ControllerStatus`] code.
+    pub status: u32,
+}
+
+/// What the actuators report: leg lengths only, as encoders measure them.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("motioncue::LegFeedback")]
+#[repr(C)]
+pub struct LegFeedback {
+    pub sequence: u64,
+    pub time_ns: u64,
+    /// Joint-to-joint length of legs 1 to 6 (m).
+    pub leg_length_m: [f64; 6],
+    /// Bit i set when leg i+1's drive reports a fault.
+    pub fault_mask: u32,
+    /// Reserved, zero; keeps the size a multiple of 8 bytes.
+    pub reserved: u32,
+}
+
+/// A snapshot of the pipeline for logs, plots and dashboards, one per control tick
+/// or less often.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("motioncue::Telemetry")]
+#[repr(C)]
+pub struct Telemetry {
+    pub sequence: u64,
+    pub time_ns: u64,
+    /// The washout's reference pose relative to neutral (m, rad).
+    pub reference_pose: [f64; 6],
+    /// The reference after trajectory shaping (m, rad).
+    pub shaped_pose: [f64; 6],
+    /// The pose from forward kinematics of the measured legs (m, rad).
+    pub measured_pose: [f64; 6],
+    /// Measured leg lengths (m).
+    pub leg_length_m: [f64; 6],
+    /// Commanded leg forces (N).
+    pub leg_force_n: [f64; 6],
+    /// The disturbance observer's estimate, as a force per leg (N).
+    pub disturbance_estimate_n: [f64; 6],
+    /// Input packets accepted since the start.
+    pub input_accepted: u64,
+    /// Input packets dropped since the start, for any reason.
+    pub input_rejected: u64,
+    /// Bit i set when leg i+1 was saturated this tick.
+    pub saturated_mask: u32,
+    /// A [`ControllerStatus`] code.
+    pub status: u32,
+}
+
+/// The controller's operating state, carried as a `u32` in messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[repr(u32)]
+pub enum ControllerStatus {
+    /// Not driving the platform; forces are zero or brakes hold it.
+    Idle = 0,
+    /// Ramping from the parked pose up to following references.
+    Engaging = 1,
+    /// Following references.
+    Active = 2,
+    /// Fading to neutral: input lost, a peer died, or a park was requested.
+    FadingToNeutral = 3,
+    /// A fault stopped the controller.
+    Fault = 4,
+}
+
+/// A `u32` that is not a [`ControllerStatus`] code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct UnknownStatus(pub u32);
+
+impl std::fmt::Display for UnknownStatus {
+    fn fmt(&self, formatter: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            formatter,
+            "status code {} is not a controller status (expected 0 to 4)",
+            self.0
+        )
+    }
+}
+
+impl std::error::Error for UnknownStatus {}
+
+impl TryFrom<u32> for ControllerStatus {
+    type Error = UnknownStatus;
+
+    fn try_from(code: u32) -> Result<Self, Self::Error> {
+        match code {
+            0 => Ok(Self::Idle),
+            1 => Ok(Self::Engaging),
+            2 => Ok(Self::Active),
+            3 => Ok(Self::FadingToNeutral),
+            4 => Ok(Self::Fault),
+            other => Err(UnknownStatus(other)),
+        }
+    }
+}
+
+impl From<ControllerStatus> for u32 {
+    fn from(status: ControllerStatus) -> Self {
+        status as u32
+    }
+}
+
+/// Nanoseconds in a second, for the `time_ns` stamps.
+pub const NANOS_PER_SECOND: u64 = 1_000_000_000;
+
+/// Converts a `time_ns` stamp to seconds.
+pub fn seconds_from_nanos(time_ns: u64) -> f64 {
+    time_ns as f64 / NANOS_PER_SECOND as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::{align_of, size_of};
+
+    /// Sizes are part of the wire and recording format: a change here is a format change.
+    #[test]
+    fn sizes_are_fixed_and_multiples_of_eight() {
+        assert_eq!(size_of::<AircraftMotion>(), 16 + 4 * 24);
+        assert_eq!(size_of::<PlatformReference>(), 16 + 3 * 48);
+        assert_eq!(size_of::<ActuatorCommand>(), 16 + 48 + 8);
+        assert_eq!(size_of::<LegFeedback>(), 16 + 48 + 8);
+        assert_eq!(size_of::<Telemetry>(), 16 + 6 * 48 + 16 + 8);
+        for (size, align) in [
+            (size_of::<AircraftMotion>(), align_of::<AircraftMotion>()),
+            (
+                size_of::<PlatformReference>(),
+                align_of::<PlatformReference>(),
+            ),
+            (size_of::<ActuatorCommand>(), align_of::<ActuatorCommand>()),
+            (size_of::<LegFeedback>(), align_of::<LegFeedback>()),
+            (size_of::<Telemetry>(), align_of::<Telemetry>()),
+        ] {
+            assert_eq!(size % 8, 0);
+            assert_eq!(align, 8);
+        }
+    }
+
+    #[test]
+    fn status_codes_round_trip_and_unknown_codes_fail() {
+        for status in [
+            ControllerStatus::Idle,
+            ControllerStatus::Engaging,
+            ControllerStatus::Active,
+            ControllerStatus::FadingToNeutral,
+            ControllerStatus::Fault,
+        ] {
+            assert_eq!(ControllerStatus::try_from(u32::from(status)), Ok(status));
+        }
+        let error = ControllerStatus::try_from(5).unwrap_err();
+        assert_eq!(error, UnknownStatus(5));
+        assert!(error.to_string().contains("status code 5"));
+    }
+
+    #[test]
+    fn time_stamps_convert_to_seconds() {
+        assert_eq!(seconds_from_nanos(1_500_000_000), 1.5);
+    }
+}

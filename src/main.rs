@@ -1,0 +1,38 @@
+//! `motioncue`: the motion-cueing server's command line.
+
+use std::io::Write;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod platform_cli;
+
+/// Open motion-cueing server for flight simulators on 6-DOF Stewart platforms.
+#[derive(Debug, Parser)]
+#[command(name = "motioncue", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Inspect a platform geometry: describe it, and solve inverse and forward kinematics.
+    #[command(subcommand)]
+    Platform(platform_cli::PlatformCommand),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let mut stdout = std::io::stdout().lock();
+    let result = match cli.command {
+        Command::Platform(command) => platform_cli::run(command, &mut stdout),
+    };
+    match result.and_then(|()| stdout.flush().map_err(anyhow::Error::from)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,3 @@
+//! End-to-end tests: the `motioncue` binary as a user runs it.
+
+mod platform_cli;

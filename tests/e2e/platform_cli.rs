@@ -1,0 +1,149 @@
+//! `motioncue platform describe | ik | fk` from outside.
+
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn motioncue(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args(args)
+        .output()
+        .expect("motioncue runs")
+}
+
+fn json_of(output: &Output) -> Value {
+    assert!(
+        output.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).expect("stdout is JSON")
+}
+
+fn stderr_of(output: &Output) -> String {
+    assert!(!output.status.success(), "should have failed");
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+const REFERENCE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/configs/reference-hexapod.toml"
+);
+
+#[test]
+fn help_lists_the_platform_commands() {
+    let output = motioncue(&["--help"]);
+    assert!(output.status.success());
+    assert!(String::from_utf8_lossy(&output.stdout).contains("platform"));
+    let output = motioncue(&["platform", "--help"]);
+    let text = String::from_utf8_lossy(&output.stdout).into_owned();
+    for command in ["describe", "ik", "fk"] {
+        assert!(text.contains(command), "{text}");
+    }
+}
+
+#[test]
+fn describe_prints_the_geometry_as_json() {
+    let description = json_of(&motioncue(&[
+        "platform", "describe", "--config", REFERENCE, "--json",
+    ]));
+    for key in ["base_joints_m", "platform_joints_m"] {
+        let joints = description[key].as_array().expect(key);
+        assert_eq!(joints.len(), 6);
+        assert!(
+            joints
+                .iter()
+                .all(|joint| joint.as_array().map(Vec::len) == Some(3))
+        );
+    }
+    assert_eq!(description["neutral_height_m"], 1.8);
+    assert_eq!(description["stroke_m"], serde_json::json!([1.6, 2.3]));
+    assert_eq!(description["force_limit_n"], 2000.0);
+    // Joints lie on the configured circles.
+    let radius = |joint: &Value| joint[0].as_f64().unwrap().hypot(joint[1].as_f64().unwrap());
+    assert!((radius(&description["base_joints_m"][0]) - 0.9).abs() < 1e-12);
+    assert!((radius(&description["platform_joints_m"][0]) - 0.7).abs() < 1e-12);
+    // Text output works too, and the default config is the reference hexapod.
+    let text = motioncue(&["platform", "describe"]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("reference hexapod"));
+}
+
+#[test]
+fn ik_then_fk_returns_the_pose() {
+    let pose = ["0.3", "-0.2", "0.05", "0.04", "-0.03", "0.1"];
+    let mut args = vec!["platform", "ik", "--config", REFERENCE, "--pose"];
+    args.extend(pose);
+    let ik = json_of(&motioncue(&args));
+    let legs: Vec<String> = ik["legs_m"]
+        .as_array()
+        .expect("legs_m")
+        .iter()
+        .map(|leg| leg.as_f64().expect("number").to_string())
+        .collect();
+    assert_eq!(legs.len(), 6);
+    let mut args = vec!["platform", "fk", "--config", REFERENCE, "--legs"];
+    args.extend(legs.iter().map(String::as_str));
+    let fk = json_of(&motioncue(&args));
+    for (name, expected) in ["x", "y", "z", "roll", "pitch", "yaw"].iter().zip(pose) {
+        let value = fk["pose"][name].as_f64().expect(name);
+        let expected: f64 = expected.parse().expect("number");
+        assert!(
+            (value - expected).abs() < 1e-9,
+            "{name}: {value} vs {expected}"
+        );
+    }
+}
+
+#[test]
+fn unreachable_pose_and_legs_fail_with_a_clear_error() {
+    let stderr = stderr_of(&motioncue(&[
+        "platform", "ik", "--pose", "0", "0", "-0.9", "0", "0", "0",
+    ]));
+    assert!(
+        stderr.contains("pose is not reachable") && stderr.contains("outside the stroke"),
+        "{stderr}"
+    );
+    let stderr = stderr_of(&motioncue(&[
+        "platform", "fk", "--legs", "1.8", "1.8", "1.8", "1.8", "1.8", "3.0",
+    ]));
+    assert!(
+        stderr.contains("leg 6 would be 3.000000 m long"),
+        "{stderr}"
+    );
+    let stderr = stderr_of(&motioncue(&[
+        "platform", "ik", "--pose", "0", "NaN", "0", "0", "0", "0",
+    ]));
+    assert!(
+        stderr.contains("pose: y = NaN is not a finite number"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn bad_config_and_bad_arguments_fail_without_a_panic() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("bad.toml");
+    let text = std::fs::read_to_string(REFERENCE)
+        .expect("reference")
+        .replace("mass_kg = 45.2", "mass_kg = -3.0");
+    std::fs::write(&path, text).expect("write");
+    let path = path.to_str().expect("utf-8 path");
+    let stderr = stderr_of(&motioncue(&["platform", "describe", "--config", path]));
+    assert!(stderr.contains("`payload.mass_kg` = -3"), "{stderr}");
+    let stderr = stderr_of(&motioncue(&[
+        "platform",
+        "describe",
+        "--config",
+        "/nonexistent.toml",
+    ]));
+    assert!(stderr.contains("/nonexistent.toml"), "{stderr}");
+    // Five numbers where six are needed is a usage error.
+    let output = motioncue(&["platform", "ik", "--pose", "0", "0", "0", "0", "0"]);
+    assert_eq!(output.status.code(), Some(2));
+    for output in [
+        motioncue(&["platform", "describe", "--config", path]),
+        motioncue(&["platform", "ik", "--pose", "0", "0", "0", "0", "0"]),
+    ] {
+        assert!(!String::from_utf8_lossy(&output.stderr).contains("panicked"));
+    }
+}
