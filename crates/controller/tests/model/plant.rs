@@ -3,15 +3,11 @@
 
 use controller::{
     EncoderConfig, LegDisturbance, LegVector, PlantConfig, PlantError, PlantSimulator, PlantTruth,
-    PlatformConfig, PlatformModel, Pose, Twist,
+    PlatformModel, Pose, Twist,
 };
 use nalgebra::Vector3;
 
-fn reference() -> PlatformModel {
-    PlatformConfig::reference_hexapod()
-        .validate()
-        .expect("reference hexapod is valid")
-}
+use crate::support::reference;
 
 fn run(plant: &mut PlantSimulator, command: &LegVector, steps: usize) {
     for _ in 0..steps {

@@ -2,48 +2,35 @@
 //! match central finite differences.
 
 use controller::{
-    ForwardKinematics, KinematicsError, LegVector, PlatformConfig, PlatformModel, Pose, Twist,
+    ForwardKinematics, KinematicsError, LegKinematics, LegVector, PlatformModel, Pose, Twist,
 };
-use nalgebra::{Matrix3, Matrix6, Rotation3, Vector3};
+use nalgebra::{Matrix6, Rotation3, Vector3};
 use proptest::prelude::*;
 
-fn reference() -> PlatformModel {
-    PlatformConfig::reference_hexapod()
-        .validate()
-        .expect("reference hexapod is valid")
-}
-
-/// Poses around the workspace: +-0.5 m in x and y, +-0.15 m heave, +-0.25 rad.
-fn workspace_pose() -> impl Strategy<Value = Pose> {
-    (
-        -0.5..0.5f64,
-        -0.5..0.5f64,
-        -0.15..0.15f64,
-        -0.25..0.25f64,
-        -0.25..0.25f64,
-        -0.25..0.25f64,
-    )
-        .prop_map(|(x, y, z, roll, pitch, yaw)| Pose::new(x, y, z, roll, pitch, yaw))
-        .prop_filter("inside the stroke", |pose| {
-            reference().inverse_kinematics(pose).is_ok()
-        })
-}
+use crate::support::{reference, workspace_pose};
 
 fn any_twist() -> impl Strategy<Value = Twist> {
     prop::array::uniform6(-2.0..2.0f64).prop_map(|values| Twist::from_column_slice(&values))
 }
 
-/// The moving frame after moving for `time_s` with a constant twist.
-fn moved(
-    position: &Vector3<f64>,
-    rotation: &Matrix3<f64>,
+/// IK a small time step either side of `legs`, moving with a constant `twist`,
+/// for central differences: `(ahead, behind, step_s)`.
+fn either_side(
+    model: &PlatformModel,
+    legs: &LegKinematics,
     twist: &Twist,
-    time_s: f64,
-) -> (Vector3<f64>, Matrix3<f64>) {
+) -> (LegKinematics, LegKinematics, f64) {
+    let step_s = 1e-6;
     let velocity = Vector3::new(twist[0], twist[1], twist[2]);
     let omega = Vector3::new(twist[3], twist[4], twist[5]);
-    let turn = Rotation3::new(omega * time_s).into_inner();
-    (position + velocity * time_s, turn * rotation)
+    let at = |time_s: f64| {
+        let turn = Rotation3::new(omega * time_s).into_inner();
+        model.legs_at(
+            &(legs.position_m + velocity * time_s),
+            &(turn * legs.rotation),
+        )
+    };
+    (at(step_s), at(-step_s), step_s)
 }
 
 proptest! {
@@ -77,11 +64,8 @@ proptest! {
     fn jacobian_matches_central_differences(pose in workspace_pose(), twist in any_twist()) {
         let model = reference();
         let legs = model.legs(&pose);
-        let step = 1e-6;
-        let (ahead_p, ahead_r) = moved(&legs.position_m, &legs.rotation, &twist, step);
-        let (behind_p, behind_r) = moved(&legs.position_m, &legs.rotation, &twist, -step);
-        let numeric = (model.legs_at(&ahead_p, &ahead_r).lengths_m
-            - model.legs_at(&behind_p, &behind_r).lengths_m) / (2.0 * step);
+        let (ahead, behind, step) = either_side(&model, &legs, &twist);
+        let numeric = (ahead.lengths_m - behind.lengths_m) / (2.0 * step);
         let analytic = legs.leg_velocities(&twist);
         prop_assert!((numeric - analytic).amax() < 1e-7, "J twist {analytic:?} vs {numeric:?}");
     }
@@ -90,11 +74,8 @@ proptest! {
     fn jacobian_dot_matches_central_differences(pose in workspace_pose(), twist in any_twist()) {
         let model = reference();
         let legs = model.legs(&pose);
-        let step = 1e-6;
-        let (ahead_p, ahead_r) = moved(&legs.position_m, &legs.rotation, &twist, step);
-        let (behind_p, behind_r) = moved(&legs.position_m, &legs.rotation, &twist, -step);
-        let numeric: Matrix6<f64> = (model.legs_at(&ahead_p, &ahead_r).jacobian
-            - model.legs_at(&behind_p, &behind_r).jacobian) / (2.0 * step);
+        let (ahead, behind, step) = either_side(&model, &legs, &twist);
+        let numeric: Matrix6<f64> = (ahead.jacobian - behind.jacobian) / (2.0 * step);
         let analytic = legs.jacobian_dot(&twist);
         prop_assert!((numeric - analytic).amax() < 1e-6, "Jdot\n{analytic}\nvs\n{numeric}");
     }

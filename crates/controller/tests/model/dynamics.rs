@@ -1,29 +1,10 @@
 //! Dynamics invariants: task space (eq. 1) and joint space (eq. 4) agree, `M` is
 //! symmetric positive definite, and the block solve matches a plain solve.
 
-use controller::{LegVector, PlatformConfig, PlatformModel, Pose, Twist};
+use controller::{LegVector, Pose, Twist};
 use proptest::prelude::*;
 
-fn reference() -> PlatformModel {
-    PlatformConfig::reference_hexapod()
-        .validate()
-        .expect("reference hexapod is valid")
-}
-
-fn workspace_pose() -> impl Strategy<Value = Pose> {
-    (
-        -0.5..0.5f64,
-        -0.5..0.5f64,
-        -0.15..0.15f64,
-        -0.25..0.25f64,
-        -0.25..0.25f64,
-        -0.25..0.25f64,
-    )
-        .prop_map(|(x, y, z, roll, pitch, yaw)| Pose::new(x, y, z, roll, pitch, yaw))
-        .prop_filter("inside the stroke", |pose| {
-            reference().inverse_kinematics(pose).is_ok()
-        })
-}
+use crate::support::{reference, workspace_pose};
 
 fn six(range: f64) -> impl Strategy<Value = Twist> {
     prop::array::uniform6(-range..range).prop_map(|values| Twist::from_column_slice(&values))
