@@ -5,7 +5,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod paper_cli;
 mod platform_cli;
+mod plots;
 
 /// Open motion-cueing server for flight simulators on 6-DOF Stewart platforms.
 #[derive(Debug, Parser)]
@@ -20,6 +22,9 @@ enum Command {
     /// Inspect a platform geometry: describe it, and solve inverse and forward kinematics.
     #[command(subcommand)]
     Platform(platform_cli::PlatformCommand),
+    /// Run the paper's section VI experiment for every control scheme: CSV,
+    /// summary.json and PNG plots in --out, and a table on stdout.
+    Paper(paper_cli::PaperArgs),
 }
 
 fn main() -> ExitCode {
@@ -27,6 +32,7 @@ fn main() -> ExitCode {
     let mut stdout = std::io::stdout().lock();
     let result = match cli.command {
         Command::Platform(command) => platform_cli::run(command, &mut stdout),
+        Command::Paper(args) => paper_cli::run(args, &mut stdout),
     };
     match result.and_then(|()| stdout.flush().map_err(anyhow::Error::from)) {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,3 +1,4 @@
 //! End-to-end tests: the `motioncue` binary as a user runs it.
 
+mod paper_cli;
 mod platform_cli;

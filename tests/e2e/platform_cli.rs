@@ -57,7 +57,7 @@ fn describe_prints_the_geometry_as_json() {
         );
     }
     assert_eq!(description["neutral_height_m"], 1.8);
-    assert_eq!(description["stroke_m"], serde_json::json!([1.6, 2.3]));
+    assert_eq!(description["stroke_m"], serde_json::json!([1.6, 2.4]));
     assert_eq!(description["force_limit_n"], 2000.0);
     // Joints lie on the configured circles.
     let radius = |joint: &Value| joint[0].as_f64().unwrap().hypot(joint[1].as_f64().unwrap());

@@ -5,9 +5,10 @@
 use std::f64::consts::PI;
 use std::hint::black_box;
 
+use controller::experiment::PaperExperiment;
 use controller::{
-    ForwardKinematics, LegVector, PlantConfig, PlantSimulator, PlatformConfig, PlatformModel, Pose,
-    Twist,
+    Controller, ControllerConfig, ForwardKinematics, LegVector, PlantConfig, PlantSimulator,
+    PlatformConfig, PlatformModel, Pose, Scheme, TaskTrajectory, Twist,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
 
@@ -76,10 +77,42 @@ fn plant_step(c: &mut Criterion) {
     });
 }
 
+/// One FDORTS tick: FK, model, shaper, both observers and the law, on the
+/// references and measured legs of a recorded paper-experiment run.
+fn fdorts_tick(c: &mut Criterion) {
+    let model = reference();
+    let config = ControllerConfig::default();
+    let experiment = PaperExperiment::default();
+    let run = experiment
+        .run("FDORTS", &model, &config, Scheme::FdoRts.features())
+        .expect("experiment runs");
+    let inputs: Vec<(TaskTrajectory, LegVector)> = run
+        .samples
+        .iter()
+        .map(|sample| {
+            (
+                experiment.reference(sample.time_s),
+                model.legs(&sample.actual).lengths_m,
+            )
+        })
+        .collect();
+    let mut controller =
+        Controller::new(model, config, Scheme::FdoRts, &inputs[0].1).expect("controller");
+    let mut tick = 0;
+    c.bench_function("controller/fdorts_tick", |b| {
+        b.iter(|| {
+            let (target, measured) = &inputs[tick % inputs.len()];
+            tick += 1;
+            black_box(controller.step(black_box(target), black_box(measured)))
+        })
+    });
+}
+
 criterion_group!(
     benches,
     model_at_one_pose,
     warm_forward_kinematics,
-    plant_step
+    plant_step,
+    fdorts_tick
 );
 criterion_main!(benches);

@@ -6,6 +6,7 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::control::scheme::ControllerConfig;
 use crate::model::{GRAVITY_MPS2, PlatformModel};
 
 /// A Stewart platform has six legs.
@@ -15,7 +16,7 @@ const LEGS: usize = 6;
 type Joints = [Vector3<f64>; LEGS];
 
 /// A configuration error: which key, which value, what was expected.
-#[derive(Debug, thiserror::Error, PartialEq)]
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
 pub enum ConfigError {
     /// The TOML did not parse or did not match the schema (unknown or missing key).
     #[error("config is not valid TOML for a platform: {message}")]
@@ -45,6 +46,9 @@ pub struct PlatformConfig {
     pub geometry: GeometryConfig,
     pub actuators: ActuatorConfig,
     pub payload: PayloadConfig,
+    /// Controller gains; the paper's when absent.
+    #[serde(default)]
+    pub controller: ControllerConfig,
 }
 
 /// Joint positions, either generated from a circular layout or listed explicitly.
@@ -142,8 +146,9 @@ impl PlatformConfig {
         Self::from_toml(&text)
     }
 
-    /// Checks every value and builds the model.
+    /// Checks every value, the `[controller]` table included, and builds the model.
     pub fn validate(&self) -> Result<PlatformModel, ConfigError> {
+        self.controller.validate()?;
         let geometry = &self.geometry;
         let neutral_height_m = in_range(
             "geometry.neutral_height_m",

@@ -107,22 +107,39 @@ impl PlatformModel {
         legs: &LegKinematics,
         twist: &Twist,
     ) -> Result<JointSpaceDynamics, KinematicsError> {
+        let inverse_jacobian = inverse_jacobian(legs)?;
+        Ok(self.joint_space_dynamics_with(legs, twist, inverse_jacobian))
+    }
+
+    /// `M_l` and `H_l` of eq. 4 at the pose of `legs`, for legs moving at
+    /// `leg_velocity_mps`: the twist is `J^-1 Ldot`.
+    pub fn joint_space_dynamics_at_leg_velocity(
+        &self,
+        legs: &LegKinematics,
+        leg_velocity_mps: &LegVector,
+    ) -> Result<JointSpaceDynamics, KinematicsError> {
+        let inverse_jacobian = inverse_jacobian(legs)?;
+        let twist = inverse_jacobian * leg_velocity_mps;
+        Ok(self.joint_space_dynamics_with(legs, &twist, inverse_jacobian))
+    }
+
+    fn joint_space_dynamics_with(
+        &self,
+        legs: &LegKinematics,
+        twist: &Twist,
+        inverse_jacobian: Matrix6<f64>,
+    ) -> JointSpaceDynamics {
         let task = self.task_space_dynamics(legs, twist);
-        let inverse_jacobian = legs
-            .jacobian
-            .try_inverse()
-            .ok_or(KinematicsError::Singular)?;
         let inverse_transpose = inverse_jacobian.transpose();
         let mass = inverse_transpose * task.mass * inverse_jacobian;
         let jacobian_dot = legs.jacobian_dot(twist);
-        let jacobian_dot_twist = jacobian_dot * twist;
-        let bias = inverse_transpose * task.bias - mass * jacobian_dot_twist;
-        Ok(JointSpaceDynamics {
+        let bias = inverse_transpose * task.bias - mass * (jacobian_dot * twist);
+        JointSpaceDynamics {
             mass,
             bias,
             inverse_jacobian,
             jacobian_dot,
-        })
+        }
     }
 
     /// Leg forces that hold the platform still at the pose of `legs`:
@@ -136,4 +153,8 @@ impl PlatformModel {
             .solve(&bias)
             .ok_or(KinematicsError::Singular)
     }
+}
+
+fn inverse_jacobian(legs: &LegKinematics) -> Result<Matrix6<f64>, KinematicsError> {
+    legs.jacobian.try_inverse().ok_or(KinematicsError::Singular)
 }

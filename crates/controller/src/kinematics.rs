@@ -239,17 +239,27 @@ impl ForwardKinematics {
         model: &PlatformModel,
         lengths_m: &LegVector,
     ) -> Result<Pose, KinematicsError> {
+        self.solve_with_legs(model, lengths_m).map(|(pose, _)| pose)
+    }
+
+    /// As [`Self::solve`], with the inverse kinematics at the solution, which the
+    /// last Newton step computed anyway.
+    pub fn solve_with_legs(
+        &mut self,
+        model: &PlatformModel,
+        lengths_m: &LegVector,
+    ) -> Result<(Pose, LegKinematics), KinematicsError> {
         check_finite("leg lengths", &LEG_ELEMENTS, lengths_m.as_slice())?;
         model.check_stroke(lengths_m, self.stroke_margin_m)?;
         let result = match self.newton(model, lengths_m, self.last_pose) {
-            Ok(pose) => Ok(pose),
+            Ok(solution) => Ok(solution),
             Err(_) if self.last_pose != Pose::zeros() => {
                 self.newton(model, lengths_m, Pose::zeros())
             }
             Err(error) => Err(error),
         };
-        if let Ok(pose) = result {
-            self.last_pose = pose;
+        if let Ok((pose, _)) = &result {
+            self.last_pose = *pose;
         }
         result
     }
@@ -259,7 +269,7 @@ impl ForwardKinematics {
         model: &PlatformModel,
         lengths_m: &LegVector,
         start: Pose,
-    ) -> Result<Pose, KinematicsError> {
+    ) -> Result<(Pose, LegKinematics), KinematicsError> {
         let mut pose = start;
         let mut residual_m = f64::INFINITY;
         for _ in 0..self.max_iterations {
@@ -267,7 +277,7 @@ impl ForwardKinematics {
             let residual = lengths_m - legs.lengths_m;
             residual_m = residual.amax();
             if residual_m <= self.tolerance_m {
-                return Ok(pose);
+                return Ok((pose, legs));
             }
             let mut pose_jacobian = legs.jacobian;
             let euler_rates = euler_rate_matrix(pose[4], pose[5]);

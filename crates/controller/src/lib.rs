@@ -10,12 +10,16 @@
 //! - [`PlatformModel::task_space_dynamics`] gives `M` and `H` (eq. 1) and
 //!   [`PlatformModel::joint_space_dynamics`] gives `M_l` and `H_l` (eq. 4).
 //! - [`PlantSimulator`] integrates the rigid body under saturated leg forces.
+//! - [`control`] holds the paper's controllers and [`Controller`] runs a
+//!   [`Scheme`]; [`experiment`] runs the paper's section VI simulation.
 //!
 //! This crate does no I/O beyond reading a config file on request, and nothing in
 //! it allocates per control tick.
 
 mod config;
+pub mod control;
 mod dynamics;
+pub mod experiment;
 mod kinematics;
 mod model;
 mod plant;
@@ -24,10 +28,21 @@ pub use config::{
     ActuatorConfig, CircularLayout, ConfigError, ExplicitJoints, GeometryConfig, PayloadConfig,
     PlatformConfig, REFERENCE_HEXAPOD_TOML,
 };
+pub use control::computed_torque::{ComputedTorque, ComputedTorqueGains, LegTrajectory};
+pub use control::fuzzy_observer::{FuzzyDisturbanceObserver, FuzzyObserverConfig};
+pub use control::scheme::{
+    ControlError, ControlOutput, Controller, ControllerConfig, Scheme, SchemeFeatures,
+    UnknownScheme, gamma_stability_bound,
+};
+pub use control::shaper::{
+    ShapedReference, ShaperConfig, ShapingMode, TaskTrajectory, TrajectoryShaper,
+};
+pub use control::velocity_observer::{VelocityObserver, VelocityObserverGains};
 pub use dynamics::{JointSpaceDynamics, TaskSpaceDynamics};
 pub use kinematics::{ForwardKinematics, KinematicsError, LegKinematics, pose_from_frame};
 pub use model::{
-    GRAVITY_MPS2, LegVector, PlatformModel, Pose, Twist, euler_from_rotation, euler_rate_matrix,
+    GRAVITY_MPS2, LegVector, PlatformModel, Pose, Twist, advance_pose, euler_from_rotation,
+    euler_rate_matrix, euler_rates_from_angular_velocity, pose_difference_as_twist,
     rotation_from_euler, twist_from_pose_rate,
 };
 pub use plant::{

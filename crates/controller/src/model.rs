@@ -186,6 +186,23 @@ pub fn euler_rate_matrix(pitch: f64, yaw: f64) -> Matrix3<f64> {
     Matrix3::new(cy * cp, -sy, 0.0, sy * cp, cy, 0.0, -sp, 0.0, 1.0)
 }
 
+/// The inverse of [`euler_rate_matrix`]: `[roll_rate, pitch_rate, yaw_rate] = E^-1 omega`.
+/// Singular at pitch = +-90 degrees, which no platform reaches.
+pub fn euler_rates_from_angular_velocity(
+    pitch: f64,
+    yaw: f64,
+    omega: &Vector3<f64>,
+) -> Vector3<f64> {
+    let (sp, cp) = pitch.sin_cos();
+    let (sy, cy) = yaw.sin_cos();
+    let roll_rate = (cy * omega.x + sy * omega.y) / cp;
+    Vector3::new(
+        roll_rate,
+        -sy * omega.x + cy * omega.y,
+        omega.z + sp * roll_rate,
+    )
+}
+
 /// Converts a pose rate `[xdot, ydot, zdot, roll_rate, pitch_rate, yaw_rate]` at
 /// `pose` into the twist `[v; omega]`.
 pub fn twist_from_pose_rate(pose: &Pose, pose_rate: &Vector6<f64>) -> Twist {
@@ -198,6 +215,37 @@ pub fn twist_from_pose_rate(pose: &Pose, pose_rate: &Vector6<f64>) -> Twist {
         omega.x,
         omega.y,
         omega.z,
+    )
+}
+
+/// The pose a small time `dt` later when moving with `twist` (explicit Euler in
+/// the pose coordinates).
+pub fn advance_pose(pose: &Pose, twist: &Twist, dt: f64) -> Pose {
+    let omega = Vector3::new(twist[3], twist[4], twist[5]);
+    let euler_rates = euler_rates_from_angular_velocity(pose[4], pose[5], &omega);
+    pose + Pose::new(
+        twist[0],
+        twist[1],
+        twist[2],
+        euler_rates.x,
+        euler_rates.y,
+        euler_rates.z,
+    ) * dt
+}
+
+/// The twist-space image of a small pose difference `to - from`: the position part
+/// as it is, the Euler-angle part mapped through `E` at `from`.
+pub fn pose_difference_as_twist(from: &Pose, to: &Pose) -> Twist {
+    let difference = to - from;
+    let euler = Vector3::new(difference[3], difference[4], difference[5]);
+    let angular = euler_rate_matrix(from[4], from[5]) * euler;
+    Twist::new(
+        difference[0],
+        difference[1],
+        difference[2],
+        angular.x,
+        angular.y,
+        angular.z,
     )
 }
 

@@ -24,12 +24,12 @@ fn reference_config_validates_to_the_documented_rig() {
     let model = PlatformConfig::reference_hexapod()
         .validate()
         .expect("valid");
-    assert_eq!(model.stroke_m(), [1.6, 2.3]);
+    assert_eq!(model.stroke_m(), [1.6, 2.4]);
     assert_eq!(model.force_limit_n(), 2000.0);
     assert_eq!(model.mass_kg(), 45.2);
     let neutral = model.legs(&controller::Pose::zeros()).lengths_m;
     assert!(
-        neutral.iter().all(|l| (l - 1.8434).abs() < 1e-4),
+        neutral.iter().all(|l| (l - 1.8763).abs() < 1e-4),
         "{neutral:?}"
     );
     // Leg 1 is the front-left leg.
@@ -73,7 +73,7 @@ fn out_of_range_values_name_key_value_and_range() {
             "inf",
         ),
         (
-            "max_length_m = 2.3",
+            "max_length_m = 2.4",
             "max_length_m = 1.5",
             "actuators.max_length_m",
             "1.5",
@@ -85,7 +85,7 @@ fn out_of_range_values_name_key_value_and_range() {
             "0",
         ),
         (
-            "platform_pair_half_spacing_deg = 20.0",
+            "platform_pair_half_spacing_deg = 12.0",
             "platform_pair_half_spacing_deg = 75.0",
             "geometry.circular.platform_pair_half_spacing_deg",
             "75",
@@ -123,7 +123,7 @@ fn out_of_range_values_name_key_value_and_range() {
 
 #[test]
 fn inconsistent_geometry_is_an_error() {
-    // Neutral legs (1.843 m) outside the stroke.
+    // Neutral legs (1.876 m) outside the stroke.
     let error = error_of(&with("min_length_m = 1.6", "min_length_m = 1.9"));
     assert!(error.to_string().contains("outside the stroke"), "{error}");
     // Both layouts at once.
@@ -220,10 +220,10 @@ proptest! {
         let keys = [
             "neutral_height_m = 1.8",
             "base_radius_m = 0.9",
-            "base_pair_half_spacing_deg = 15.0",
+            "base_pair_half_spacing_deg = 12.0",
             "platform_radius_m = 0.7",
             "min_length_m = 1.6",
-            "max_length_m = 2.3",
+            "max_length_m = 2.4",
             "force_limit_n = 2000.0",
             "velocity_limit_mps = 2.0",
             "mass_kg = 45.2",

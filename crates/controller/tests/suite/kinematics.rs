@@ -144,7 +144,7 @@ fn unreachable_pose_is_an_error_naming_the_leg() {
     assert!(
         error
             .to_string()
-            .contains("outside the stroke [1.6, 2.3] m")
+            .contains("outside the stroke [1.6, 2.4] m")
     );
 }
 
@@ -202,7 +202,7 @@ fn out_of_stroke_legs_are_an_error() {
             leg: 2,
             length_m: 1.5,
             min_m: 1.6,
-            max_m: 2.3
+            max_m: 2.4
         }
     );
     // An end stop compressed by 2 mm reads beyond the stroke; a margin accepts it.

@@ -1,0 +1,184 @@
+//! Fuzzy disturbance observer (paper eq. 19) with bounded adaptation.
+//!
+//! Design choices, which the paper leaves open:
+//! - One fuzzy system per leg. Its inputs are the leg's tracking error
+//!   `e1 = x1 - x_d` and its estimated rate `e2 = x2^ - xdot_d`. Each input has three
+//!   Gaussian sets (negative, zero, positive) centred at `-s, 0, +s` with standard
+//!   deviation `s / 2`, where `s` is the configured spread; the 9 product rules are
+//!   normalised so the basis `xi` sums to 1 (Wang and Mendel fuzzy basis functions).
+//! - The systems estimate the disturbance as a leg force `d^_i = theta_i^T xi` (N),
+//!   and `Omega^ = M_l^-1 d^`. A constant load on a leg is then a constant target,
+//!   whereas the paper's acceleration-level `Omega = M_l^-1 D_l` changes with the
+//!   pose even for a constant load, which a fuzzy system over tracking errors cannot
+//!   follow.
+//! - Adaptation, with the measurable error `zeta = x2^ - mu`:
+//!   `theta_i_dot = gamma xi (M_l zeta)_i / (xi^T xi) - leakage theta_i`, then each
+//!   weight is projected onto `[-limit, +limit]`. Dividing by `xi^T xi` makes the
+//!   loop gain exactly `gamma` wherever the inputs are, so the Routh bound of
+//!   DESIGN.md section 4 (`gamma < 155` for `sigma = 20`, `G_D = 10`, `G_P = 100`)
+//!   applies as it stands. The projection keeps `|d^_i| <= limit` (the basis is
+//!   normalised), so the estimate never asks for more than the actuators have. The
+//!   paper's law `gamma Xi^T P B xi^T` needs the unmeasurable full error `Xi`; this
+//!   uses only what is measured.
+
+use nalgebra::{Matrix6, SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+use crate::model::LegVector;
+
+/// Rules per leg: 3 sets on each of 2 inputs.
+pub const RULES: usize = 9;
+
+/// Fuzzy basis values, one column per leg.
+type Basis = SMatrix<f64, RULES, 6>;
+
+/// FDO settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FuzzyObserverConfig {
+    /// `sigma` of eq. 19 (1/s).
+    pub sigma: f64,
+    /// Adaptation gain `gamma` (1/s).
+    pub gamma: f64,
+    /// Leakage on the weights (1/s); 0 relies on projection alone.
+    pub leakage_per_s: f64,
+    /// Bound on each weight, and so on each leg's estimate (N).
+    pub estimate_limit_n: f64,
+    /// Spread `s` of the position-error sets (m).
+    pub position_error_spread_m: f64,
+    /// Spread `s` of the velocity-error sets (m/s).
+    pub velocity_error_spread_mps: f64,
+}
+
+impl Default for FuzzyObserverConfig {
+    fn default() -> Self {
+        Self {
+            sigma: 20.0,
+            gamma: 100.0,
+            leakage_per_s: 0.0,
+            estimate_limit_n: 2000.0,
+            position_error_spread_m: 0.05,
+            velocity_error_spread_mps: 0.5,
+        }
+    }
+}
+
+/// The observer state: `mu` of eq. 19 and the fuzzy weights.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FuzzyDisturbanceObserver {
+    config: FuzzyObserverConfig,
+    mu_mps: LegVector,
+    weights_n: Basis,
+    basis: Basis,
+}
+
+impl FuzzyDisturbanceObserver {
+    /// Starts with no disturbance estimate and `mu = x2^`, so `zeta = 0`.
+    pub fn new(config: FuzzyObserverConfig, velocity_estimate_mps: &LegVector) -> Self {
+        Self {
+            config,
+            mu_mps: *velocity_estimate_mps,
+            weights_n: Basis::zeros(),
+            basis: Basis::from_element(1.0 / RULES as f64),
+        }
+    }
+
+    /// The leg-force estimate `d^` (N) at these tracking errors, and keeps the basis
+    /// for the next [`Self::step`].
+    pub fn estimate(
+        &mut self,
+        position_error_m: &LegVector,
+        velocity_error_mps: &LegVector,
+    ) -> LegVector {
+        for leg in 0..6 {
+            let column = basis_functions(
+                position_error_m[leg] / self.config.position_error_spread_m,
+                velocity_error_mps[leg] / self.config.velocity_error_spread_mps,
+            );
+            self.basis.set_column(leg, &column);
+        }
+        self.current_estimate()
+    }
+
+    /// `d^` at the basis of the last [`Self::estimate`] (N).
+    pub fn current_estimate(&self) -> LegVector {
+        LegVector::from_fn(|leg, _| self.weights_n.column(leg).dot(&self.basis.column(leg)))
+    }
+
+    /// The observation error `zeta = x2^ - mu` (m/s).
+    pub fn observation_error(&self, velocity_estimate_mps: &LegVector) -> LegVector {
+        velocity_estimate_mps - self.mu_mps
+    }
+
+    /// Advances `mu` (eq. 19) and the weights by `dt_s`:
+    /// `mu_dot = -sigma mu + sigma x2^ + M_l^-1 (-H_l + f) + Omega^`.
+    pub fn step(
+        &mut self,
+        velocity_estimate_mps: &LegVector,
+        model_acceleration_mps2: &LegVector,
+        disturbance_mps2: &LegVector,
+        joint_mass: &Matrix6<f64>,
+        dt_s: f64,
+    ) {
+        let config = self.config;
+        let zeta = self.observation_error(velocity_estimate_mps);
+        let force_error = joint_mass * zeta;
+        for leg in 0..6 {
+            let basis = self.basis.column(leg);
+            let gain = config.gamma / basis.norm_squared().max(f64::MIN_POSITIVE);
+            let mut weights = self.weights_n.column_mut(leg);
+            let rate = basis * (gain * force_error[leg]) - &weights * config.leakage_per_s;
+            weights += rate * dt_s;
+            weights.apply(|weight| {
+                *weight = weight.clamp(-config.estimate_limit_n, config.estimate_limit_n)
+            });
+        }
+        let mu_rate = -config.sigma * self.mu_mps
+            + config.sigma * velocity_estimate_mps
+            + model_acceleration_mps2
+            + disturbance_mps2;
+        self.mu_mps += mu_rate * dt_s;
+    }
+}
+
+/// Normalised basis of the 9 rules at normalised inputs (error / spread).
+fn basis_functions(position: f64, velocity: f64) -> SVector<f64, RULES> {
+    let memberships = |input: f64| {
+        // Centres -1, 0, +1 with standard deviation 1/2.
+        [-1.0, 0.0, 1.0].map(|centre: f64| (-2.0 * (input - centre).powi(2)).exp())
+    };
+    let (first, second) = (memberships(position), memberships(velocity));
+    let mut basis = SVector::<f64, RULES>::from_fn(|rule, _| first[rule / 3] * second[rule % 3]);
+    let total = basis.sum();
+    if total > 1e-300 {
+        basis /= total;
+    } else {
+        // Far outside every set: the nearest corner rule takes over.
+        basis.fill(0.0);
+        let corner = |input: f64| if input < 0.0 { 0 } else { 2 };
+        basis[corner(position) * 3 + corner(velocity)] = 1.0;
+    }
+    basis
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn basis_is_normalised_everywhere() {
+        for (position, velocity) in [
+            (0.0, 0.0),
+            (0.7, -0.2),
+            (5.0, -9.0),
+            (1e6, 1e6),
+            (-40.0, 0.0),
+        ] {
+            let basis = basis_functions(position, velocity);
+            assert!((basis.sum() - 1.0).abs() < 1e-12, "{position} {velocity}");
+            assert!(basis.iter().all(|value| (0.0..=1.0).contains(value)));
+        }
+        // At zero error the zero-zero rule dominates.
+        assert!(basis_functions(0.0, 0.0)[4] > 0.5);
+    }
+}

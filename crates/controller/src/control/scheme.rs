@@ -1,0 +1,426 @@
+//! The paper's control schemes assembled into one controller tick.
+//!
+//! Per tick, from the measured leg lengths alone:
+//! 1. forward kinematics of the measured legs gives the pose, and `M_l`, `H_l`, `J`
+//!    are evaluated there with the twist `J^-1 x2^` (eq. 4);
+//! 2. the shaper, if the scheme has one, turns the reference into `X_d` (eqs. 21-26);
+//! 3. `X_d` maps to legs: `x_d = IK(X_d)`, `xdot_d = J_d Xdot_d`,
+//!    `xddot_d = J_d Xddot_d + Jdot_d Xdot_d` (eq. 2);
+//! 4. the FDO, if any, gives `Omega^ = M_l^-1 d^`; the law of eq. 13 gives `u`;
+//! 5. `u` is clipped to the force limit, and the observers advance with
+//!    `f = sat(u)` (compensated, eqs. 19-20) or `f = u` (uncompensated, eq. 7).
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use super::computed_torque::{ComputedTorque, ComputedTorqueGains, LegTrajectory};
+use super::fuzzy_observer::{FuzzyDisturbanceObserver, FuzzyObserverConfig};
+use super::shaper::{ShapedReference, ShaperConfig, ShapingMode, TaskTrajectory, TrajectoryShaper};
+use super::velocity_observer::{VelocityObserver, VelocityObserverGains};
+use crate::config::ConfigError;
+use crate::kinematics::{
+    ForwardKinematics, KinematicsError, LEG_ELEMENTS, POSE_ELEMENTS, TWIST_ELEMENTS, check_finite,
+};
+use crate::model::{LegVector, PlatformModel, Pose};
+
+/// A control scheme by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Scheme {
+    /// Computed torque with the velocity observer; no shaping, no FDO.
+    #[serde(rename = "CTC")]
+    Ctc,
+    /// CTC with real-time trajectory shaping (paper per-leg mode).
+    #[serde(rename = "CTCRTS")]
+    CtcRts,
+    /// FDO-based adaptive control with shaping (paper per-leg mode).
+    #[serde(rename = "FDORTS")]
+    FdoRts,
+    /// FDORTS with the direction-preserving shaper.
+    #[serde(rename = "FDORTS-DP")]
+    FdoRtsDirectionPreserving,
+}
+
+impl Scheme {
+    /// Every scheme, in the order reports list them.
+    pub const ALL: [Scheme; 4] = [
+        Scheme::Ctc,
+        Scheme::CtcRts,
+        Scheme::FdoRts,
+        Scheme::FdoRtsDirectionPreserving,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Scheme::Ctc => "CTC",
+            Scheme::CtcRts => "CTCRTS",
+            Scheme::FdoRts => "FDORTS",
+            Scheme::FdoRtsDirectionPreserving => "FDORTS-DP",
+        }
+    }
+
+    /// What the scheme switches on.
+    pub fn features(self) -> SchemeFeatures {
+        let (shaping, disturbance_observer) = match self {
+            Scheme::Ctc => (None, false),
+            Scheme::CtcRts => (Some(ShapingMode::PerLeg), false),
+            Scheme::FdoRts => (Some(ShapingMode::PerLeg), true),
+            Scheme::FdoRtsDirectionPreserving => (Some(ShapingMode::DirectionPreserving), true),
+        };
+        SchemeFeatures {
+            shaping,
+            disturbance_observer,
+            // The paper compensates saturation in the FDO schemes only.
+            saturation_compensation: disturbance_observer,
+        }
+    }
+}
+
+impl fmt::Display for Scheme {
+    fn fmt(&self, formatter: &mut fmt::Formatter<'_>) -> fmt::Result {
+        formatter.write_str(self.name())
+    }
+}
+
+/// A name that is not a scheme.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown control scheme `{0}`: expected one of CTC, CTCRTS, FDORTS, FDORTS-DP")]
+pub struct UnknownScheme(pub String);
+
+impl FromStr for Scheme {
+    type Err = UnknownScheme;
+
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
+        Scheme::ALL
+            .into_iter()
+            .find(|scheme| scheme.name().eq_ignore_ascii_case(name))
+            .ok_or_else(|| UnknownScheme(name.to_string()))
+    }
+}
+
+/// The building blocks a controller runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SchemeFeatures {
+    pub shaping: Option<ShapingMode>,
+    pub disturbance_observer: bool,
+    /// Observers use `sat(u)` (eqs. 19-20) rather than `u`.
+    pub saturation_compensation: bool,
+}
+
+/// Controller settings, as the `[controller]` table of a config file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerConfig {
+    /// Control period (s).
+    pub control_period_s: f64,
+    /// How far beyond the stroke a measured leg may read (end stops compress) (m).
+    pub fk_stroke_margin_m: f64,
+    pub computed_torque: ComputedTorqueGains,
+    pub velocity_observer: VelocityObserverGains,
+    pub disturbance_observer: FuzzyObserverConfig,
+    pub shaper: ShaperConfig,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        Self {
+            control_period_s: 1e-3,
+            fk_stroke_margin_m: 0.02,
+            computed_torque: ComputedTorqueGains::default(),
+            velocity_observer: VelocityObserverGains::default(),
+            disturbance_observer: FuzzyObserverConfig::default(),
+            shaper: ShaperConfig::default(),
+        }
+    }
+}
+
+impl ControllerConfig {
+    /// Checks every gain; the FDO gain is checked against its stability bound.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let range = |key: &str, value: f64, min: f64, max: f64| {
+            if value.is_finite() && (min..=max).contains(&value) {
+                Ok(value)
+            } else {
+                Err(ConfigError::OutOfRange {
+                    key: format!("controller.{key}"),
+                    value: value.to_string(),
+                    expected: format!("a number in [{min}, {max}]"),
+                })
+            }
+        };
+        range("control_period_s", self.control_period_s, 1e-5, 0.05)?;
+        range("fk_stroke_margin_m", self.fk_stroke_margin_m, 0.0, 0.2)?;
+        range("computed_torque.kp", self.computed_torque.kp, 1e-3, 1e7)?;
+        range("computed_torque.kd", self.computed_torque.kd, 1e-3, 1e5)?;
+        let gd = range("velocity_observer.gd", self.velocity_observer.gd, 1e-3, 1e5)?;
+        let gp = range("velocity_observer.gp", self.velocity_observer.gp, 1e-3, 1e7)?;
+        let fdo = &self.disturbance_observer;
+        let sigma = range("disturbance_observer.sigma", fdo.sigma, 1e-3, 1e5)?;
+        let bound = gamma_stability_bound(sigma, gd, gp);
+        range("disturbance_observer.gamma", fdo.gamma, 1e-6, bound * (1.0 - 1e-9)).map_err(
+            |error| match error {
+                ConfigError::OutOfRange { key, value, .. } => ConfigError::OutOfRange {
+                    key,
+                    value,
+                    expected: format!(
+                        "a positive number below {bound:.2}, the Routh bound for sigma = {sigma}, gd = {gd}, gp = {gp}"
+                    ),
+                },
+                other => other,
+            },
+        )?;
+        range(
+            "disturbance_observer.leakage_per_s",
+            fdo.leakage_per_s,
+            0.0,
+            1e3,
+        )?;
+        range(
+            "disturbance_observer.estimate_limit_n",
+            fdo.estimate_limit_n,
+            0.0,
+            1e7,
+        )?;
+        range(
+            "disturbance_observer.position_error_spread_m",
+            fdo.position_error_spread_m,
+            1e-6,
+            1.0,
+        )?;
+        range(
+            "disturbance_observer.velocity_error_spread_mps",
+            fdo.velocity_error_spread_mps,
+            1e-6,
+            10.0,
+        )?;
+        range("shaper.ap", self.shaper.ap, 0.0, 1e6)?;
+        range("shaper.ad", self.shaper.ad, 0.0, 1e4)?;
+        range("shaper.reserve_n", self.shaper.reserve_n, 0.0, 1e7)?;
+        Ok(())
+    }
+}
+
+/// The largest adaptation gain for which each leg's estimation loop,
+/// `s (s + sigma)(s^2 + G_D s + G_P) + gamma G_P`, is stable (Routh-Hurwitz).
+pub fn gamma_stability_bound(sigma: f64, gd: f64, gp: f64) -> f64 {
+    // s^4 + a3 s^3 + a2 s^2 + a1 s + gamma gp.
+    let a3 = gd + sigma;
+    let a2 = gp + sigma * gd;
+    let a1 = sigma * gp;
+    let b1 = (a3 * a2 - a1) / a3;
+    b1 * a1 / (a3 * gp)
+}
+
+/// A controller failure.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControlError {
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+}
+
+/// Everything one tick produced, for the actuators and for telemetry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlOutput {
+    /// Force command, inside the limit (N).
+    pub force_command_n: LegVector,
+    /// The law's demand before clipping (N).
+    pub demanded_force_n: LegVector,
+    /// Bit i set when leg i+1 was clipped.
+    pub saturated_mask: u32,
+    /// Pose from forward kinematics of the measured legs.
+    pub measured_pose: Pose,
+    /// The `X_d` the law tracked: the shaped reference, or the reference itself.
+    pub desired: TaskTrajectory,
+    /// The shaper's report, for schemes that shape.
+    pub shaping: Option<ShapedReference>,
+    /// The FDO's estimate as leg forces (N); zero without an FDO.
+    pub disturbance_estimate_n: LegVector,
+    /// `x2^` (m/s).
+    pub leg_velocity_estimate_mps: LegVector,
+}
+
+/// One controller running one scheme.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    model: PlatformModel,
+    config: ControllerConfig,
+    features: SchemeFeatures,
+    forward_kinematics: ForwardKinematics,
+    law: ComputedTorque,
+    velocity_observer: VelocityObserver,
+    disturbance_observer: Option<FuzzyDisturbanceObserver>,
+    shaper: Option<TrajectoryShaper>,
+}
+
+impl Controller {
+    /// A controller for `scheme`, starting from the measured legs at rest.
+    pub fn new(
+        model: PlatformModel,
+        config: ControllerConfig,
+        scheme: Scheme,
+        measured_length_m: &LegVector,
+    ) -> Result<Self, ControlError> {
+        Self::with_features(model, config, scheme.features(), measured_length_m)
+    }
+
+    /// A controller with any combination of building blocks.
+    pub fn with_features(
+        model: PlatformModel,
+        config: ControllerConfig,
+        features: SchemeFeatures,
+        measured_length_m: &LegVector,
+    ) -> Result<Self, ControlError> {
+        config.validate()?;
+        let mut forward_kinematics =
+            ForwardKinematics::new().with_stroke_margin(config.fk_stroke_margin_m);
+        let pose = forward_kinematics.solve(&model, measured_length_m)?;
+        let velocity_observer = VelocityObserver::new(config.velocity_observer, measured_length_m);
+        let disturbance_observer = features.disturbance_observer.then(|| {
+            FuzzyDisturbanceObserver::new(
+                config.disturbance_observer,
+                velocity_observer.velocity_estimate_mps(),
+            )
+        });
+        let shaper = features
+            .shaping
+            .map(|mode| TrajectoryShaper::new(mode, config.shaper, &pose));
+        Ok(Self {
+            model,
+            config,
+            features,
+            forward_kinematics,
+            law: ComputedTorque::new(config.computed_torque),
+            velocity_observer,
+            disturbance_observer,
+            shaper,
+        })
+    }
+
+    pub fn model(&self) -> &PlatformModel {
+        &self.model
+    }
+
+    pub fn features(&self) -> SchemeFeatures {
+        self.features
+    }
+
+    /// One control tick: `reference` is the task-space reference for this tick,
+    /// `measured_length_m` the encoder readings.
+    pub fn step(
+        &mut self,
+        reference: &TaskTrajectory,
+        measured_length_m: &LegVector,
+    ) -> Result<ControlOutput, ControlError> {
+        check_finite("reference pose", &POSE_ELEMENTS, reference.pose.as_slice())?;
+        check_finite(
+            "reference twist",
+            &TWIST_ELEMENTS,
+            reference.twist.as_slice(),
+        )?;
+        check_finite(
+            "reference twist rate",
+            &TWIST_ELEMENTS,
+            reference.twist_rate.as_slice(),
+        )?;
+        check_finite(
+            "measured leg lengths",
+            &LEG_ELEMENTS,
+            measured_length_m.as_slice(),
+        )?;
+        let dt = self.config.control_period_s;
+        let limit = self.model.force_limit_n();
+
+        // 1. Model at the measured pose.
+        let (measured_pose, legs) = self
+            .forward_kinematics
+            .solve_with_legs(&self.model, measured_length_m)?;
+        let velocity_estimate = *self.velocity_observer.velocity_estimate_mps();
+        let dynamics = self
+            .model
+            .joint_space_dynamics_at_leg_velocity(&legs, &velocity_estimate)?;
+        let mass_factor = dynamics.mass.cholesky().ok_or(KinematicsError::Singular)?;
+
+        // 2. Shaping, with the budget net of the last disturbance estimate.
+        let last_estimate = self
+            .disturbance_observer
+            .as_ref()
+            .map_or_else(LegVector::zeros, FuzzyDisturbanceObserver::current_estimate);
+        let budget = last_estimate.map(|estimate| limit - estimate.abs());
+        let shaping = match self.shaper.as_mut() {
+            Some(shaper) => Some(shaper.step(&self.model, reference, &budget, dt)?),
+            None => None,
+        };
+        let desired = shaping.map_or(*reference, |shaped| shaped.trajectory);
+
+        // 3. Desired leg motion (eq. 2).
+        let desired_legs = self.model.legs(&desired.pose);
+        let desired_jacobian_dot = desired_legs.jacobian_dot(&desired.twist);
+        let leg_trajectory = LegTrajectory {
+            position_m: desired_legs.lengths_m,
+            velocity_mps: desired_legs.jacobian * desired.twist,
+            acceleration_mps2: desired_legs.jacobian * desired.twist_rate
+                + desired_jacobian_dot * desired.twist,
+        };
+
+        // 4. Disturbance estimate and the control law (eq. 13).
+        let disturbance_estimate_n = match self.disturbance_observer.as_mut() {
+            Some(observer) => observer.estimate(
+                &(measured_length_m - leg_trajectory.position_m),
+                &(velocity_estimate - leg_trajectory.velocity_mps),
+            ),
+            None => LegVector::zeros(),
+        };
+        let disturbance_mps2 = mass_factor.solve(&disturbance_estimate_n);
+        let demanded = self.law.step(
+            &dynamics,
+            &leg_trajectory,
+            measured_length_m,
+            &velocity_estimate,
+            &disturbance_mps2,
+        );
+
+        // 5. Saturate, then advance the observers.
+        let command = demanded.map(|force| force.clamp(-limit, limit));
+        let mut saturated_mask = 0;
+        for (leg, force) in demanded.iter().enumerate() {
+            if force.abs() > limit {
+                saturated_mask |= 1 << leg;
+            }
+        }
+        let applied = if self.features.saturation_compensation {
+            command
+        } else {
+            demanded
+        };
+        let model_acceleration = mass_factor.solve(&(applied - dynamics.bias));
+        if let Some(observer) = self.disturbance_observer.as_mut() {
+            observer.step(
+                &velocity_estimate,
+                &model_acceleration,
+                &disturbance_mps2,
+                &dynamics.mass,
+                dt,
+            );
+        }
+        self.velocity_observer.step(
+            measured_length_m,
+            &model_acceleration,
+            &disturbance_mps2,
+            dt,
+        );
+
+        Ok(ControlOutput {
+            force_command_n: command,
+            demanded_force_n: demanded,
+            saturated_mask,
+            measured_pose,
+            desired,
+            shaping,
+            disturbance_estimate_n,
+            leg_velocity_estimate_mps: velocity_estimate,
+        })
+    }
+}

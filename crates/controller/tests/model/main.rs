@@ -1,7 +1,0 @@
-//! Tests of the platform model and the plant simulator, in one test binary.
-
-mod config;
-mod dynamics;
-mod kinematics;
-mod plant;
-mod support;
