@@ -179,14 +179,17 @@ pub(crate) fn check_finite(
     }
 }
 
-/// Forward kinematics by Newton-Raphson on the IK residual, warm-started from the
-/// last solution.
+/// Forward kinematics by Newton-Raphson on the IK residual, warm-started from a
+/// linear extrapolation of the last two solutions (the platform moves smoothly
+/// between ticks), then from the last solution, then from neutral.
 ///
 /// Each iteration solves `(J T(X)) dX = L_measured - L(X)`, where `T` maps pose
 /// rates to twists (identity for position, [`euler_rate_matrix`] for the angles).
 #[derive(Debug, Clone)]
 pub struct ForwardKinematics {
     last_pose: Pose,
+    /// The solution before `last_pose`, for the extrapolated start.
+    previous_pose: Pose,
     tolerance_m: f64,
     max_iterations: usize,
     stroke_margin_m: f64,
@@ -204,6 +207,7 @@ impl ForwardKinematics {
     pub fn new() -> Self {
         Self {
             last_pose: Pose::zeros(),
+            previous_pose: Pose::zeros(),
             tolerance_m: 1e-12,
             max_iterations: 25,
             stroke_margin_m: 0.0,
@@ -226,6 +230,7 @@ impl ForwardKinematics {
     /// Starts the next solve from `pose`.
     pub fn warm_start(&mut self, pose: Pose) {
         self.last_pose = pose;
+        self.previous_pose = pose;
     }
 
     /// The last pose found.
@@ -251,14 +256,25 @@ impl ForwardKinematics {
     ) -> Result<(Pose, LegKinematics), KinematicsError> {
         check_finite("leg lengths", &LEG_ELEMENTS, lengths_m.as_slice())?;
         model.check_stroke(lengths_m, self.stroke_margin_m)?;
-        let result = match self.newton(model, lengths_m, self.last_pose) {
-            Ok(solution) => Ok(solution),
-            Err(_) if self.last_pose != Pose::zeros() => {
-                self.newton(model, lengths_m, Pose::zeros())
-            }
-            Err(error) => Err(error),
-        };
+        let predicted = 2.0 * self.last_pose - self.previous_pose;
+        let result = self
+            .newton(model, lengths_m, predicted)
+            .or_else(|error| {
+                if predicted != self.last_pose {
+                    self.newton(model, lengths_m, self.last_pose)
+                } else {
+                    Err(error)
+                }
+            })
+            .or_else(|error| {
+                if self.last_pose != Pose::zeros() {
+                    self.newton(model, lengths_m, Pose::zeros())
+                } else {
+                    Err(error)
+                }
+            });
         if let Ok((pose, _)) = &result {
+            self.previous_pose = self.last_pose;
             self.last_pose = *pose;
         }
         result

@@ -1,0 +1,73 @@
+//! The control tick and the plant step allocate nothing: a counting global
+//! allocator watches them over a full paper-experiment second for every scheme.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use controller::experiment::PaperExperiment;
+use controller::{
+    Controller, ControllerConfig, PlantConfig, PlantSimulator, PlatformConfig, Pose, Scheme,
+};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, pointer: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.dealloc(pointer, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn control_ticks_and_plant_steps_do_not_allocate() {
+    let model = PlatformConfig::reference_hexapod()
+        .validate()
+        .expect("valid");
+    let experiment = PaperExperiment::default();
+    let mut references = Vec::with_capacity(1000);
+    for tick in 0..1000 {
+        references.push(experiment.reference(f64::from(tick) * 1e-3));
+    }
+    for scheme in Scheme::ALL {
+        let plant_config = PlantConfig {
+            disturbances: vec![controller::LegDisturbance {
+                leg: 1,
+                force_n: 100.0,
+                start_s: 0.5,
+                end_s: None,
+            }],
+            ..PlantConfig::default()
+        };
+        let mut plant =
+            PlantSimulator::new(model.clone(), plant_config, &Pose::zeros()).expect("plant");
+        let mut controller = Controller::new(
+            model.clone(),
+            ControllerConfig::default(),
+            scheme,
+            &plant.measured_lengths(),
+        )
+        .expect("controller");
+        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        for reference in &references {
+            let measured = plant.measured_lengths();
+            let output = controller.step(reference, &measured).expect("step");
+            plant.step(&output.force_command_n).expect("plant");
+        }
+        let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+        assert_eq!(
+            allocations, 0,
+            "{scheme} allocated {allocations} times in 1000 ticks"
+        );
+    }
+}
