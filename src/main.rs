@@ -5,6 +5,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod config;
+mod cue_cli;
 mod paper_cli;
 mod platform_cli;
 mod plots;
@@ -25,6 +27,9 @@ enum Command {
     /// Run the paper's section VI experiment for every control scheme: CSV,
     /// summary.json and PNG plots in --out, and a table on stdout.
     Paper(paper_cli::PaperArgs),
+    /// Run the washout offline: aircraft motion CSV in, platform reference CSV out,
+    /// with a vestibular fidelity report.
+    Cue(cue_cli::CueArgs),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +38,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Platform(command) => platform_cli::run(command, &mut stdout),
         Command::Paper(args) => paper_cli::run(args, &mut stdout),
+        Command::Cue(args) => cue_cli::run(args, &mut stdout),
     };
     match result.and_then(|()| stdout.flush().map_err(anyhow::Error::from)) {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,10 +7,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
+use controller::Scheme;
 use controller::experiment::{ExperimentRun, ExperimentSample, PaperExperiment, RunSummary};
-use controller::{PlatformConfig, Scheme};
 use serde::Serialize;
 
+use crate::config::ConfigArg;
 use crate::plots::{self, Panel, Series};
 
 #[derive(Debug, Args)]
@@ -18,9 +19,8 @@ pub struct PaperArgs {
     /// Directory for the CSV files, summary.json and the plots; created if missing.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
-    /// Platform and controller TOML; the built-in reference hexapod when absent.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    config: ConfigArg,
     /// Simulated time per scheme (s), at least 3.
     #[arg(long, default_value_t = 3.0)]
     duration: f64,
@@ -38,11 +38,8 @@ struct Summary<'a> {
 }
 
 pub fn run(args: PaperArgs, out: &mut impl Write) -> anyhow::Result<()> {
-    let config = match &args.config {
-        Some(path) => PlatformConfig::from_file(path)?,
-        None => PlatformConfig::reference_hexapod(),
-    };
-    let model = config.validate().context("invalid config")?;
+    let loaded = args.config.load()?;
+    let (config, model) = (loaded.platform, loaded.model);
     let experiment = PaperExperiment {
         duration_s: args.duration,
         ..PaperExperiment::default()

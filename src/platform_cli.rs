@@ -1,11 +1,12 @@
 //! `motioncue platform`: describe a geometry and run its kinematics from the shell.
 
 use std::io::Write;
-use std::path::PathBuf;
 
 use anyhow::Context;
-use clap::{Args, Subcommand};
-use controller::{ForwardKinematics, LegVector, PlatformConfig, PlatformModel, Pose};
+use clap::Subcommand;
+use controller::{ForwardKinematics, LegVector, PlatformModel, Pose};
+
+use crate::config::ConfigArg;
 use serde::Serialize;
 
 #[derive(Debug, Subcommand)]
@@ -34,29 +35,6 @@ pub enum PlatformCommand {
         #[arg(long, num_args = 6, value_names = ["L1", "L2", "L3", "L4", "L5", "L6"], allow_negative_numbers = true, required = true)]
         legs: Vec<f64>,
     },
-}
-
-#[derive(Debug, Args)]
-pub struct ConfigArg {
-    /// Platform TOML file; the built-in reference hexapod when absent.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-}
-
-impl ConfigArg {
-    fn load(&self) -> anyhow::Result<PlatformModel> {
-        let config = match &self.config {
-            Some(path) => PlatformConfig::from_file(path)?,
-            None => PlatformConfig::reference_hexapod(),
-        };
-        let source = self.config.as_ref().map_or_else(
-            || "the reference hexapod".to_string(),
-            |path| path.display().to_string(),
-        );
-        config
-            .validate()
-            .with_context(|| format!("invalid platform config {source}"))
-    }
 }
 
 #[derive(Serialize)]
@@ -99,7 +77,7 @@ struct NamedPose {
 pub fn run(command: PlatformCommand, out: &mut impl Write) -> anyhow::Result<()> {
     match command {
         PlatformCommand::Describe { config, json } => {
-            let model = config.load()?;
+            let model = config.load()?.model;
             let description = describe(&model)?;
             if json {
                 writeln!(out, "{}", serde_json::to_string_pretty(&description)?)?;
@@ -108,7 +86,7 @@ pub fn run(command: PlatformCommand, out: &mut impl Write) -> anyhow::Result<()>
             }
         }
         PlatformCommand::Ik { config, pose } => {
-            let model = config.load()?;
+            let model = config.load()?.model;
             let pose = Pose::from_column_slice(&pose);
             let legs = model
                 .inverse_kinematics(&pose)
@@ -117,7 +95,7 @@ pub fn run(command: PlatformCommand, out: &mut impl Write) -> anyhow::Result<()>
             writeln!(out, "{}", serde_json::to_string(&IkOutput { legs_m })?)?;
         }
         PlatformCommand::Fk { config, legs } => {
-            let model = config.load()?;
+            let model = config.load()?.model;
             let lengths = LegVector::from_column_slice(&legs);
             let pose = ForwardKinematics::new()
                 .solve(&model, &lengths)

@@ -49,6 +49,10 @@ pub struct PlatformConfig {
     /// Controller gains; the paper's when absent.
     #[serde(default)]
     pub controller: ControllerConfig,
+    /// The `[washout]` table, kept as TOML here and validated by the cueing crate
+    /// (which builds on this one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub washout: Option<toml::Table>,
 }
 
 /// Joint positions, either generated from a circular layout or listed explicitly.

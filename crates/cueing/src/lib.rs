@@ -1,5 +1,26 @@
-//! Washout motion cueing: turns aircraft motion (`ipc::AircraftMotion`) into
-//! platform references (classical washout with tilt coordination, workspace
-//! limiting and vestibular fidelity metrics).
+//! Washout motion cueing: turns aircraft motion into platform references
+//! (classical washout with tilt coordination and smooth workspace limiting), and
+//! judges the result with a vestibular perception model.
 //!
-//! The implementation lands with issue 4; this crate holds only its doc until then.
+//! - [`Washout`] is the stage: [`Washout::step`] takes [`CueInput`] and returns a
+//!   [`CueOutput`] at a fixed rate.
+//! - [`WashoutConfig`] is the `[washout]` table, validated.
+//! - [`workspace`] keeps every reference inside the platform's stroke.
+//! - [`perception`] models the otoliths and semicircular canals and compares what
+//!   a pilot would perceive in the aircraft and on the platform.
+//!
+//! No I/O, and no allocation per step.
+
+pub mod achieved;
+mod config;
+pub mod filters;
+pub mod perception;
+mod washout;
+pub mod workspace;
+
+pub use achieved::head_motion;
+pub use config::{
+    Axes, RotationalConfig, TiltConfig, TranslationalConfig, WashoutConfig, WashoutConfigError,
+    WorkspaceConfig,
+};
+pub use washout::{CueInput, CueOutput, Washout};

@@ -1,0 +1,269 @@
+//! Washout settings: the `[washout]` table of a motioncue config. Every key has a
+//! documented default for the reference hexapod; every value is range-checked.
+
+use serde::{Deserialize, Serialize};
+
+/// A washout config error: which key, which value, what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WashoutConfigError {
+    #[error("washout config is not valid: {message}")]
+    Parse { message: String },
+    #[error("config key `{key}` = {value} is out of range: expected {expected}")]
+    OutOfRange {
+        key: String,
+        value: String,
+        expected: String,
+    },
+    #[error("the workspace box does not fit the platform: {reason}")]
+    Workspace { reason: String },
+}
+
+/// Per-axis values `[x, y, z]` (translation) or `[roll, pitch, yaw]` (rotation).
+pub type Axes = [f64; 3];
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WashoutConfig {
+    /// Output rate of the washout stage (Hz).
+    pub rate_hz: f64,
+    /// Pilot's head in the moving frame (m), for the achieved-motion report.
+    pub head_position_m: Axes,
+    /// Time constant of the input smoothing filter (s): a step in aircraft motion
+    /// becomes a ramp this long, so references have a continuous acceleration.
+    pub input_time_constant_s: f64,
+    pub translational: TranslationalConfig,
+    pub tilt: TiltConfig,
+    pub rotational: RotationalConfig,
+    pub workspace: WorkspaceConfig,
+}
+
+/// The translational (high-pass) channel.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TranslationalConfig {
+    /// Gain on the aircraft's specific force, per body axis.
+    pub scale: Axes,
+    /// Limit on the scaled specific force, per axis (m/s^2).
+    pub limit_mps2: Axes,
+    /// Second-order high-pass natural frequency, per axis (rad/s).
+    pub natural_frequency_rad_s: Axes,
+    /// Second-order high-pass damping ratio, per axis.
+    pub damping: Axes,
+    /// First-order high-pass break frequency, per axis (rad/s).
+    pub break_frequency_rad_s: Axes,
+}
+
+/// Tilt coordination: sustained specific force in x and y becomes pitch and roll.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TiltConfig {
+    /// Second-order low-pass natural frequency (rad/s).
+    pub natural_frequency_rad_s: f64,
+    /// Second-order low-pass damping ratio.
+    pub damping: f64,
+    /// Largest tilt angle (rad).
+    pub angle_limit_rad: f64,
+    /// Largest tilt rate (rad/s): below the pilot's rotation threshold, about 3 deg/s.
+    pub rate_limit_rad_s: f64,
+    /// Gain from tilt angle error to commanded tilt rate (1/s).
+    pub gain_per_s: f64,
+    /// Time constant with which the tilt rate follows its command (s).
+    pub rate_time_constant_s: f64,
+}
+
+/// The rotational (high-pass) channel.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RotationalConfig {
+    /// Gain on the aircraft's angular velocity, per body axis.
+    pub scale: Axes,
+    /// Limit on the scaled angular velocity, per axis (rad/s).
+    pub limit_rad_s: Axes,
+    /// Second-order high-pass natural frequency, per axis (rad/s).
+    pub natural_frequency_rad_s: Axes,
+    /// Second-order high-pass damping ratio, per axis.
+    pub damping: Axes,
+}
+
+/// The box the references are kept in, relative to neutral, and how they approach it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorkspaceConfig {
+    /// Half-widths in x, y, z (m).
+    pub translation_limit_m: Axes,
+    /// Half-widths in roll, pitch, yaw (rad).
+    pub rotation_limit_rad: Axes,
+    /// Fraction of each half-width passed unchanged; beyond it the reference bends
+    /// smoothly towards the limit and never reaches it.
+    pub knee: f64,
+    /// Leg stroke kept free at both ends over the whole box (m).
+    pub stroke_margin_m: f64,
+}
+
+impl Default for WashoutConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: 100.0,
+            head_position_m: [0.0, 0.0, -1.0],
+            input_time_constant_s: 0.05,
+            translational: TranslationalConfig::default(),
+            tilt: TiltConfig::default(),
+            rotational: RotationalConfig::default(),
+            workspace: WorkspaceConfig::default(),
+        }
+    }
+}
+
+impl Default for TranslationalConfig {
+    fn default() -> Self {
+        Self {
+            scale: [0.5, 0.5, 0.5],
+            limit_mps2: [2.0, 2.0, 2.0],
+            natural_frequency_rad_s: [2.5, 2.5, 4.0],
+            damping: [1.0, 1.0, 1.0],
+            break_frequency_rad_s: [0.5, 0.5, 0.5],
+        }
+    }
+}
+
+impl Default for TiltConfig {
+    fn default() -> Self {
+        Self {
+            natural_frequency_rad_s: 5.0,
+            damping: 1.0,
+            angle_limit_rad: 0.12,
+            rate_limit_rad_s: 3f64.to_radians(),
+            gain_per_s: 2.0,
+            rate_time_constant_s: 0.1,
+        }
+    }
+}
+
+impl Default for RotationalConfig {
+    fn default() -> Self {
+        Self {
+            scale: [0.5, 0.5, 0.5],
+            limit_rad_s: [0.2, 0.2, 0.2],
+            natural_frequency_rad_s: [1.0, 1.0, 1.0],
+            damping: [1.0, 1.0, 1.0],
+        }
+    }
+}
+
+impl Default for WorkspaceConfig {
+    fn default() -> Self {
+        Self {
+            translation_limit_m: [0.2, 0.2, 0.05],
+            rotation_limit_rad: [0.14, 0.14, 0.14],
+            knee: 0.5,
+            stroke_margin_m: 0.02,
+        }
+    }
+}
+
+struct Checker;
+
+impl Checker {
+    fn range(key: &str, value: f64, min: f64, max: f64) -> Result<(), WashoutConfigError> {
+        if value.is_finite() && (min..=max).contains(&value) {
+            Ok(())
+        } else {
+            Err(WashoutConfigError::OutOfRange {
+                key: format!("washout.{key}"),
+                value: value.to_string(),
+                expected: format!("a number in [{min}, {max}]"),
+            })
+        }
+    }
+
+    fn axes(key: &str, values: &Axes, min: f64, max: f64) -> Result<(), WashoutConfigError> {
+        for (axis, value) in values.iter().enumerate() {
+            Self::range(&format!("{key}[{axis}]"), *value, min, max)?;
+        }
+        Ok(())
+    }
+}
+
+impl WashoutConfig {
+    /// Parses a `[washout]` table's contents.
+    pub fn from_toml(text: &str) -> Result<Self, WashoutConfigError> {
+        toml::from_str(text).map_err(|error| WashoutConfigError::Parse {
+            message: error.to_string(),
+        })
+    }
+
+    /// Checks every value's range (the workspace box is checked against the
+    /// platform when the stage is built).
+    pub fn validate(&self) -> Result<(), WashoutConfigError> {
+        Checker::range("rate_hz", self.rate_hz, 10.0, 2000.0)?;
+        Checker::axes("head_position_m", &self.head_position_m, -5.0, 5.0)?;
+        let dt = 1.0 / self.rate_hz;
+        Checker::range("input_time_constant_s", self.input_time_constant_s, dt, 1.0)?;
+        let t = &self.translational;
+        Checker::axes("translational.scale", &t.scale, 0.0, 2.0)?;
+        Checker::axes("translational.limit_mps2", &t.limit_mps2, 0.0, 50.0)?;
+        Checker::axes(
+            "translational.natural_frequency_rad_s",
+            &t.natural_frequency_rad_s,
+            0.05,
+            50.0,
+        )?;
+        Checker::axes("translational.damping", &t.damping, 0.1, 5.0)?;
+        Checker::axes(
+            "translational.break_frequency_rad_s",
+            &t.break_frequency_rad_s,
+            0.01,
+            50.0,
+        )?;
+        let tilt = &self.tilt;
+        Checker::range(
+            "tilt.natural_frequency_rad_s",
+            tilt.natural_frequency_rad_s,
+            0.05,
+            50.0,
+        )?;
+        Checker::range("tilt.damping", tilt.damping, 0.1, 5.0)?;
+        Checker::range("tilt.angle_limit_rad", tilt.angle_limit_rad, 0.0, 0.6)?;
+        Checker::range("tilt.rate_limit_rad_s", tilt.rate_limit_rad_s, 0.0, 1.0)?;
+        Checker::range("tilt.gain_per_s", tilt.gain_per_s, 0.01, 100.0)?;
+        Checker::range(
+            "tilt.rate_time_constant_s",
+            tilt.rate_time_constant_s,
+            dt,
+            10.0,
+        )?;
+        let r = &self.rotational;
+        Checker::axes("rotational.scale", &r.scale, 0.0, 2.0)?;
+        Checker::axes("rotational.limit_rad_s", &r.limit_rad_s, 0.0, 10.0)?;
+        Checker::axes(
+            "rotational.natural_frequency_rad_s",
+            &r.natural_frequency_rad_s,
+            0.05,
+            50.0,
+        )?;
+        Checker::axes("rotational.damping", &r.damping, 0.1, 5.0)?;
+        let w = &self.workspace;
+        Checker::axes(
+            "workspace.translation_limit_m",
+            &w.translation_limit_m,
+            1e-3,
+            2.0,
+        )?;
+        Checker::axes(
+            "workspace.rotation_limit_rad",
+            &w.rotation_limit_rad,
+            1e-3,
+            1.0,
+        )?;
+        Checker::range("workspace.knee", w.knee, 0.0, 0.95)?;
+        Checker::range("workspace.stroke_margin_m", w.stroke_margin_m, 0.0, 0.5)?;
+        if tilt.angle_limit_rad >= w.rotation_limit_rad[0].min(w.rotation_limit_rad[1]) {
+            return Err(WashoutConfigError::OutOfRange {
+                key: "washout.tilt.angle_limit_rad".into(),
+                value: tilt.angle_limit_rad.to_string(),
+                expected: "less than the roll and pitch half-widths of washout.workspace.rotation_limit_rad".into(),
+            });
+        }
+        Ok(())
+    }
+}

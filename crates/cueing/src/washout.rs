@@ -1,0 +1,347 @@
+//! Classical washout (Reid and Nahon family) with tilt coordination.
+//!
+//! Per step, from the aircraft's specific force `f` and angular velocity `w` at the
+//! pilot's head (body axes):
+//! - inputs are checked; a non-finite sample is rejected, counted, and the last
+//!   good one held;
+//! - translational: `K_t (f - f_0)`, with `f_0 = [0, 0, -g]` the specific force the
+//!   pilot already feels at rest (gravity handled), limited, smoothed by
+//!   `1 / (tau s + 1)`, rotated into the base frame by the platform's attitude, and
+//!   passed through `s / ((s^2 + 2 zeta w_n s + w_n^2)(s + w_b))` (a second-order
+//!   times first-order high-pass, then a double integration) to position;
+//! - tilt coordination: `f - f_0` in x and y, low-passed by
+//!   `w^2 / (s^2 + 2 zeta w s + w^2)`, becomes pitch `asin(f_x / g)` and roll
+//!   `-asin(f_y / g)`, limited in angle; the tilt follows with a rate limited below
+//!   the pilot's rotation threshold;
+//! - rotational: `K_r w`, limited, smoothed by `1 / (tau s + 1)^2` (so its rate is
+//!   continuous too), turned into Euler rates, and passed
+//!   through `s / (s^2 + 2 zeta w_n s + w_n^2)` (a second-order high-pass, then an
+//!   integration) to angles, to which the tilt is added;
+//! - the pose goes through the workspace limiter ([`crate::workspace`]).
+//!
+//! Position, velocity and acceleration all come from filter states. Filters are
+//! discretised exactly for a held input, so the stage is deterministic and
+//! allocates nothing.
+
+use controller::{Pose, TaskTrajectory, Twist, euler_rate_matrix};
+use nalgebra::{Matrix3, Vector3};
+
+use crate::config::{WashoutConfig, WashoutConfigError};
+use crate::filters::{
+    StateSpace, double_low_pass, first_order_low_pass, rotational_washout, second_order_low_pass,
+    translational_washout,
+};
+use crate::workspace::{Motion1, WorkspaceLimiter};
+
+/// Standard gravity (m/s^2).
+const GRAVITY_MPS2: f64 = controller::GRAVITY_MPS2;
+
+/// Aircraft motion at the pilot's head, body axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CueInput {
+    /// Specific force `a - g` (m/s^2); `[0, 0, -9.81]` at rest.
+    pub specific_force_mps2: [f64; 3],
+    /// Body angular velocity `[p, q, r]` (rad/s).
+    pub angular_velocity_rad_s: [f64; 3],
+}
+
+impl CueInput {
+    /// An aircraft at rest on level ground.
+    pub const AT_REST: CueInput = CueInput {
+        specific_force_mps2: [0.0, 0.0, -GRAVITY_MPS2],
+        angular_velocity_rad_s: [0.0; 3],
+    };
+
+    fn is_finite(&self) -> bool {
+        self.specific_force_mps2
+            .iter()
+            .chain(&self.angular_velocity_rad_s)
+            .all(|value| value.is_finite())
+    }
+}
+
+/// One washout step's result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CueOutput {
+    /// Time of this reference since the start (s).
+    pub time_s: f64,
+    /// The platform reference: pose, twist `[v; omega]` and twist rate.
+    pub reference: TaskTrajectory,
+    /// The tilt-coordination part of roll and pitch (rad), before limiting.
+    pub tilt_rad: [f64; 2],
+    /// The tilt rates (rad/s).
+    pub tilt_rate_rad_s: [f64; 2],
+}
+
+/// The tilt of one axis: angle, rate and the rate's rate.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct TiltAxis {
+    motion: Motion1,
+}
+
+/// The washout stage.
+#[derive(Debug, Clone)]
+pub struct Washout {
+    config: WashoutConfig,
+    dt_s: f64,
+    limiter: WorkspaceLimiter,
+    force_smoothing: [StateSpace<1>; 3],
+    rate_smoothing: [StateSpace<2>; 3],
+    translational: [StateSpace<3>; 3],
+    tilt_low_pass: [StateSpace<2>; 2],
+    tilt: [TiltAxis; 2],
+    rotational: [StateSpace<2>; 3],
+    last_input: CueInput,
+    attitude_rad: Vector3<f64>,
+    steps: u64,
+    rejected: u64,
+}
+
+impl Washout {
+    /// A washout for `model`, starting at neutral with the aircraft at rest. The
+    /// workspace box is checked against the platform here.
+    pub fn new(
+        config: &WashoutConfig,
+        model: &controller::PlatformModel,
+    ) -> Result<Self, WashoutConfigError> {
+        config.validate()?;
+        let dt = 1.0 / config.rate_hz;
+        let t = &config.translational;
+        let r = &config.rotational;
+        let tau = config.input_time_constant_s;
+        Ok(Self {
+            config: *config,
+            dt_s: dt,
+            limiter: WorkspaceLimiter::new(model, &config.workspace)?,
+            force_smoothing: std::array::from_fn(|_| first_order_low_pass(tau, dt)),
+            rate_smoothing: std::array::from_fn(|_| double_low_pass(tau, dt)),
+            translational: std::array::from_fn(|axis| {
+                translational_washout(
+                    t.natural_frequency_rad_s[axis],
+                    t.damping[axis],
+                    t.break_frequency_rad_s[axis],
+                    dt,
+                )
+            }),
+            tilt_low_pass: std::array::from_fn(|_| {
+                second_order_low_pass(config.tilt.natural_frequency_rad_s, config.tilt.damping, dt)
+            }),
+            tilt: [TiltAxis::default(); 2],
+            rotational: std::array::from_fn(|axis| {
+                rotational_washout(r.natural_frequency_rad_s[axis], r.damping[axis], dt)
+            }),
+            last_input: CueInput::AT_REST,
+            attitude_rad: Vector3::zeros(),
+            steps: 0,
+            rejected: 0,
+        })
+    }
+
+    /// The step length (s).
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// Inputs rejected as non-finite so far.
+    pub fn rejected_inputs(&self) -> u64 {
+        self.rejected
+    }
+
+    pub fn config(&self) -> &WashoutConfig {
+        &self.config
+    }
+
+    /// Emits the reference for this step's time, then advances one step with `input`.
+    pub fn step(&mut self, input: &CueInput) -> CueOutput {
+        if input.is_finite() {
+            self.last_input = *input;
+        } else {
+            self.rejected += 1;
+        }
+        let input = self.last_input;
+        let config = self.config;
+        let tau_s = config.input_time_constant_s;
+
+        // Smoothed inputs (the filters' held inputs for this step).
+        let force: [f64; 3] = std::array::from_fn(|axis| self.force_smoothing[axis].state()[0]);
+        let rates: [f64; 3] = std::array::from_fn(|axis| self.rate_smoothing[axis].state()[1]);
+        let rate_rates: [f64; 3] = std::array::from_fn(|axis| {
+            let state = self.rate_smoothing[axis].state();
+            (state[0] - state[1]) / tau_s
+        });
+
+        // Translational channel, in the base frame.
+        let rotation = controller::rotation_from_euler(
+            self.attitude_rad.x,
+            self.attitude_rad.y,
+            self.attitude_rad.z,
+        );
+        let acceleration = rotation * Vector3::from(force);
+        let translation: [Motion1; 3] = std::array::from_fn(|axis| {
+            let filter = &self.translational[axis];
+            let state = filter.state();
+            Motion1 {
+                value: state[1],
+                rate: state[2],
+                acceleration: filter.rate(acceleration[axis])[2],
+            }
+        });
+
+        // Rotational channel: body rates to Euler rates at the current attitude.
+        let to_euler = body_rates_to_euler_rates(self.attitude_rad.x, self.attitude_rad.y);
+        let euler_rates = to_euler * Vector3::from(rates);
+        let euler_rate_rates = to_euler * Vector3::from(rate_rates);
+        let rotation_hp: [Motion1; 3] = std::array::from_fn(|axis| {
+            let filter = &self.rotational[axis];
+            let rate = filter.rate(euler_rates[axis]);
+            let w = config.rotational.natural_frequency_rad_s[axis];
+            let zeta = config.rotational.damping[axis];
+            Motion1 {
+                value: filter.state()[1],
+                rate: rate[1],
+                acceleration: -w * w * filter.state()[1] - 2.0 * zeta * w * rate[1]
+                    + euler_rate_rates[axis],
+            }
+        });
+
+        // Tilt: index 0 is roll, 1 is pitch.
+        let [roll_tilt, pitch_tilt] = [self.tilt[0].motion, self.tilt[1].motion];
+        let sum = |a: Motion1, b: Motion1| Motion1 {
+            value: a.value + b.value,
+            rate: a.rate + b.rate,
+            acceleration: a.acceleration + b.acceleration,
+        };
+        let unlimited = [
+            translation[0],
+            translation[1],
+            translation[2],
+            sum(rotation_hp[0], roll_tilt),
+            sum(rotation_hp[1], pitch_tilt),
+            rotation_hp[2],
+        ];
+        let limited = self.limiter.apply(&unlimited);
+        let reference = to_trajectory(&limited);
+        let output = CueOutput {
+            time_s: self.steps as f64 * self.dt_s,
+            reference,
+            tilt_rad: [roll_tilt.value, pitch_tilt.value],
+            tilt_rate_rad_s: [roll_tilt.rate, pitch_tilt.rate],
+        };
+
+        // Advance every state one step.
+        self.attitude_rad = Vector3::new(limited[3].value, limited[4].value, limited[5].value);
+        for axis in 0..3 {
+            let raw_force = self.raw_force(&input, axis);
+            let raw_rate = self.raw_rate(&input, axis);
+            self.force_smoothing[axis].step(raw_force);
+            self.rate_smoothing[axis].step(raw_rate);
+            self.translational[axis].step(acceleration[axis]);
+            self.rotational[axis].step(euler_rates[axis]);
+        }
+        self.advance_tilt(&input);
+        self.steps += 1;
+        output
+    }
+
+    /// Scaled, limited specific force beyond the 1 g of rest, body axis `axis`.
+    fn raw_force(&self, input: &CueInput, axis: usize) -> f64 {
+        let t = &self.config.translational;
+        let rest = CueInput::AT_REST.specific_force_mps2[axis];
+        (t.scale[axis] * (input.specific_force_mps2[axis] - rest))
+            .clamp(-t.limit_mps2[axis], t.limit_mps2[axis])
+    }
+
+    /// Scaled, limited body rate, axis `axis`.
+    fn raw_rate(&self, input: &CueInput, axis: usize) -> f64 {
+        let r = &self.config.rotational;
+        (r.scale[axis] * input.angular_velocity_rad_s[axis])
+            .clamp(-r.limit_rad_s[axis], r.limit_rad_s[axis])
+    }
+
+    /// Low-pass the x and y specific force, turn it into a tilt target, and move the
+    /// tilt towards it with its rate limited.
+    fn advance_tilt(&mut self, input: &CueInput) {
+        let tilt = self.config.tilt;
+        let dt = self.dt_s;
+        // Pitch follows +f_x, roll follows -f_y (a right roll tilts the head right,
+        // so gravity then reads as -y specific force).
+        let sustained = [-input.specific_force_mps2[1], input.specific_force_mps2[0]];
+        for ((low_pass, tilt_axis), sustained) in self
+            .tilt_low_pass
+            .iter_mut()
+            .zip(self.tilt.iter_mut())
+            .zip(sustained)
+        {
+            let filtered = low_pass.state()[0];
+            low_pass.step(sustained);
+            let target = (filtered / GRAVITY_MPS2)
+                .clamp(-1.0, 1.0)
+                .asin()
+                .clamp(-tilt.angle_limit_rad, tilt.angle_limit_rad);
+            let motion = &mut tilt_axis.motion;
+            let commanded_rate = (tilt.gain_per_s * (target - motion.value))
+                .clamp(-tilt.rate_limit_rad_s, tilt.rate_limit_rad_s);
+            motion.acceleration = (commanded_rate - motion.rate) / tilt.rate_time_constant_s;
+            motion.rate += motion.acceleration * dt;
+            motion.value += motion.rate * dt;
+        }
+    }
+}
+
+/// `[roll_rate, pitch_rate, yaw_rate] = T [p, q, r]` for ZYX Euler angles.
+fn body_rates_to_euler_rates(roll: f64, pitch: f64) -> Matrix3<f64> {
+    let (sr, cr) = roll.sin_cos();
+    let (sp, cp) = pitch.sin_cos();
+    let tp = sp / cp;
+    Matrix3::new(1.0, sr * tp, cr * tp, 0.0, cr, -sr, 0.0, sr / cp, cr / cp)
+}
+
+/// Pose, twist and twist rate from per-axis Euler-coordinate motion:
+/// `omega = E beta_dot`, `omega_dot = E beta_ddot + E_dot beta_dot`.
+fn to_trajectory(motion: &[Motion1; 6]) -> TaskTrajectory {
+    let pose = Pose::from_fn(|axis, _| motion[axis].value);
+    let euler_rates = Vector3::new(motion[3].rate, motion[4].rate, motion[5].rate);
+    let euler_accelerations = Vector3::new(
+        motion[3].acceleration,
+        motion[4].acceleration,
+        motion[5].acceleration,
+    );
+    let (pitch, yaw) = (pose[4], pose[5]);
+    let e = euler_rate_matrix(pitch, yaw);
+    let (sp, cp) = pitch.sin_cos();
+    let (sy, cy) = yaw.sin_cos();
+    let (pitch_rate, yaw_rate) = (euler_rates.y, euler_rates.z);
+    // d/dt of E's columns: [cy cp, sy cp, -sp], [-sy, cy, 0], [0, 0, 1].
+    let e_dot = Matrix3::new(
+        -sy * cp * yaw_rate - cy * sp * pitch_rate,
+        -cy * yaw_rate,
+        0.0,
+        cy * cp * yaw_rate - sy * sp * pitch_rate,
+        -sy * yaw_rate,
+        0.0,
+        -cp * pitch_rate,
+        0.0,
+        0.0,
+    );
+    let omega = e * euler_rates;
+    let omega_dot = e * euler_accelerations + e_dot * euler_rates;
+    TaskTrajectory {
+        pose,
+        twist: Twist::new(
+            motion[0].rate,
+            motion[1].rate,
+            motion[2].rate,
+            omega.x,
+            omega.y,
+            omega.z,
+        ),
+        twist_rate: Twist::new(
+            motion[0].acceleration,
+            motion[1].acceleration,
+            motion[2].acceleration,
+            omega_dot.x,
+            omega_dot.y,
+            omega_dot.z,
+        ),
+    }
+}

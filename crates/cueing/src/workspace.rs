@@ -1,0 +1,136 @@
+//! Keeping references inside the platform's workspace, smoothly.
+//!
+//! Where the check lives: here, in the cueing stage, because this is where a
+//! reference is made; the controller then only ever sees reachable references.
+//! It works in two parts.
+//!
+//! 1. A box of half-widths per pose axis is checked once against the platform model:
+//!    every pose on a 5^6 grid over the box (corners included) must have all legs
+//!    inside the stroke less a margin. A box that does not fit is a config error.
+//! 2. Each pose axis passes through a soft limiter: unchanged up to `knee` times the
+//!    half-width, then bent by a tanh so it approaches the half-width and never
+//!    reaches it. The limiter is twice continuously differentiable, and the
+//!    velocity and acceleration go through it by the chain rule, so a continuous
+//!    washout output stays continuous in position, velocity and acceleration.
+
+use controller::{PlatformModel, Pose};
+
+use crate::config::{WashoutConfigError, WorkspaceConfig};
+
+/// A value and its first two time derivatives.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Motion1 {
+    pub value: f64,
+    pub rate: f64,
+    pub acceleration: f64,
+}
+
+/// One axis's soft limit: identity inside `knee * limit`, a tanh beyond.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoftLimit {
+    limit: f64,
+    knee: f64,
+}
+
+impl SoftLimit {
+    pub fn new(limit: f64, knee: f64) -> Self {
+        Self { limit, knee }
+    }
+
+    /// The limited value, rate and acceleration: `y = g(u)`, `y' = g'(u) u'`,
+    /// `y'' = g'(u) u'' + g''(u) u'^2`.
+    pub fn apply(&self, input: &Motion1) -> Motion1 {
+        let linear = self.knee * self.limit;
+        let magnitude = input.value.abs();
+        if magnitude <= linear {
+            return *input;
+        }
+        let band = self.limit - linear;
+        let sign = input.value.signum();
+        let t = ((magnitude - linear) / band).tanh();
+        let slope = 1.0 - t * t;
+        let curvature = -2.0 * t * slope / band * sign;
+        Motion1 {
+            value: sign * (linear + band * t),
+            rate: slope * input.rate,
+            acceleration: slope * input.acceleration + curvature * input.rate * input.rate,
+        }
+    }
+}
+
+/// The six soft limits, checked against the platform.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorkspaceLimiter {
+    axes: [SoftLimit; 6],
+}
+
+impl WorkspaceLimiter {
+    /// Checks the box against `model` and builds the limiter.
+    pub fn new(
+        model: &PlatformModel,
+        config: &WorkspaceConfig,
+    ) -> Result<Self, WashoutConfigError> {
+        let half_widths = [
+            config.translation_limit_m[0],
+            config.translation_limit_m[1],
+            config.translation_limit_m[2],
+            config.rotation_limit_rad[0],
+            config.rotation_limit_rad[1],
+            config.rotation_limit_rad[2],
+        ];
+        check_box(model, &half_widths, config.stroke_margin_m)?;
+        Ok(Self {
+            axes: half_widths.map(|limit| SoftLimit::new(limit, config.knee)),
+        })
+    }
+
+    /// Limits a pose with its rate and acceleration, axis by axis.
+    pub fn apply(&self, motion: &[Motion1; 6]) -> [Motion1; 6] {
+        std::array::from_fn(|axis| self.axes[axis].apply(&motion[axis]))
+    }
+}
+
+const POSE_AXES: [&str; 6] = ["x", "y", "z", "roll", "pitch", "yaw"];
+
+/// Every pose of a 5^6 grid over the box must keep all legs `margin_m` inside the stroke.
+fn check_box(
+    model: &PlatformModel,
+    half_widths: &[f64; 6],
+    margin_m: f64,
+) -> Result<(), WashoutConfigError> {
+    let [min_m, max_m] = model.stroke_m();
+    let steps = [-1.0, -0.5, 0.0, 0.5, 1.0];
+    let mut worst: Option<(f64, Pose, usize, f64)> = None;
+    for index in 0..steps.len().pow(6) {
+        let mut rest = index;
+        let pose = Pose::from_fn(|axis, _| {
+            let step = steps[rest % steps.len()];
+            rest /= steps.len();
+            step * half_widths[axis]
+        });
+        let lengths = model.legs(&pose).lengths_m;
+        for (leg, &length) in lengths.iter().enumerate() {
+            let spare = (length - min_m).min(max_m - length);
+            if spare < margin_m && worst.is_none_or(|(least, ..)| spare < least) {
+                worst = Some((spare, pose, leg, length));
+            }
+        }
+    }
+    match worst {
+        None => Ok(()),
+        Some((spare, pose, leg, length)) => {
+            let described: Vec<String> = POSE_AXES
+                .iter()
+                .zip(pose.iter())
+                .map(|(name, value)| format!("{name} {value:.3}"))
+                .collect();
+            Err(WashoutConfigError::Workspace {
+                reason: format!(
+                    "at the pose [{}] leg {} is {length:.4} m, {spare:.4} m from its stroke end [{min_m}, {max_m}] m, less than the {margin_m} m margin; shrink washout.workspace",
+                    described.join(", "),
+                    leg + 1
+                ),
+            })
+        }
+    }
+}
