@@ -1,4 +1,5 @@
 //! End-to-end tests: the `motioncue` binary as a user runs it.
 
+mod cue_cli;
 mod paper_cli;
 mod platform_cli;

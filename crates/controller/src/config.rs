@@ -154,7 +154,7 @@ impl PlatformConfig {
     pub fn validate(&self) -> Result<PlatformModel, ConfigError> {
         self.controller.validate()?;
         let geometry = &self.geometry;
-        let neutral_height_m = in_range(
+        let neutral_height_m = check_range(
             "geometry.neutral_height_m",
             geometry.neutral_height_m,
             0.05,
@@ -172,20 +172,21 @@ impl PlatformConfig {
         };
 
         let actuators = &self.actuators;
-        let min_length_m = in_range("actuators.min_length_m", actuators.min_length_m, 0.01, 50.0)?;
-        let max_length_m = in_range(
+        let min_length_m =
+            check_range("actuators.min_length_m", actuators.min_length_m, 0.01, 50.0)?;
+        let max_length_m = check_range(
             "actuators.max_length_m",
             actuators.max_length_m,
             min_length_m * (1.0 + 1e-6),
             50.0,
         )?;
-        let force_limit_n = in_range(
+        let force_limit_n = check_range(
             "actuators.force_limit_n",
             actuators.force_limit_n,
             1.0,
             1.0e7,
         )?;
-        let velocity_limit_mps = in_range(
+        let velocity_limit_mps = check_range(
             "actuators.velocity_limit_mps",
             actuators.velocity_limit_mps,
             1e-3,
@@ -193,9 +194,9 @@ impl PlatformConfig {
         )?;
 
         let payload = &self.payload;
-        let mass_kg = in_range("payload.mass_kg", payload.mass_kg, 0.1, 1.0e6)?;
+        let mass_kg = check_range("payload.mass_kg", payload.mass_kg, 0.1, 1.0e6)?;
         for (axis, value) in payload.centre_of_mass_m.iter().enumerate() {
-            in_range(
+            check_range(
                 &format!("payload.centre_of_mass_m[{axis}]"),
                 *value,
                 -20.0,
@@ -262,31 +263,31 @@ impl PlatformConfig {
 
 impl CircularLayout {
     fn joints(&self) -> Result<(Joints, Joints), ConfigError> {
-        let base_radius = in_range(
+        let base_radius = check_range(
             "geometry.circular.base_radius_m",
             self.base_radius_m,
             0.05,
             20.0,
         )?;
-        let platform_radius = in_range(
+        let platform_radius = check_range(
             "geometry.circular.platform_radius_m",
             self.platform_radius_m,
             0.05,
             20.0,
         )?;
-        let base_half = in_range(
+        let base_half = check_range(
             "geometry.circular.base_pair_half_spacing_deg",
             self.base_pair_half_spacing_deg,
             0.0,
             59.0,
         )?;
-        let platform_half = in_range(
+        let platform_half = check_range(
             "geometry.circular.platform_pair_half_spacing_deg",
             self.platform_pair_half_spacing_deg,
             0.0,
             59.0,
         )?;
-        let first = in_range(
+        let first = check_range(
             "geometry.circular.base_first_pair_azimuth_deg",
             self.base_first_pair_azimuth_deg,
             -360.0,
@@ -324,7 +325,7 @@ impl ExplicitJoints {
             let mut joints = [Vector3::zeros(); LEGS];
             for (leg, joint) in list.iter().enumerate() {
                 for (axis, value) in joint.iter().enumerate() {
-                    in_range(&format!("{key}[{leg}][{axis}]"), *value, -20.0, 20.0)?;
+                    check_range(&format!("{key}[{leg}][{axis}]"), *value, -20.0, 20.0)?;
                 }
                 joints[leg] = Vector3::from(*joint);
             }
@@ -349,7 +350,8 @@ fn finite(key: &str, value: f64) -> Result<f64, ConfigError> {
     }
 }
 
-fn in_range(key: &str, value: f64, min: f64, max: f64) -> Result<f64, ConfigError> {
+/// `value` if it is finite and in `[min, max]`, else an error naming `key`.
+pub fn check_range(key: &str, value: f64, min: f64, max: f64) -> Result<f64, ConfigError> {
     if value.is_finite() && (min..=max).contains(&value) {
         Ok(value)
     } else {

@@ -26,7 +26,7 @@ mod plant;
 
 pub use config::{
     ActuatorConfig, CircularLayout, ConfigError, ExplicitJoints, GeometryConfig, PayloadConfig,
-    PlatformConfig, REFERENCE_HEXAPOD_TOML,
+    PlatformConfig, REFERENCE_HEXAPOD_TOML, check_range,
 };
 pub use control::computed_torque::{ComputedTorque, ComputedTorqueGains, LegTrajectory};
 pub use control::fuzzy_observer::{FuzzyDisturbanceObserver, FuzzyObserverConfig};

@@ -11,6 +11,7 @@ use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 
+use crate::config::{ConfigError, check_range};
 use crate::kinematics::{
     KinematicsError, LEG_ELEMENTS, LegKinematics, TWIST_ELEMENTS, check_finite, pose_from_frame,
 };
@@ -102,12 +103,8 @@ impl LegDisturbance {
 /// A plant failure.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
-    #[error("plant config key `{key}` = {value} is out of range: expected {expected}")]
-    Config {
-        key: String,
-        value: String,
-        expected: String,
-    },
+    #[error(transparent)]
+    Config(#[from] ConfigError),
     #[error(transparent)]
     Kinematics(#[from] KinematicsError),
     #[error("the plant state became non-finite at t = {time_s} s")]
@@ -197,11 +194,11 @@ impl PlantSimulator {
             + Vector3::new(initial_pose[0], initial_pose[1], initial_pose[2]);
         let noise = if config.encoder.noise_std_m > 0.0 {
             let normal = Normal::new(0.0, config.encoder.noise_std_m).map_err(|error| {
-                PlantError::Config {
-                    key: "encoder.noise_std_m".into(),
+                PlantError::Config(ConfigError::OutOfRange {
+                    key: "plant.encoder.noise_std_m".into(),
                     value: config.encoder.noise_std_m.to_string(),
                     expected: format!("a valid standard deviation ({error})"),
-                }
+                })
             })?;
             Some((Pcg64Mcg::seed_from_u64(config.encoder.seed), normal))
         } else {
@@ -405,15 +402,7 @@ impl PlantSimulator {
 
 fn validate(config: &PlantConfig) -> Result<(), PlantError> {
     let range = |key: &str, value: f64, min: f64, max: f64| {
-        if value.is_finite() && (min..=max).contains(&value) {
-            Ok(())
-        } else {
-            Err(PlantError::Config {
-                key: key.into(),
-                value: value.to_string(),
-                expected: format!("a number in [{min}, {max}]"),
-            })
-        }
+        check_range(&format!("plant.{key}"), value, min, max).map(|_| ())
     };
     range("control_period_s", config.control_period_s, 1e-5, 0.1)?;
     range("substeps", f64::from(config.substeps), 1.0, 1000.0)?;

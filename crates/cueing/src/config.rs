@@ -1,22 +1,8 @@
 //! Washout settings: the `[washout]` table of a motioncue config. Every key has a
 //! documented default for the reference hexapod; every value is range-checked.
 
+use controller::{ConfigError, check_range};
 use serde::{Deserialize, Serialize};
-
-/// A washout config error: which key, which value, what was expected.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum WashoutConfigError {
-    #[error("washout config is not valid: {message}")]
-    Parse { message: String },
-    #[error("config key `{key}` = {value} is out of range: expected {expected}")]
-    OutOfRange {
-        key: String,
-        value: String,
-        expected: String,
-    },
-    #[error("the workspace box does not fit the platform: {reason}")]
-    Workspace { reason: String },
-}
 
 /// Per-axis values `[x, y, z]` (translation) or `[roll, pitch, yaw]` (rotation).
 pub type Axes = [f64; 3];
@@ -161,104 +147,92 @@ impl Default for WorkspaceConfig {
     }
 }
 
-struct Checker;
+fn range(key: &str, value: f64, min: f64, max: f64) -> Result<(), ConfigError> {
+    check_range(&format!("washout.{key}"), value, min, max).map(|_| ())
+}
 
-impl Checker {
-    fn range(key: &str, value: f64, min: f64, max: f64) -> Result<(), WashoutConfigError> {
-        if value.is_finite() && (min..=max).contains(&value) {
-            Ok(())
-        } else {
-            Err(WashoutConfigError::OutOfRange {
-                key: format!("washout.{key}"),
-                value: value.to_string(),
-                expected: format!("a number in [{min}, {max}]"),
-            })
-        }
+fn axes(key: &str, values: &Axes, min: f64, max: f64) -> Result<(), ConfigError> {
+    for (axis, value) in values.iter().enumerate() {
+        range(&format!("{key}[{axis}]"), *value, min, max)?;
     }
-
-    fn axes(key: &str, values: &Axes, min: f64, max: f64) -> Result<(), WashoutConfigError> {
-        for (axis, value) in values.iter().enumerate() {
-            Self::range(&format!("{key}[{axis}]"), *value, min, max)?;
-        }
-        Ok(())
-    }
+    Ok(())
 }
 
 impl WashoutConfig {
     /// Parses a `[washout]` table's contents.
-    pub fn from_toml(text: &str) -> Result<Self, WashoutConfigError> {
-        toml::from_str(text).map_err(|error| WashoutConfigError::Parse {
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        toml::from_str(text).map_err(|error| ConfigError::Parse {
             message: error.to_string(),
         })
     }
 
     /// Checks every value's range (the workspace box is checked against the
     /// platform when the stage is built).
-    pub fn validate(&self) -> Result<(), WashoutConfigError> {
-        Checker::range("rate_hz", self.rate_hz, 10.0, 2000.0)?;
-        Checker::axes("head_position_m", &self.head_position_m, -5.0, 5.0)?;
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        range("rate_hz", self.rate_hz, 10.0, 2000.0)?;
+        axes("head_position_m", &self.head_position_m, -5.0, 5.0)?;
         let dt = 1.0 / self.rate_hz;
-        Checker::range("input_time_constant_s", self.input_time_constant_s, dt, 1.0)?;
+        range("input_time_constant_s", self.input_time_constant_s, dt, 1.0)?;
         let t = &self.translational;
-        Checker::axes("translational.scale", &t.scale, 0.0, 2.0)?;
-        Checker::axes("translational.limit_mps2", &t.limit_mps2, 0.0, 50.0)?;
-        Checker::axes(
+        axes("translational.scale", &t.scale, 0.0, 2.0)?;
+        axes("translational.limit_mps2", &t.limit_mps2, 0.0, 50.0)?;
+        axes(
             "translational.natural_frequency_rad_s",
             &t.natural_frequency_rad_s,
             0.05,
             50.0,
         )?;
-        Checker::axes("translational.damping", &t.damping, 0.1, 5.0)?;
-        Checker::axes(
+        axes("translational.damping", &t.damping, 0.1, 5.0)?;
+        axes(
             "translational.break_frequency_rad_s",
             &t.break_frequency_rad_s,
             0.01,
             50.0,
         )?;
         let tilt = &self.tilt;
-        Checker::range(
+        range(
             "tilt.natural_frequency_rad_s",
             tilt.natural_frequency_rad_s,
             0.05,
             50.0,
         )?;
-        Checker::range("tilt.damping", tilt.damping, 0.1, 5.0)?;
-        Checker::range("tilt.angle_limit_rad", tilt.angle_limit_rad, 0.0, 0.6)?;
-        Checker::range("tilt.rate_limit_rad_s", tilt.rate_limit_rad_s, 0.0, 1.0)?;
-        Checker::range("tilt.gain_per_s", tilt.gain_per_s, 0.01, 100.0)?;
-        Checker::range(
+        range("tilt.damping", tilt.damping, 0.1, 5.0)?;
+        range("tilt.angle_limit_rad", tilt.angle_limit_rad, 0.0, 0.6)?;
+        range("tilt.rate_limit_rad_s", tilt.rate_limit_rad_s, 0.0, 1.0)?;
+        range("tilt.gain_per_s", tilt.gain_per_s, 0.01, 100.0)?;
+        range(
             "tilt.rate_time_constant_s",
             tilt.rate_time_constant_s,
             dt,
             10.0,
         )?;
         let r = &self.rotational;
-        Checker::axes("rotational.scale", &r.scale, 0.0, 2.0)?;
-        Checker::axes("rotational.limit_rad_s", &r.limit_rad_s, 0.0, 10.0)?;
-        Checker::axes(
+        axes("rotational.scale", &r.scale, 0.0, 2.0)?;
+        axes("rotational.limit_rad_s", &r.limit_rad_s, 0.0, 10.0)?;
+        axes(
             "rotational.natural_frequency_rad_s",
             &r.natural_frequency_rad_s,
             0.05,
             50.0,
         )?;
-        Checker::axes("rotational.damping", &r.damping, 0.1, 5.0)?;
+        axes("rotational.damping", &r.damping, 0.1, 5.0)?;
         let w = &self.workspace;
-        Checker::axes(
+        axes(
             "workspace.translation_limit_m",
             &w.translation_limit_m,
             1e-3,
             2.0,
         )?;
-        Checker::axes(
+        axes(
             "workspace.rotation_limit_rad",
             &w.rotation_limit_rad,
             1e-3,
             1.0,
         )?;
-        Checker::range("workspace.knee", w.knee, 0.0, 0.95)?;
-        Checker::range("workspace.stroke_margin_m", w.stroke_margin_m, 0.0, 0.5)?;
+        range("workspace.knee", w.knee, 0.0, 0.95)?;
+        range("workspace.stroke_margin_m", w.stroke_margin_m, 0.0, 0.5)?;
         if tilt.angle_limit_rad >= w.rotation_limit_rad[0].min(w.rotation_limit_rad[1]) {
-            return Err(WashoutConfigError::OutOfRange {
+            return Err(ConfigError::OutOfRange {
                 key: "washout.tilt.angle_limit_rad".into(),
                 value: tilt.angle_limit_rad.to_string(),
                 expected: "less than the roll and pitch half-widths of washout.workspace.rotation_limit_rad".into(),

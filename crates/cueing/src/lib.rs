@@ -20,7 +20,6 @@ pub mod workspace;
 
 pub use achieved::head_motion;
 pub use config::{
-    Axes, RotationalConfig, TiltConfig, TranslationalConfig, WashoutConfig, WashoutConfigError,
-    WorkspaceConfig,
+    Axes, RotationalConfig, TiltConfig, TranslationalConfig, WashoutConfig, WorkspaceConfig,
 };
 pub use washout::{CueInput, CueOutput, Washout};

@@ -26,7 +26,9 @@
 use controller::{Pose, TaskTrajectory, Twist, euler_rate_matrix};
 use nalgebra::{Matrix3, Vector3};
 
-use crate::config::{WashoutConfig, WashoutConfigError};
+use controller::ConfigError;
+
+use crate::config::WashoutConfig;
 use crate::filters::{
     StateSpace, double_low_pass, first_order_low_pass, rotational_washout, second_order_low_pass,
     translational_washout,
@@ -103,7 +105,7 @@ impl Washout {
     pub fn new(
         config: &WashoutConfig,
         model: &controller::PlatformModel,
-    ) -> Result<Self, WashoutConfigError> {
+    ) -> Result<Self, ConfigError> {
         config.validate()?;
         let dt = 1.0 / config.rate_hz;
         let t = &config.translational;

@@ -15,7 +15,9 @@
 
 use controller::{PlatformModel, Pose};
 
-use crate::config::{WashoutConfigError, WorkspaceConfig};
+use controller::ConfigError;
+
+use crate::config::WorkspaceConfig;
 
 /// A value and its first two time derivatives.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -66,10 +68,7 @@ pub struct WorkspaceLimiter {
 
 impl WorkspaceLimiter {
     /// Checks the box against `model` and builds the limiter.
-    pub fn new(
-        model: &PlatformModel,
-        config: &WorkspaceConfig,
-    ) -> Result<Self, WashoutConfigError> {
+    pub fn new(model: &PlatformModel, config: &WorkspaceConfig) -> Result<Self, ConfigError> {
         let half_widths = [
             config.translation_limit_m[0],
             config.translation_limit_m[1],
@@ -97,7 +96,7 @@ fn check_box(
     model: &PlatformModel,
     half_widths: &[f64; 6],
     margin_m: f64,
-) -> Result<(), WashoutConfigError> {
+) -> Result<(), ConfigError> {
     let [min_m, max_m] = model.stroke_m();
     let steps = [-1.0, -0.5, 0.0, 0.5, 1.0];
     let mut worst: Option<(f64, Pose, usize, f64)> = None;
@@ -124,7 +123,8 @@ fn check_box(
                 .zip(pose.iter())
                 .map(|(name, value)| format!("{name} {value:.3}"))
                 .collect();
-            Err(WashoutConfigError::Workspace {
+            Err(ConfigError::Inconsistent {
+                key: "washout.workspace".into(),
                 reason: format!(
                     "at the pose [{}] leg {} is {length:.4} m, {spare:.4} m from its stroke end [{min_m}, {max_m}] m, less than the {margin_m} m margin; shrink washout.workspace",
                     described.join(", "),

@@ -884,3 +884,25 @@ proptest! {
         }
     }
 }
+
+/// The washout stage shares this test binary's counting allocator.
+#[test]
+fn washout_step_does_not_allocate() {
+    let model = controller::PlatformConfig::reference_hexapod()
+        .validate()
+        .expect("valid");
+    let mut washout =
+        cueing::Washout::new(&cueing::WashoutConfig::default(), &model).expect("washout");
+    let before = allocations();
+    let mut sink = 0.0;
+    for k in 0..10_000 {
+        let t = f64::from(k) * 0.01;
+        let output = washout.step(&cueing::CueInput {
+            specific_force_mps2: [3.0 * t.sin(), f64::NAN.min(t.cos()), -G + t.sin()],
+            angular_velocity_rad_s: [0.1 * t.cos(), 0.0, 0.05],
+        });
+        sink += output.reference.pose[0];
+    }
+    assert_eq!(allocations(), before, "Washout::step allocated");
+    assert!(sink.is_finite());
+}

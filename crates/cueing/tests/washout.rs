@@ -3,9 +3,10 @@
 
 use std::f64::consts::PI;
 
+use controller::ConfigError;
 use controller::{PlatformConfig, PlatformModel};
 use cueing::filters::{rotational_washout, second_order_low_pass, translational_washout};
-use cueing::{CueInput, CueOutput, Washout, WashoutConfig, WashoutConfigError};
+use cueing::{CueInput, CueOutput, Washout, WashoutConfig};
 use proptest::prelude::*;
 
 fn reference() -> PlatformModel {
@@ -286,7 +287,7 @@ fn a_box_that_does_not_fit_the_stroke_is_an_error() {
     let mut config = WashoutConfig::default();
     config.workspace.translation_limit_m = [0.5, 0.5, 0.3];
     match Washout::new(&config, &reference()) {
-        Err(WashoutConfigError::Workspace { reason }) => {
+        Err(ConfigError::Inconsistent { reason, .. }) => {
             assert!(
                 reason.contains("leg") && reason.contains("shrink washout.workspace"),
                 "{reason}"
@@ -337,4 +338,13 @@ fn two_runs_are_identical() {
             .collect::<Vec<_>>()
     };
     assert_eq!(run(), run());
+}
+
+#[test]
+fn the_reference_config_documents_the_defaults() {
+    let table = PlatformConfig::reference_hexapod()
+        .washout
+        .expect("the reference config has a [washout] table");
+    let config: WashoutConfig = table.try_into().expect("parses");
+    assert_eq!(config, WashoutConfig::default());
 }

@@ -19,7 +19,7 @@ use super::computed_torque::{ComputedTorque, ComputedTorqueGains, LegTrajectory}
 use super::fuzzy_observer::{FuzzyDisturbanceObserver, FuzzyObserverConfig};
 use super::shaper::{ShapedReference, ShaperConfig, ShapingMode, TaskTrajectory, TrajectoryShaper};
 use super::velocity_observer::{VelocityObserver, VelocityObserverGains};
-use crate::config::ConfigError;
+use crate::config::{ConfigError, check_range};
 use crate::kinematics::{
     ForwardKinematics, KinematicsError, LEG_ELEMENTS, POSE_ELEMENTS, TWIST_ELEMENTS, check_finite,
 };
@@ -139,15 +139,7 @@ impl ControllerConfig {
     /// Checks every gain; the FDO gain is checked against its stability bound.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let range = |key: &str, value: f64, min: f64, max: f64| {
-            if value.is_finite() && (min..=max).contains(&value) {
-                Ok(value)
-            } else {
-                Err(ConfigError::OutOfRange {
-                    key: format!("controller.{key}"),
-                    value: value.to_string(),
-                    expected: format!("a number in [{min}, {max}]"),
-                })
-            }
+            check_range(&format!("controller.{key}"), value, min, max)
         };
         range("control_period_s", self.control_period_s, 1e-5, 0.05)?;
         range("fk_stroke_margin_m", self.fk_stroke_margin_m, 0.0, 0.2)?;

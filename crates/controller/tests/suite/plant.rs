@@ -292,7 +292,10 @@ fn bad_input_is_an_error_and_leaves_the_plant_unchanged() {
     ];
     for (key, config) in bad_configs {
         let error = PlantSimulator::new(model.clone(), config, &Pose::zeros()).unwrap_err();
-        assert!(error.to_string().contains(&format!("`{key}`")), "{error}");
+        assert!(
+            error.to_string().contains(&format!("`plant.{key}`")),
+            "{error}"
+        );
     }
 }
 
