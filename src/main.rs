@@ -7,7 +7,9 @@ use clap::{Parser, Subcommand};
 
 mod config;
 mod cue_cli;
+mod fly_cli;
 mod paper_cli;
+mod pipeline;
 mod platform_cli;
 mod plots;
 
@@ -21,6 +23,9 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Fly JSBSim, washout, controller and plant in one process (the main job):
+    /// CSV, summary.json and plots in --out. With no options, the c172x take-off.
+    Fly(fly_cli::FlyArgs),
     /// Inspect a platform geometry: describe it, and solve inverse and forward kinematics.
     #[command(subcommand)]
     Platform(platform_cli::PlatformCommand),
@@ -34,8 +39,16 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("MOTIONCUE_LOG")
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
     let mut stdout = std::io::stdout().lock();
     let result = match cli.command {
+        Command::Fly(args) => fly_cli::run(args, &mut stdout),
         Command::Platform(command) => platform_cli::run(command, &mut stdout),
         Command::Paper(args) => paper_cli::run(args, &mut stdout),
         Command::Cue(args) => cue_cli::run(args, &mut stdout),

@@ -1,5 +1,6 @@
 //! End-to-end tests: the `motioncue` binary as a user runs it.
 
 mod cue_cli;
+mod fly_cli;
 mod paper_cli;
 mod platform_cli;

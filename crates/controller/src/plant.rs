@@ -121,6 +121,8 @@ pub struct PlantTruth {
     pub orientation: UnitQuaternion<f64>,
     /// Twist `[v; omega]`, base-frame axes.
     pub twist: Twist,
+    /// Its rate `[vdot; omegadot]` under the current forces (eq. 1).
+    pub twist_rate: Twist,
     /// Pose relative to neutral.
     pub pose: Pose,
     pub leg_lengths_m: LegVector,
@@ -304,12 +306,15 @@ impl PlantSimulator {
     pub fn truth(&self) -> PlantTruth {
         let legs = self.current_legs();
         let forces = self.leg_forces(&self.state, &legs, self.time_s(), &self.actuator_forces_n);
+        let wrench = legs.wrench_from_leg_forces(&forces.total);
+        let twist_rate = self.model.twist_rate(&legs, &self.state.twist, &wrench);
         let rotation = legs.rotation;
         PlantTruth {
             time_s: self.time_s(),
             position_m: self.state.position,
             orientation: UnitQuaternion::new_normalize(self.state.orientation),
             twist: self.state.twist,
+            twist_rate,
             pose: pose_from_frame(&self.model, &self.state.position, &rotation),
             leg_lengths_m: legs.lengths_m,
             leg_velocities_mps: legs.leg_velocities(&self.state.twist),
