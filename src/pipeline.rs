@@ -102,12 +102,13 @@ impl Pipeline {
             .controller
             .step(&reference, &measured)
             .with_context(|| format!("controller at t = {time_s:.3} s"))?;
-        let truth = self.plant.truth();
+        // The true state is only recorded with a washout step; it costs a rate evaluation.
+        let truth = stepped.map(|_| self.plant.truth());
         self.plant
             .step(&control.force_command_n)
             .with_context(|| format!("plant at t = {time_s:.3} s"))?;
         self.tick += 1;
-        Ok(stepped.map(|cue| CueRecord {
+        Ok(stepped.zip(truth).map(|(cue, truth)| CueRecord {
             time_s,
             aircraft: *aircraft,
             cue,

@@ -389,71 +389,79 @@ impl SemicircularCanal {
     }
 }
 
+/// A per-axis vestibular model, for [`Triad`].
+pub trait AxisModel: Sized {
+    type Params;
+    /// Names of the three inputs, for errors.
+    const FIELDS: [&'static str; 3];
+    fn build(dt_s: f64, params: &Self::Params, initial_input: f64)
+    -> Result<Self, PerceptionError>;
+    fn advance(&mut self, input: f64) -> f64;
+}
+
+impl AxisModel for Otolith {
+    type Params = OtolithParams;
+    const FIELDS: [&'static str; 3] = SPECIFIC_FORCE_FIELDS;
+    fn build(
+        dt_s: f64,
+        params: &OtolithParams,
+        initial_input: f64,
+    ) -> Result<Self, PerceptionError> {
+        Otolith::new(dt_s, params, initial_input)
+    }
+    fn advance(&mut self, input: f64) -> f64 {
+        self.step(input)
+    }
+}
+
+impl AxisModel for SemicircularCanal {
+    type Params = CanalParams;
+    const FIELDS: [&'static str; 3] = ANGULAR_VELOCITY_FIELDS;
+    fn build(dt_s: f64, params: &CanalParams, initial_input: f64) -> Result<Self, PerceptionError> {
+        SemicircularCanal::new(dt_s, params, initial_input)
+    }
+    fn advance(&mut self, input: f64) -> f64 {
+        self.step(input)
+    }
+}
+
+/// Three axes of one organ: x, y, z (otoliths) or roll, pitch, yaw (canals).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Triad<M> {
+    pub axes: [M; 3],
+}
+
+impl<M: AxisModel> Triad<M> {
+    pub fn new(
+        dt_s: f64,
+        params: &[M::Params; 3],
+        initial: &[f64; 3],
+    ) -> Result<Self, PerceptionError> {
+        for (field, &value) in M::FIELDS.iter().zip(initial) {
+            check_initial(field, value)?;
+        }
+        Ok(Self {
+            axes: [
+                M::build(dt_s, &params[0], initial[0])?,
+                M::build(dt_s, &params[1], initial[1])?,
+                M::build(dt_s, &params[2], initial[2])?,
+            ],
+        })
+    }
+
+    pub fn step(&mut self, input: &[f64; 3]) -> [f64; 3] {
+        [
+            self.axes[0].advance(input[0]),
+            self.axes[1].advance(input[1]),
+            self.axes[2].advance(input[2]),
+        ]
+    }
+}
+
 /// Three otolith axes (x, y, z).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct OtolithTriad {
-    pub axes: [Otolith; 3],
-}
-
-impl OtolithTriad {
-    pub fn new(
-        dt_s: f64,
-        params: &[OtolithParams; 3],
-        initial_specific_force_mps2: &[f64; 3],
-    ) -> Result<Self, PerceptionError> {
-        for (i, &value) in initial_specific_force_mps2.iter().enumerate() {
-            check_initial(SPECIFIC_FORCE_FIELDS[i], value)?;
-        }
-        Ok(Self {
-            axes: [
-                Otolith::new(dt_s, &params[0], initial_specific_force_mps2[0])?,
-                Otolith::new(dt_s, &params[1], initial_specific_force_mps2[1])?,
-                Otolith::new(dt_s, &params[2], initial_specific_force_mps2[2])?,
-            ],
-        })
-    }
-
-    pub fn step(&mut self, specific_force_mps2: &[f64; 3]) -> [f64; 3] {
-        [
-            self.axes[0].step(specific_force_mps2[0]),
-            self.axes[1].step(specific_force_mps2[1]),
-            self.axes[2].step(specific_force_mps2[2]),
-        ]
-    }
-}
-
+pub type OtolithTriad = Triad<Otolith>;
 /// Three canal axes (roll p, pitch q, yaw r).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CanalTriad {
-    pub axes: [SemicircularCanal; 3],
-}
-
-impl CanalTriad {
-    pub fn new(
-        dt_s: f64,
-        params: &[CanalParams; 3],
-        initial_angular_velocity_rad_s: &[f64; 3],
-    ) -> Result<Self, PerceptionError> {
-        for (i, &value) in initial_angular_velocity_rad_s.iter().enumerate() {
-            check_initial(ANGULAR_VELOCITY_FIELDS[i], value)?;
-        }
-        Ok(Self {
-            axes: [
-                SemicircularCanal::new(dt_s, &params[0], initial_angular_velocity_rad_s[0])?,
-                SemicircularCanal::new(dt_s, &params[1], initial_angular_velocity_rad_s[1])?,
-                SemicircularCanal::new(dt_s, &params[2], initial_angular_velocity_rad_s[2])?,
-            ],
-        })
-    }
-
-    pub fn step(&mut self, angular_velocity_rad_s: &[f64; 3]) -> [f64; 3] {
-        [
-            self.axes[0].step(angular_velocity_rad_s[0]),
-            self.axes[1].step(angular_velocity_rad_s[1]),
-            self.axes[2].step(angular_velocity_rad_s[2]),
-        ]
-    }
-}
+pub type CanalTriad = Triad<SemicircularCanal>;
 
 /// Perceived motion at one sample. The specific force is in the otolith model's
 /// units: `gain` (0.4 by default) times m/s^2 at steady state.

@@ -15,7 +15,8 @@ fn fdm_step(c: &mut Criterion) {
     fdm.set_output_path(&out).expect("output path");
     fdm.load_model("c172x").expect("c172x");
     fdm.disable_output().expect("output off");
-    fdm.load_ic(Path::new("aircraft/c172x/reset00.xml")).expect("IC");
+    fdm.load_ic(Path::new("aircraft/c172x/reset00.xml"))
+        .expect("IC");
     fdm.set_dt(1.0 / 120.0).expect("dt");
     fdm.run_ic().expect("IC runs");
     let pilot = PilotMotion::new(&fdm).expect("properties");

@@ -10,16 +10,22 @@ fn fdm_in(dir: &Path) -> Fdm {
     fdm
 }
 
-#[test]
-fn c172x_at_rest_on_the_runway_feels_one_g_down() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let mut fdm = fdm_in(dir.path());
+/// c172x standing on the runway (its `reset00` initial conditions), IC applied.
+fn c172x_on_the_runway(dir: &Path) -> Fdm {
+    let mut fdm = fdm_in(dir);
     fdm.load_model("c172x").expect("c172x loads");
     fdm.disable_output().expect("output off");
     fdm.load_ic(Path::new("aircraft/c172x/reset00.xml"))
         .expect("IC loads");
     fdm.set_dt(1.0 / 120.0).expect("dt");
     fdm.run_ic().expect("IC runs");
+    fdm
+}
+
+#[test]
+fn c172x_at_rest_on_the_runway_feels_one_g_down() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let fdm = c172x_on_the_runway(dir.path());
     let motion = PilotMotion::new(&fdm).expect("properties exist");
     for _ in 0..240 {
         assert!(fdm.step().expect("step"));
@@ -79,12 +85,7 @@ fn a_bad_aircraft_name_is_an_error_naming_it() {
 #[test]
 fn a_failed_trim_is_an_error() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let mut fdm = fdm_in(dir.path());
-    fdm.load_model("c172x").expect("c172x loads");
-    fdm.disable_output().expect("output off");
-    fdm.load_ic(Path::new("aircraft/c172x/reset00.xml"))
-        .expect("IC loads");
-    fdm.run_ic().expect("IC runs");
+    let fdm = c172x_on_the_runway(dir.path());
     // A full (in-flight) trim of an aircraft standing still on the runway.
     let error = fdm.trim(TrimMode::Full).expect_err("trim must fail");
     assert!(error.to_string().to_lowercase().contains("trim"), "{error}");
