@@ -83,15 +83,14 @@ impl PlatformModel {
         Twist::new(force.x, force.y, force.z, moment.x, moment.y, moment.z)
     }
 
-    /// `Xddot = M^-1 (wrench - H)`: the twist rate under an applied `wrench`
+    /// `Xddot = M^-1 (wrench - H)` at orientation `rotation`: the twist rate under an applied `wrench`
     /// `[force; moment about p]`. Solved through the block structure of `M`:
     /// `I_c,world omegadot = n - c_b x f`, then `vdot = f / m + c_b x omegadot`.
-    pub fn twist_rate(&self, legs: &LegKinematics, twist: &Twist, wrench: &Twist) -> Twist {
-        let terms = self.mass_terms(&legs.rotation);
+    pub fn twist_rate(&self, rotation: &Matrix3<f64>, twist: &Twist, wrench: &Twist) -> Twist {
+        let terms = self.mass_terms(rotation);
         let net = wrench - self.bias_wrench(&terms, twist);
         let force = Vector3::new(net[0], net[1], net[2]);
         let moment = Vector3::new(net[3], net[4], net[5]);
-        let rotation = &legs.rotation;
         let inverse_inertia_world = rotation * self.inverse_inertia * rotation.transpose();
         let c = terms.centre_of_mass;
         let angular = inverse_inertia_world * (moment - c.cross(&force));

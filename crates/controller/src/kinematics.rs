@@ -34,6 +34,40 @@ pub enum KinematicsError {
     Singular,
 }
 
+/// The legs' geometry at one pose, without the Jacobian: what the plant needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegGeometry {
+    /// `q_i = R a_i` (m).
+    pub arms_m: [Vector3<f64>; 6],
+    /// Unit leg vectors `s_i`.
+    pub directions: [Vector3<f64>; 6],
+    /// Leg lengths `L_i` (m).
+    pub lengths_m: LegVector,
+}
+
+impl LegGeometry {
+    /// Leg speeds `s_i . (v + omega x q_i)` (m/s), the same as `J twist`.
+    pub fn leg_velocities(&self, twist: &Twist) -> LegVector {
+        let velocity = Vector3::new(twist[0], twist[1], twist[2]);
+        let omega = Vector3::new(twist[3], twist[4], twist[5]);
+        LegVector::from_fn(|leg, _| {
+            self.directions[leg].dot(&(velocity + omega.cross(&self.arms_m[leg])))
+        })
+    }
+
+    /// Wrench `[sum F_i s_i; sum q_i x F_i s_i]`, the same as `J^T F`.
+    pub fn wrench_from_leg_forces(&self, leg_forces_n: &LegVector) -> Twist {
+        let mut force = Vector3::zeros();
+        let mut moment = Vector3::zeros();
+        for leg in 0..6 {
+            let along = self.directions[leg] * leg_forces_n[leg];
+            force += along;
+            moment += self.arms_m[leg].cross(&along);
+        }
+        Twist::new(force.x, force.y, force.z, moment.x, moment.y, moment.z)
+    }
+}
+
 /// Everything the inverse kinematics yields at one pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LegKinematics {
@@ -99,31 +133,48 @@ impl PlatformModel {
     /// Inverse kinematics for the moving frame at `position_m` (base frame, not
     /// relative to neutral) with orientation `rotation`.
     pub fn legs_at(&self, position_m: &Vector3<f64>, rotation: &Matrix3<f64>) -> LegKinematics {
-        let mut arms_m = [Vector3::zeros(); 6];
-        let mut directions = [Vector3::zeros(); 6];
-        let mut lengths_m = LegVector::zeros();
+        let geometry = self.leg_geometry_at(position_m, rotation);
         let mut jacobian = Matrix6::zeros();
         for leg in 0..6 {
-            let arm = rotation * self.platform_joints_m[leg];
-            let leg_vector = position_m + arm - self.base_joints_m[leg];
-            let length = leg_vector.norm();
-            let direction = leg_vector / length;
-            let moment_arm = arm.cross(&direction);
+            let direction = geometry.directions[leg];
+            let moment_arm = geometry.arms_m[leg].cross(&direction);
             for axis in 0..3 {
                 jacobian[(leg, axis)] = direction[axis];
                 jacobian[(leg, axis + 3)] = moment_arm[axis];
             }
-            arms_m[leg] = arm;
-            directions[leg] = direction;
-            lengths_m[leg] = length;
         }
         LegKinematics {
             position_m: *position_m,
             rotation: *rotation,
-            arms_m,
-            lengths_m,
-            directions,
+            arms_m: geometry.arms_m,
+            lengths_m: geometry.lengths_m,
+            directions: geometry.directions,
             jacobian,
+        }
+    }
+
+    /// Leg lengths, directions and arms for the moving frame at `position_m` with
+    /// `rotation`, without the Jacobian.
+    pub fn leg_geometry_at(
+        &self,
+        position_m: &Vector3<f64>,
+        rotation: &Matrix3<f64>,
+    ) -> LegGeometry {
+        let mut arms_m = [Vector3::zeros(); 6];
+        let mut directions = [Vector3::zeros(); 6];
+        let mut lengths_m = LegVector::zeros();
+        for leg in 0..6 {
+            let arm = rotation * self.platform_joints_m[leg];
+            let leg_vector = position_m + arm - self.base_joints_m[leg];
+            let length = leg_vector.norm();
+            arms_m[leg] = arm;
+            directions[leg] = leg_vector / length;
+            lengths_m[leg] = length;
+        }
+        LegGeometry {
+            arms_m,
+            directions,
+            lengths_m,
         }
     }
 

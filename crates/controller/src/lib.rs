@@ -39,7 +39,9 @@ pub use control::shaper::{
 };
 pub use control::velocity_observer::{VelocityObserver, VelocityObserverGains};
 pub use dynamics::{JointSpaceDynamics, TaskSpaceDynamics};
-pub use kinematics::{ForwardKinematics, KinematicsError, LegKinematics, pose_from_frame};
+pub use kinematics::{
+    ForwardKinematics, KinematicsError, LegGeometry, LegKinematics, pose_from_frame,
+};
 pub use model::{
     GRAVITY_MPS2, LegVector, PlatformModel, Pose, Twist, advance_pose, euler_from_rotation,
     euler_rate_matrix, euler_rates_from_angular_velocity, pose_difference_as_twist,

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, check_range};
 use crate::kinematics::{
-    KinematicsError, LEG_ELEMENTS, LegKinematics, TWIST_ELEMENTS, check_finite, pose_from_frame,
+    KinematicsError, LEG_ELEMENTS, LegGeometry, TWIST_ELEMENTS, check_finite, pose_from_frame,
 };
 use crate::model::{LegVector, PlatformModel, Pose, Twist, rotation_from_euler};
 
@@ -304,11 +304,11 @@ impl PlantSimulator {
 
     /// The true state, which the controller must not use.
     pub fn truth(&self) -> PlantTruth {
-        let legs = self.current_legs();
+        let rotation = self.current_rotation();
+        let legs = self.model.leg_geometry_at(&self.state.position, &rotation);
         let forces = self.leg_forces(&self.state, &legs, self.time_s(), &self.actuator_forces_n);
         let wrench = legs.wrench_from_leg_forces(&forces.total);
-        let twist_rate = self.model.twist_rate(&legs, &self.state.twist, &wrench);
-        let rotation = legs.rotation;
+        let twist_rate = self.model.twist_rate(&rotation, &self.state.twist, &wrench);
         PlantTruth {
             time_s: self.time_s(),
             position_m: self.state.position,
@@ -325,11 +325,15 @@ impl PlantSimulator {
         }
     }
 
-    fn current_legs(&self) -> LegKinematics {
-        let rotation = UnitQuaternion::new_normalize(self.state.orientation)
+    fn current_rotation(&self) -> nalgebra::Matrix3<f64> {
+        UnitQuaternion::new_normalize(self.state.orientation)
             .to_rotation_matrix()
-            .into_inner();
-        self.model.legs_at(&self.state.position, &rotation)
+            .into_inner()
+    }
+
+    fn current_legs(&self) -> LegGeometry {
+        self.model
+            .leg_geometry_at(&self.state.position, &self.current_rotation())
     }
 
     fn rk4(&self, state: &BodyState, time_s: f64, dt: f64, actuator: &LegVector) -> BodyState {
@@ -353,10 +357,10 @@ impl PlantSimulator {
         let rotation = UnitQuaternion::new_unchecked(unit)
             .to_rotation_matrix()
             .into_inner();
-        let legs = self.model.legs_at(&state.position, &rotation);
+        let legs = self.model.leg_geometry_at(&state.position, &rotation);
         let forces = self.leg_forces(state, &legs, time_s, actuator);
         let wrench = legs.wrench_from_leg_forces(&forces.total);
-        let twist_rate = self.model.twist_rate(&legs, &state.twist, &wrench);
+        let twist_rate = self.model.twist_rate(&rotation, &state.twist, &wrench);
         let omega = Quaternion::new(0.0, state.twist[3], state.twist[4], state.twist[5]);
         BodyRate {
             velocity: Vector3::new(state.twist[0], state.twist[1], state.twist[2]),
@@ -368,7 +372,7 @@ impl PlantSimulator {
     fn leg_forces(
         &self,
         state: &BodyState,
-        legs: &LegKinematics,
+        legs: &LegGeometry,
         time_s: f64,
         actuator: &LegVector,
     ) -> LegForces {

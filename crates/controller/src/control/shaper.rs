@@ -140,7 +140,11 @@ impl TrajectoryShaper {
                     let clamped =
                         LegVector::from_fn(|leg, _| required[leg].clamp(-budget[leg], budget[leg]));
                     let wrench = legs.wrench_from_leg_forces(&clamped);
-                    (model.twist_rate(&legs, &self.twist, &wrench), clamped, true)
+                    (
+                        model.twist_rate(&legs.rotation, &self.twist, &wrench),
+                        clamped,
+                        true,
+                    )
                 }
             }
         };

@@ -52,7 +52,7 @@ proptest! {
         let legs = model.legs(&pose);
         let task = model.task_space_dynamics(&legs, &twist);
         let plain = task.mass.lu().solve(&(wrench - task.bias)).expect("regular");
-        let block = model.twist_rate(&legs, &twist, &wrench);
+        let block = model.twist_rate(&legs.rotation, &twist, &wrench);
         prop_assert!((plain - block).amax() < 1e-9 * plain.amax().max(1.0));
     }
 }

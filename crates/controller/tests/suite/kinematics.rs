@@ -228,3 +228,21 @@ fn jacobian_maps_leg_forces_to_the_wrench() {
     assert!((Vector3::new(wrench[0], wrench[1], wrench[2]) - force).amax() < 1e-12);
     assert!((Vector3::new(wrench[3], wrench[4], wrench[5]) - moment).amax() < 1e-12);
 }
+
+proptest! {
+    /// The plant's Jacobian-free leg geometry agrees with `J twist` and `J^T F`.
+    #[test]
+    fn leg_geometry_matches_the_jacobian(
+        pose in workspace_pose(),
+        twist in any_twist(),
+        forces in prop::array::uniform6(-2000.0..2000.0f64),
+    ) {
+        let model = reference();
+        let legs = model.legs(&pose);
+        let geometry = model.leg_geometry_at(&legs.position_m, &legs.rotation);
+        prop_assert_eq!(geometry.lengths_m, legs.lengths_m);
+        prop_assert!((geometry.leg_velocities(&twist) - legs.leg_velocities(&twist)).amax() < 1e-12);
+        let forces = LegVector::from_column_slice(&forces);
+        prop_assert!((geometry.wrench_from_leg_forces(&forces) - legs.wrench_from_leg_forces(&forces)).amax() < 1e-9);
+    }
+}
