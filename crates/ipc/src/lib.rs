@@ -22,6 +22,8 @@
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
+pub mod transport;
+
 /// Aircraft motion at the pilot's head, in the aircraft body frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
 #[type_name("motioncue::AircraftMotion")]

@@ -1,0 +1,309 @@
+//! Transports: the same publish-subscribe interface over iceoryx2 shared memory
+//! (stages in separate processes) and in process (one process, tests).
+//!
+//! Receiving never blocks: a subscriber hands back what has arrived, oldest first,
+//! or the newest only ([`Subscribe::latest`]), so a time-triggered 1 kHz stage reads
+//! its inputs at the start of a tick without waiting for anyone.
+//!
+//! Each message type has one service, `<instance>/motioncue/<Topic>`; the instance
+//! name keeps two motioncue servers on one machine apart.
+
+use std::any::Any;
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
+use std::sync::{Arc, Mutex};
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::{ActuatorCommand, AircraftMotion, LegFeedback, PlatformReference, Telemetry};
+
+/// Samples a subscriber keeps before the oldest are overwritten.
+pub const SUBSCRIBER_BUFFER: usize = 64;
+
+/// A transport failure, naming the topic and what failed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TransportError {
+    #[error("transport `{topic}`: {operation} failed: {reason}")]
+    Port {
+        topic: &'static str,
+        operation: &'static str,
+        reason: String,
+    },
+    #[error("instance name `{0}` is not usable: expected 1 to 64 of [A-Za-z0-9_-]")]
+    InstanceName(String),
+}
+
+/// A pipeline message with its service topic.
+pub trait Message: Copy + Send + std::fmt::Debug + ZeroCopySend + 'static {
+    /// The service's last name component.
+    const TOPIC: &'static str;
+}
+
+impl Message for AircraftMotion {
+    const TOPIC: &'static str = "AircraftMotion";
+}
+impl Message for PlatformReference {
+    const TOPIC: &'static str = "PlatformReference";
+}
+impl Message for ActuatorCommand {
+    const TOPIC: &'static str = "ActuatorCommand";
+}
+impl Message for LegFeedback {
+    const TOPIC: &'static str = "LegFeedback";
+}
+impl Message for Telemetry {
+    const TOPIC: &'static str = "Telemetry";
+}
+
+pub trait Publish<M: Message> {
+    fn publish(&mut self, message: &M) -> Result<(), TransportError>;
+}
+
+pub trait Subscribe<M: Message> {
+    /// The oldest message not yet received, if any. Never blocks.
+    fn receive(&mut self) -> Result<Option<M>, TransportError>;
+
+    /// Everything that has arrived, keeping only the newest. Never blocks.
+    fn latest(&mut self) -> Result<Option<M>, TransportError> {
+        let mut newest = None;
+        while let Some(message) = self.receive()? {
+            newest = Some(message);
+        }
+        Ok(newest)
+    }
+}
+
+/// Makes publishers and subscribers for any [`Message`].
+pub trait Transport {
+    type Publisher<M: Message>: Publish<M>;
+    type Subscriber<M: Message>: Subscribe<M>;
+    fn publisher<M: Message>(&self) -> Result<Self::Publisher<M>, TransportError>;
+    fn subscriber<M: Message>(&self) -> Result<Self::Subscriber<M>, TransportError>;
+}
+
+fn check_instance(instance: &str) -> Result<(), TransportError> {
+    let valid = !instance.is_empty()
+        && instance.len() <= 64
+        && instance
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+    if valid {
+        Ok(())
+    } else {
+        Err(TransportError::InstanceName(instance.to_string()))
+    }
+}
+
+fn port_error(
+    topic: &'static str,
+    operation: &'static str,
+    error: impl std::fmt::Debug,
+) -> TransportError {
+    TransportError::Port {
+        topic,
+        operation,
+        reason: format!("{error:?}"),
+    }
+}
+
+// ---------------------------------------------------------------------------
+// iceoryx2
+
+/// iceoryx2 publish-subscribe, one node per transport (ports are not `Send`).
+pub struct Iceoryx {
+    node: iceoryx2::node::Node<iceoryx2::service::ipc::Service>,
+    instance: String,
+}
+
+impl Iceoryx {
+    /// A node for the motioncue server called `instance`.
+    pub fn new(instance: &str) -> Result<Self, TransportError> {
+        check_instance(instance)?;
+        iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+        let node = iceoryx2::prelude::NodeBuilder::new()
+            .create::<iceoryx2::service::ipc::Service>()
+            .map_err(|e| port_error("node", "create node", e))?;
+        Ok(Self {
+            node,
+            instance: instance.to_string(),
+        })
+    }
+
+    fn service<M: Message>(
+        &self,
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+            iceoryx2::service::ipc::Service,
+            M,
+            (),
+        >,
+        TransportError,
+    > {
+        let name = format!("{}/motioncue/{}", self.instance, M::TOPIC);
+        let name = name
+            .as_str()
+            .try_into()
+            .map_err(|e| port_error(M::TOPIC, "name service", e))?;
+        self.node
+            .service_builder(&name)
+            .publish_subscribe::<M>()
+            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .max_publishers(4)
+            .max_subscribers(8)
+            .open_or_create()
+            .map_err(|e| port_error(M::TOPIC, "open or create service", e))
+    }
+}
+
+pub struct IceoryxPublisher<M: Message> {
+    port: iceoryx2::port::publisher::Publisher<iceoryx2::service::ipc::Service, M, ()>,
+}
+
+pub struct IceoryxSubscriber<M: Message> {
+    port: iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, M, ()>,
+}
+
+impl<M: Message> Publish<M> for IceoryxPublisher<M> {
+    fn publish(&mut self, message: &M) -> Result<(), TransportError> {
+        self.port
+            .send_copy(*message)
+            .map(|_| ())
+            .map_err(|e| port_error(M::TOPIC, "send", e))
+    }
+}
+
+impl<M: Message> Subscribe<M> for IceoryxSubscriber<M> {
+    fn receive(&mut self) -> Result<Option<M>, TransportError> {
+        self.port
+            .receive()
+            .map(|sample| sample.map(|sample| *sample.payload()))
+            .map_err(|e| port_error(M::TOPIC, "receive", e))
+    }
+}
+
+impl Transport for Iceoryx {
+    type Publisher<M: Message> = IceoryxPublisher<M>;
+    type Subscriber<M: Message> = IceoryxSubscriber<M>;
+
+    fn publisher<M: Message>(&self) -> Result<IceoryxPublisher<M>, TransportError> {
+        let port = self
+            .service::<M>()?
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_error(M::TOPIC, "create publisher", e))?;
+        Ok(IceoryxPublisher { port })
+    }
+
+    fn subscriber<M: Message>(&self) -> Result<IceoryxSubscriber<M>, TransportError> {
+        let port = self
+            .service::<M>()?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| port_error(M::TOPIC, "create subscriber", e))?;
+        Ok(IceoryxSubscriber { port })
+    }
+}
+
+// ---------------------------------------------------------------------------
+// In process
+
+/// Subscribers of one topic, and a generation that changes when one joins.
+#[derive(Default)]
+struct TopicRegistry {
+    senders: Mutex<Vec<Box<dyn Any + Send>>>,
+    generation: AtomicU64,
+}
+
+/// Channels between threads of one process. Publishing and receiving take no lock;
+/// only joining a topic does.
+#[derive(Clone, Default)]
+pub struct InProcess {
+    topics: Arc<Mutex<HashMap<&'static str, Arc<TopicRegistry>>>>,
+}
+
+impl InProcess {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    fn registry(&self, topic: &'static str) -> Arc<TopicRegistry> {
+        let mut topics = self
+            .topics
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        Arc::clone(topics.entry(topic).or_default())
+    }
+}
+
+pub struct InProcessPublisher<M: Message> {
+    registry: Arc<TopicRegistry>,
+    seen_generation: u64,
+    senders: Vec<SyncSender<M>>,
+}
+
+pub struct InProcessSubscriber<M: Message> {
+    receiver: Receiver<M>,
+}
+
+impl<M: Message> Publish<M> for InProcessPublisher<M> {
+    fn publish(&mut self, message: &M) -> Result<(), TransportError> {
+        let generation = self.registry.generation.load(Ordering::Acquire);
+        if generation != self.seen_generation {
+            // A subscriber joined: pick up the new sender list (rare, at start-up).
+            let senders = self
+                .registry
+                .senders
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            self.senders = senders
+                .iter()
+                .filter_map(|sender| sender.downcast_ref::<SyncSender<M>>().cloned())
+                .collect();
+            self.seen_generation = generation;
+        }
+        // A subscriber that has gone away is skipped, as iceoryx2 does. One that is
+        // SUBSCRIBER_BUFFER behind loses this message (iceoryx2 would lose its
+        // oldest instead); sequence numbers show the gap either way.
+        for sender in &self.senders {
+            let _ = sender.try_send(*message);
+        }
+        Ok(())
+    }
+}
+
+impl<M: Message> Subscribe<M> for InProcessSubscriber<M> {
+    fn receive(&mut self) -> Result<Option<M>, TransportError> {
+        match self.receiver.try_recv() {
+            Ok(message) => Ok(Some(message)),
+            Err(TryRecvError::Empty | TryRecvError::Disconnected) => Ok(None),
+        }
+    }
+}
+
+impl Transport for InProcess {
+    type Publisher<M: Message> = InProcessPublisher<M>;
+    type Subscriber<M: Message> = InProcessSubscriber<M>;
+
+    fn publisher<M: Message>(&self) -> Result<InProcessPublisher<M>, TransportError> {
+        Ok(InProcessPublisher {
+            registry: self.registry(M::TOPIC),
+            seen_generation: u64::MAX,
+            senders: Vec::new(),
+        })
+    }
+
+    fn subscriber<M: Message>(&self) -> Result<InProcessSubscriber<M>, TransportError> {
+        let registry = self.registry(M::TOPIC);
+        let (sender, receiver) = sync_channel::<M>(SUBSCRIBER_BUFFER);
+        registry
+            .senders
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .push(Box::new(sender));
+        registry.generation.fetch_add(1, Ordering::AcqRel);
+        Ok(InProcessSubscriber { receiver })
+    }
+}

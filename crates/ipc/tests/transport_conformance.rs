@@ -1,0 +1,137 @@
+//! The same cases over both transports: iceoryx2 shared memory and in process.
+
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use ipc::transport::{Iceoryx, InProcess, Publish, Subscribe, Transport};
+use ipc::{ActuatorCommand, LegFeedback, PlatformReference};
+
+/// An instance name no other test or process uses.
+fn unique_instance(case: &str) -> String {
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    format!(
+        "test-{}-{case}-{}",
+        std::process::id(),
+        NEXT.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+fn reference(sequence: u64) -> PlatformReference {
+    PlatformReference {
+        sequence,
+        time_ns: sequence * 10_000_000,
+        pose: [0.01 * sequence as f64, 0.0, 0.0, 0.0, 0.0, -0.002],
+        ..PlatformReference::default()
+    }
+}
+
+fn messages_arrive_in_order<T: Transport>(transport: &T) {
+    let mut subscriber = transport
+        .subscriber::<PlatformReference>()
+        .expect("subscriber");
+    let mut publisher = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    assert_eq!(subscriber.receive().expect("receive"), None, "nothing yet");
+    for sequence in 0..5 {
+        publisher.publish(&reference(sequence)).expect("publish");
+    }
+    for sequence in 0..5 {
+        assert_eq!(
+            subscriber.receive().expect("receive"),
+            Some(reference(sequence))
+        );
+    }
+    assert_eq!(subscriber.receive().expect("receive"), None);
+}
+
+fn latest_keeps_only_the_newest<T: Transport>(transport: &T) {
+    let mut subscriber = transport
+        .subscriber::<PlatformReference>()
+        .expect("subscriber");
+    let mut publisher = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    for sequence in 10..20 {
+        publisher.publish(&reference(sequence)).expect("publish");
+    }
+    assert_eq!(subscriber.latest().expect("latest"), Some(reference(19)));
+    assert_eq!(subscriber.latest().expect("latest"), None, "drained");
+}
+
+fn every_subscriber_gets_every_message_and_topics_stay_apart<T: Transport>(transport: &T) {
+    let mut first = transport
+        .subscriber::<ActuatorCommand>()
+        .expect("subscriber");
+    let mut second = transport
+        .subscriber::<ActuatorCommand>()
+        .expect("subscriber");
+    let mut other_topic = transport.subscriber::<LegFeedback>().expect("subscriber");
+    let mut publisher = transport.publisher::<ActuatorCommand>().expect("publisher");
+    let command = ActuatorCommand {
+        sequence: 7,
+        time_ns: 1,
+        leg_force_n: [1.0, -2.0, 3.0, -4.0, 5.0, f64::NAN],
+        saturated_mask: 0b100001,
+        status: 2,
+    };
+    publisher.publish(&command).expect("publish");
+    for subscriber in [&mut first, &mut second] {
+        let received = subscriber.receive().expect("receive").expect("a message");
+        assert_eq!(received.sequence, 7);
+        assert_eq!(received.saturated_mask, 0b100001);
+        assert_eq!(received.leg_force_n[..5], command.leg_force_n[..5]);
+        assert!(received.leg_force_n[5].is_nan(), "bits travel unchanged");
+    }
+    assert_eq!(other_topic.receive().expect("receive"), None);
+}
+
+fn a_late_subscriber_sees_only_what_follows<T: Transport>(transport: &T) {
+    let mut publisher = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    publisher.publish(&reference(1)).expect("publish");
+    let mut late = transport
+        .subscriber::<PlatformReference>()
+        .expect("subscriber");
+    publisher.publish(&reference(2)).expect("publish");
+    assert_eq!(late.receive().expect("receive"), Some(reference(2)));
+    assert_eq!(late.receive().expect("receive"), None);
+}
+
+macro_rules! conformance {
+    ($module:ident, $make:expr) => {
+        mod $module {
+            use super::*;
+
+            #[test]
+            fn messages_arrive_in_order() {
+                super::messages_arrive_in_order(&$make("order"));
+            }
+
+            #[test]
+            fn latest_keeps_only_the_newest() {
+                super::latest_keeps_only_the_newest(&$make("latest"));
+            }
+
+            #[test]
+            fn every_subscriber_gets_every_message_and_topics_stay_apart() {
+                super::every_subscriber_gets_every_message_and_topics_stay_apart(&$make("fanout"));
+            }
+
+            #[test]
+            fn a_late_subscriber_sees_only_what_follows() {
+                super::a_late_subscriber_sees_only_what_follows(&$make("late"));
+            }
+        }
+    };
+}
+
+conformance!(in_process, |_case: &str| InProcess::new());
+conformance!(iceoryx2, |case: &str| Iceoryx::new(&unique_instance(case))
+    .expect("node"));
+
+#[test]
+fn instance_names_are_checked() {
+    let error = Iceoryx::new("bad name/with slash").err().expect("rejected");
+    assert!(error.to_string().contains("bad name/with slash"));
+}
