@@ -23,6 +23,7 @@ use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
 pub mod transport;
+pub mod wire;
 
 /// Aircraft motion at the pilot's head, in the aircraft body frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
