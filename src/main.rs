@@ -7,7 +7,9 @@ use clap::{Parser, Subcommand};
 
 mod config;
 mod cue_cli;
+mod flight_output;
 mod fly_cli;
+mod listen_cli;
 mod paper_cli;
 mod pipeline;
 mod platform_cli;
@@ -26,6 +28,9 @@ enum Command {
     /// Fly JSBSim, washout, controller and plant in one process (the main job):
     /// CSV, summary.json and plots in --out. With no options, the c172x take-off.
     Fly(fly_cli::FlyArgs),
+    /// Take aircraft motion from an external simulator over UDP (X-Plane,
+    /// FlightGear, JSBSim socket CSV or native) and drive the platform in real time.
+    Listen(listen_cli::ListenArgs),
     /// Inspect a platform geometry: describe it, and solve inverse and forward kinematics.
     #[command(subcommand)]
     Platform(platform_cli::PlatformCommand),
@@ -49,6 +54,7 @@ fn main() -> ExitCode {
     let mut stdout = std::io::stdout().lock();
     let result = match cli.command {
         Command::Fly(args) => fly_cli::run(args, &mut stdout),
+        Command::Listen(args) => listen_cli::run(args, &mut stdout),
         Command::Platform(command) => platform_cli::run(command, &mut stdout),
         Command::Paper(args) => paper_cli::run(args, &mut stdout),
         Command::Cue(args) => cue_cli::run(args, &mut stdout),

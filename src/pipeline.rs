@@ -27,7 +27,45 @@ pub struct CueRecord {
     pub achieved: MotionSample,
 }
 
+/// How engaged the platform is: 1 follows the washout, 0 holds neutral. It moves
+/// between them as a critically damped second-order system, so the blended
+/// reference keeps a continuous velocity whenever input is lost or returns.
+#[derive(Debug, Clone, Copy)]
+struct Engagement {
+    level: f64,
+    rate: f64,
+    acceleration: f64,
+}
+
+impl Engagement {
+    fn advance(&mut self, engaged: bool, natural_rad_s: f64, dt_s: f64) {
+        let target = if engaged { 1.0 } else { 0.0 };
+        let w = natural_rad_s;
+        self.acceleration = w * w * (target - self.level) - 2.0 * w * self.rate;
+        self.rate += self.acceleration * dt_s;
+        self.level += self.rate * dt_s;
+    }
+
+    /// `s X`, with velocity `s Xdot + sdot X` and acceleration
+    /// `s Xddot + 2 sdot Xdot + sddot X` (pose offsets are small, so Euler angles
+    /// stand in for the rotation vector).
+    fn blend(&self, reference: &TaskTrajectory) -> TaskTrajectory {
+        let (s, sdot, sddot) = (self.level, self.rate, self.acceleration);
+        TaskTrajectory {
+            pose: reference.pose * s,
+            twist: reference.twist * s + reference.pose * sdot,
+            twist_rate: reference.twist_rate * s
+                + reference.twist * (2.0 * sdot)
+                + reference.pose * sddot,
+        }
+    }
+}
+
+/// Time over which the platform fades out or in (s).
+pub const FADE_S: f64 = 2.0;
+
 pub struct Pipeline {
+    engagement: Engagement,
     washout: Washout,
     controller: Controller,
     plant: PlantSimulator,
@@ -57,6 +95,11 @@ impl Pipeline {
         )
         .context("controller")?;
         Ok(Self {
+            engagement: Engagement {
+                level: 1.0,
+                rate: 0.0,
+                acceleration: 0.0,
+            },
             cue_dt_s: washout.dt_s(),
             washout,
             controller,
@@ -82,9 +125,15 @@ impl Pipeline {
         self.plant.model()
     }
 
-    /// One control tick with `aircraft` the latest aircraft motion. Returns the
-    /// record when the washout stepped on this tick.
-    pub fn tick(&mut self, aircraft: &CueInput) -> anyhow::Result<Option<CueRecord>> {
+    /// One control tick with `aircraft` the latest aircraft motion. With `engaged`
+    /// false the platform fades to neutral over about [`FADE_S`], and comes back
+    /// as smoothly when it is true again. Returns the record when the washout
+    /// stepped on this tick.
+    pub fn tick(
+        &mut self,
+        aircraft: &CueInput,
+        engaged: bool,
+    ) -> anyhow::Result<Option<CueRecord>> {
         let time_s = self.time_s();
         let mut stepped = None;
         if self.last_cue.is_none() || time_s + 1e-12 >= self.cue_steps as f64 * self.cue_dt_s {
@@ -96,7 +145,11 @@ impl Pipeline {
         let Some(cue) = self.last_cue else {
             unreachable!("the washout stepped above")
         };
-        let reference = extrapolate(&cue.reference, time_s - cue.time_s);
+        self.engagement
+            .advance(engaged, 6.0 / FADE_S, self.control_dt_s);
+        let reference = self
+            .engagement
+            .blend(&extrapolate(&cue.reference, time_s - cue.time_s));
         let measured = self.plant.measured_lengths();
         let control = self
             .controller

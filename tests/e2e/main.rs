@@ -2,5 +2,6 @@
 
 mod cue_cli;
 mod fly_cli;
+mod listen_cli;
 mod paper_cli;
 mod platform_cli;

@@ -1,0 +1,323 @@
+//! What `fly` and `listen` write: aircraft_motion.csv, platform.csv, summary.json
+//! and plots, and the summary they print.
+
+use std::io::Write;
+use std::path::Path;
+
+use anyhow::Context;
+use controller::Scheme;
+use cueing::perception::{MotionSample, fidelity};
+use serde::Serialize;
+
+use crate::config::LoadedConfig;
+use crate::pipeline::{CueRecord, Pipeline};
+use crate::plots::{self, Panel, Series};
+
+/// Input datagram counts, for runs fed over UDP.
+#[derive(Debug, Clone, Serialize)]
+pub struct InputCounts {
+    pub accepted: u64,
+    pub dropped: std::collections::BTreeMap<String, u64>,
+    /// Seconds the platform faded to neutral for want of valid input.
+    pub stale_s: f64,
+}
+
+#[derive(Serialize)]
+pub struct FlySummary {
+    aircraft_source: String,
+    scheme: String,
+    duration_s: f64,
+    wall_clock_s: f64,
+    real_time_factor: f64,
+    fdm_rate_hz: f64,
+    control_rate_hz: f64,
+    saturated_fraction: f64,
+    max_abs_leg_force_n: f64,
+    force_limit_n: f64,
+    leg_length_range_m: [f64; 2],
+    stroke_m: [f64; 2],
+    rejected_inputs: u64,
+    fidelity: cueing::perception::FidelityReport,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    input: Option<InputCounts>,
+}
+
+/// Accumulates a run's rows and records.
+pub struct Recorder {
+    aircraft_csv: String,
+    platform_csv: String,
+    records: Vec<CueRecord>,
+}
+
+impl Recorder {
+    pub fn new() -> Self {
+        let mut platform_csv = String::from(PLATFORM_HEADER);
+        platform_csv.push('\n');
+        Self {
+            aircraft_csv: String::from("t,fx,fy,fz,p,q,r\n"),
+            platform_csv,
+            records: Vec::new(),
+        }
+    }
+
+    /// One aircraft-motion row at simulation time `time_s`.
+    pub fn aircraft(&mut self, time_s: f64, motion: &ipc::AircraftMotion) {
+        write_motion_row(&mut self.aircraft_csv, time_s, motion);
+    }
+
+    /// One washout step's platform row.
+    pub fn platform(&mut self, record: CueRecord) {
+        write_platform_row(&mut self.platform_csv, &record);
+        self.records.push(record);
+    }
+
+    /// Writes every file into `dir` and returns the summary.
+    #[allow(clippy::too_many_arguments)]
+    pub fn finish(
+        self,
+        dir: &Path,
+        pipeline: &Pipeline,
+        source: &str,
+        scheme: Scheme,
+        simulated_s: f64,
+        wall_clock_s: f64,
+        fdm_rate_hz: f64,
+        loaded: &LoadedConfig,
+        input: Option<InputCounts>,
+    ) -> anyhow::Result<FlySummary> {
+        std::fs::write(dir.join("aircraft_motion.csv"), &self.aircraft_csv)
+            .context("aircraft_motion.csv")?;
+        std::fs::write(dir.join("platform.csv"), &self.platform_csv).context("platform.csv")?;
+        let mut summary = summarise(
+            &self.records,
+            pipeline,
+            source,
+            scheme,
+            simulated_s,
+            wall_clock_s,
+            fdm_rate_hz,
+            loaded,
+        )?;
+        summary.input = input;
+        std::fs::write(
+            dir.join("summary.json"),
+            serde_json::to_string_pretty(&summary)? + "\n",
+        )
+        .context("summary.json")?;
+        draw_plots(dir, &self.records, pipeline)?;
+        Ok(summary)
+    }
+}
+
+/// Prints the end-of-run summary.
+pub fn print_summary(out: &mut impl Write, summary: &FlySummary, dir: &Path) -> anyhow::Result<()> {
+    writeln!(
+        out,
+        "flew {} for {:.1} s in {:.2} s: {:.0}x real time",
+        summary.aircraft_source, summary.duration_s, summary.wall_clock_s, summary.real_time_factor
+    )?;
+    writeln!(
+        out,
+        "scheme {}, saturated {:.2}% of ticks, largest leg force {:.0} N of {:.0} N",
+        summary.scheme,
+        summary.saturated_fraction * 100.0,
+        summary.max_abs_leg_force_n,
+        summary.force_limit_n
+    )?;
+    writeln!(
+        out,
+        "legs {:.3} to {:.3} m of stroke {:.3} to {:.3} m; {} inputs rejected",
+        summary.leg_length_range_m[0],
+        summary.leg_length_range_m[1],
+        summary.stroke_m[0],
+        summary.stroke_m[1],
+        summary.rejected_inputs
+    )?;
+    let f = &summary.fidelity;
+    writeln!(
+        out,
+        "fidelity (perceived, platform vs aircraft): specific force correlation x {:.2} y {:.2} z {:.2}; rotation x {:.2} y {:.2} z {:.2}",
+        f.specific_force.x.correlation,
+        f.specific_force.y.correlation,
+        f.specific_force.z.correlation,
+        f.rotation.x.correlation,
+        f.rotation.y.correlation,
+        f.rotation.z.correlation
+    )?;
+    if let Some(input) = &summary.input {
+        writeln!(
+            out,
+            "input: {} datagrams accepted, dropped {:?}, {:.1} s faded to neutral",
+            input.accepted, input.dropped, input.stale_s
+        )?;
+    }
+    writeln!(out, "wrote {}", dir.display())?;
+    Ok(())
+}
+
+fn write_motion_row(text: &mut String, time_s: f64, motion: &ipc::AircraftMotion) {
+    use std::fmt::Write as _;
+    let [fx, fy, fz] = motion.specific_force_body_mps2;
+    let [p, q, r] = motion.angular_velocity_body_rad_s;
+    let _ = writeln!(text, "{time_s},{fx},{fy},{fz},{p},{q},{r}");
+}
+
+const PLATFORM_HEADER: &str = "t,ref_x,ref_y,ref_z,ref_roll,ref_pitch,ref_yaw,shaped_x,shaped_y,shaped_z,shaped_roll,shaped_pitch,shaped_yaw,actual_x,actual_y,actual_z,actual_roll,actual_pitch,actual_yaw,leg_m_1,leg_m_2,leg_m_3,leg_m_4,leg_m_5,leg_m_6,force_n_1,force_n_2,force_n_3,force_n_4,force_n_5,force_n_6,saturated_mask";
+
+fn write_platform_row(text: &mut String, record: &CueRecord) {
+    use std::fmt::Write as _;
+    let _ = write!(text, "{}", record.time_s);
+    for vector in [
+        record.cue.reference.pose.as_slice(),
+        record.control.desired.pose.as_slice(),
+        record.truth.pose.as_slice(),
+        record.truth.leg_lengths_m.as_slice(),
+        record.control.force_command_n.as_slice(),
+    ] {
+        for value in vector {
+            let _ = write!(text, ",{value}");
+        }
+    }
+    let _ = writeln!(text, ",{}", record.control.saturated_mask);
+}
+
+#[allow(clippy::too_many_arguments)]
+fn summarise(
+    records: &[CueRecord],
+    pipeline: &Pipeline,
+    source: &str,
+    scheme: Scheme,
+    simulated_s: f64,
+    wall_clock_s: f64,
+    fdm_rate_hz: f64,
+    loaded: &crate::config::LoadedConfig,
+) -> anyhow::Result<FlySummary> {
+    anyhow::ensure!(
+        !records.is_empty(),
+        "the flight ended before the first reference"
+    );
+    let aircraft: Vec<MotionSample> = records
+        .iter()
+        .map(|r| MotionSample {
+            specific_force_mps2: r.aircraft.specific_force_mps2,
+            angular_velocity_rad_s: r.aircraft.angular_velocity_rad_s,
+        })
+        .collect();
+    let achieved: Vec<MotionSample> = records.iter().map(|r| r.achieved).collect();
+    let fidelity = fidelity(1.0 / loaded.washout.rate_hz, &aircraft, &achieved)?;
+    let saturated = records
+        .iter()
+        .filter(|r| r.control.saturated_mask != 0)
+        .count();
+    let max_force = records
+        .iter()
+        .map(|r| r.control.force_command_n.amax())
+        .fold(0.0, f64::max);
+    let shortest = records
+        .iter()
+        .map(|r| r.truth.leg_lengths_m.min())
+        .fold(f64::INFINITY, f64::min);
+    let longest = records
+        .iter()
+        .map(|r| r.truth.leg_lengths_m.max())
+        .fold(f64::NEG_INFINITY, f64::max);
+    let model = pipeline.model();
+    Ok(FlySummary {
+        aircraft_source: source.to_string(),
+        scheme: scheme.name().to_string(),
+        duration_s: simulated_s,
+        wall_clock_s,
+        real_time_factor: simulated_s / wall_clock_s.max(1e-9),
+        fdm_rate_hz,
+        control_rate_hz: 1.0 / loaded.platform.controller.control_period_s,
+        saturated_fraction: saturated as f64 / records.len() as f64,
+        max_abs_leg_force_n: max_force,
+        force_limit_n: model.force_limit_n(),
+        leg_length_range_m: [shortest, longest],
+        stroke_m: model.stroke_m(),
+        rejected_inputs: pipeline.rejected_inputs(),
+        fidelity,
+        input: None,
+    })
+}
+
+fn draw_plots(dir: &Path, records: &[CueRecord], pipeline: &Pipeline) -> anyhow::Result<()> {
+    let series = |name: &str, value: &dyn Fn(&CueRecord) -> f64| Series {
+        name: name.to_string(),
+        points: records.iter().map(|r| (r.time_s, value(r))).collect(),
+        dashed: false,
+    };
+    let axes = ["x", "y", "z"];
+    let force_panels: Vec<Panel> = (0..3)
+        .map(|axis| Panel {
+            title: format!("specific force {}", axes[axis]),
+            y_label: "m/s^2".into(),
+            series: vec![
+                series("aircraft", &|r| r.aircraft.specific_force_mps2[axis]),
+                series("platform (achieved, at the head)", &|r| {
+                    r.achieved.specific_force_mps2[axis]
+                }),
+            ],
+            limits: Vec::new(),
+        })
+        .collect();
+    plots::draw(
+        &dir.join("specific_force.png"),
+        "Aircraft and platform specific force",
+        "t (s)",
+        &force_panels,
+    )?;
+    let tilt = Panel {
+        title: "tilt coordination".into(),
+        y_label: "rad".into(),
+        series: vec![
+            series("roll tilt", &|r| r.cue.tilt_rad[0]),
+            series("pitch tilt", &|r| r.cue.tilt_rad[1]),
+            series("platform roll", &|r| r.truth.pose[3]),
+            series("platform pitch", &|r| r.truth.pose[4]),
+        ],
+        limits: Vec::new(),
+    };
+    plots::draw(&dir.join("tilt.png"), "Tilt", "t (s)", &[tilt])?;
+    let model = pipeline.model();
+    let [min_m, max_m] = model.stroke_m();
+    let legs = Panel {
+        title: "leg lengths".into(),
+        y_label: "m".into(),
+        series: (0..6)
+            .map(|leg| series(&format!("leg {}", leg + 1), &|r| r.truth.leg_lengths_m[leg]))
+            .collect(),
+        limits: vec![
+            (min_m, format!("stroke min {min_m} m")),
+            (max_m, format!("stroke max {max_m} m")),
+        ],
+    };
+    plots::draw(
+        &dir.join("legs.png"),
+        "Leg lengths against stroke",
+        "t (s)",
+        &[legs],
+    )?;
+    let limit = model.force_limit_n();
+    let forces = Panel {
+        title: "leg forces".into(),
+        y_label: "N".into(),
+        series: (0..6)
+            .map(|leg| {
+                series(&format!("leg {}", leg + 1), &|r| {
+                    r.control.force_command_n[leg]
+                })
+            })
+            .collect(),
+        limits: vec![
+            (limit, format!("+{limit} N limit")),
+            (-limit, format!("-{limit} N limit")),
+        ],
+    };
+    plots::draw(
+        &dir.join("forces.png"),
+        "Leg forces against the limit",
+        "t (s)",
+        &[forces],
+    )
+}

@@ -1,0 +1,124 @@
+//! `motioncue listen`: X-Plane DATA over loopback UDP, good and malformed datagrams,
+//! then silence, which fades the platform to neutral.
+
+use std::io::{BufRead, BufReader};
+use std::net::UdpSocket;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use serde_json::Value;
+
+fn xplane(axial_g: f32) -> Vec<u8> {
+    let mut bytes = b"DATA*".to_vec();
+    let groups: [(i32, [f32; 8]); 3] = [
+        (4, [0.1, 0.0, 1.0, axial_g, 0.0, 0.0, 0.0, 0.0]),
+        (16, [0.0; 8]),
+        (17, [0.0; 8]),
+    ];
+    for (group, values) in groups {
+        bytes.extend_from_slice(&group.to_le_bytes());
+        for value in values {
+            bytes.extend_from_slice(&value.to_le_bytes());
+        }
+    }
+    bytes
+}
+
+#[test]
+fn listen_takes_xplane_counts_bad_datagrams_and_fades_when_input_stops() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args(["listen", "--xplane", "0", "--duration", "7", "--out"])
+        .arg(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("motioncue starts");
+    let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
+    let mut line = String::new();
+    stdout.read_line(&mut line).expect("first line");
+    let address = line
+        .trim()
+        .strip_prefix("listening xplane on ")
+        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+        .to_string();
+    assert!(
+        address.starts_with("127.0.0.1:"),
+        "binds loopback: {address}"
+    );
+
+    let sender = UdpSocket::bind("127.0.0.1:0").expect("bind");
+    let good = xplane(0.2);
+    let mut nan = xplane(0.2);
+    nan[5 + 4 + 12..5 + 4 + 16].copy_from_slice(&f32::NAN.to_le_bytes());
+    for k in 0..60 {
+        sender.send_to(&good, &address).expect("send");
+        if k % 20 == 0 {
+            sender
+                .send_to(&good[..30], &address)
+                .expect("send truncated");
+            sender.send_to(&nan, &address).expect("send NaN");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // Then silence for the rest of the 7 s.
+    let mut rest = String::new();
+    for next in stdout.lines() {
+        rest.push_str(&next.expect("line"));
+        rest.push('\n');
+    }
+    let status = child.wait().expect("exits");
+    assert!(status.success(), "listen failed:\n{rest}");
+
+    let summary: Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("summary.json")).expect("summary"))
+            .expect("JSON");
+    let input = &summary["input"];
+    assert_eq!(input["accepted"], 60, "{input}");
+    assert_eq!(input["dropped"]["truncated"], 3, "{input}");
+    assert_eq!(input["dropped"]["non_finite"], 3, "{input}");
+    assert!(input["stale_s"].as_f64().expect("stale") > 4.0, "{input}");
+    let motion = std::fs::read_to_string(dir.path().join("aircraft_motion.csv")).expect("csv");
+    assert_eq!(
+        motion.lines().count(),
+        61,
+        "header and one row per accepted datagram"
+    );
+    let legs = &summary["leg_length_range_m"];
+    assert!(legs[0].as_f64().expect("min") > summary["stroke_m"][0].as_f64().expect("stroke"));
+    assert!(legs[1].as_f64().expect("max") < summary["stroke_m"][1].as_f64().expect("stroke"));
+    // Faded back: 5.8 s after the input stopped (the washout's slowest time constant
+    // is 2 s) the reference is near neutral in x, having moved forward before.
+    let furthest =
+        platform_x(&std::fs::read_to_string(dir.path().join("platform.csv")).expect("csv"));
+    assert!(furthest > 0.01, "the surge moved the platform {furthest} m");
+    let platform = std::fs::read_to_string(dir.path().join("platform.csv")).expect("csv");
+    let last: Vec<f64> = platform
+        .lines()
+        .last()
+        .expect("rows")
+        .split(',')
+        .map(|v| v.parse().expect("number"))
+        .collect();
+    // Columns: t, ref_* (the washout's), shaped_* (what the controller tracks,
+    // faded), actual_* (the plant).
+    assert!(
+        last[7].abs() < 1e-3,
+        "tracked x {} after the input stopped",
+        last[7]
+    );
+    assert!(
+        last[13].abs() < 1e-3,
+        "platform x {} after the input stopped",
+        last[13]
+    );
+}
+
+/// The largest reference x in a platform.csv.
+fn platform_x(platform: &str) -> f64 {
+    platform
+        .lines()
+        .skip(1)
+        .filter_map(|line| line.split(',').nth(1)?.parse::<f64>().ok())
+        .fold(0.0, f64::max)
+}
