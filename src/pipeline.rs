@@ -136,14 +136,15 @@ impl Pipeline {
     ) -> anyhow::Result<Option<CueRecord>> {
         let time_s = self.time_s();
         let mut stepped = None;
-        if self.last_cue.is_none() || time_s + 1e-12 >= self.cue_steps as f64 * self.cue_dt_s {
-            let cue = self.washout.step(aircraft);
-            self.cue_steps += 1;
-            self.last_cue = Some(cue);
-            stepped = Some(cue);
-        }
-        let Some(cue) = self.last_cue else {
-            unreachable!("the washout stepped above")
+        let cue = match self.last_cue {
+            Some(cue) if time_s + 1e-12 < self.cue_steps as f64 * self.cue_dt_s => cue,
+            _ => {
+                let cue = self.washout.step(aircraft);
+                self.cue_steps += 1;
+                self.last_cue = Some(cue);
+                stepped = Some(cue);
+                cue
+            }
         };
         self.engagement
             .advance(engaged, 6.0 / FADE_S, self.control_dt_s);
