@@ -267,12 +267,44 @@ fn check_initial(field: &'static str, value: f64) -> Result<(), PerceptionError>
     }
 }
 
-/// One otolith axis: specific force (m/s^2) to perceived specific force.
+/// One axis of a vestibular organ: a modal filter with its parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Otolith {
-    filter: ModalFilter<2>,
-    params: OtolithParams,
+pub struct VestibularAxis<P, const N: usize> {
+    filter: ModalFilter<N>,
+    params: P,
     dt_s: f64,
+}
+
+/// One otolith axis: specific force (m/s^2) to perceived specific force.
+pub type Otolith = VestibularAxis<OtolithParams, 2>;
+/// One semicircular-canal axis: angular velocity (rad/s) to perceived angular velocity.
+pub type SemicircularCanal = VestibularAxis<CanalParams, 3>;
+
+impl<P, const N: usize> VestibularAxis<P, N> {
+    /// Returns the perceived value at this sample, then advances by `dt` holding `input`.
+    /// The input is not checked: a non-finite value poisons the state.
+    pub fn step(&mut self, input: f64) -> f64 {
+        self.filter.step(input)
+    }
+
+    /// Perceived value at the current time (what the next `step` returns).
+    pub fn output(&self) -> f64 {
+        self.filter.output()
+    }
+
+    /// Resets to steady state for a constant `input` (otolith output `gain * input`,
+    /// canal output 0).
+    pub fn settle(&mut self, input: f64) {
+        self.filter.settle(input);
+    }
+
+    pub fn params(&self) -> &P {
+        &self.params
+    }
+
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
 }
 
 impl Otolith {
@@ -300,38 +332,6 @@ impl Otolith {
             dt_s,
         })
     }
-
-    /// Returns the perceived value at this sample, then advances by `dt` holding `input`.
-    /// The input is not checked: a non-finite value poisons the state.
-    pub fn step(&mut self, input: f64) -> f64 {
-        self.filter.step(input)
-    }
-
-    /// Perceived value at the current time (what the next `step` returns).
-    pub fn output(&self) -> f64 {
-        self.filter.output()
-    }
-
-    /// Resets to steady state for a constant `input` (output `gain * input`).
-    pub fn settle(&mut self, input: f64) {
-        self.filter.settle(input);
-    }
-
-    pub fn params(&self) -> &OtolithParams {
-        &self.params
-    }
-
-    pub fn dt_s(&self) -> f64 {
-        self.dt_s
-    }
-}
-
-/// One semicircular-canal axis: angular velocity (rad/s) to perceived angular velocity.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SemicircularCanal {
-    filter: ModalFilter<3>,
-    params: CanalParams,
-    dt_s: f64,
 }
 
 impl SemicircularCanal {
@@ -362,30 +362,6 @@ impl SemicircularCanal {
             params: *params,
             dt_s,
         })
-    }
-
-    /// Returns the perceived value at this sample, then advances by `dt` holding `input`.
-    /// The input is not checked: a non-finite value poisons the state.
-    pub fn step(&mut self, input: f64) -> f64 {
-        self.filter.step(input)
-    }
-
-    /// Perceived value at the current time (what the next `step` returns).
-    pub fn output(&self) -> f64 {
-        self.filter.output()
-    }
-
-    /// Resets to steady state for a constant `input` (output 0).
-    pub fn settle(&mut self, input: f64) {
-        self.filter.settle(input);
-    }
-
-    pub fn params(&self) -> &CanalParams {
-        &self.params
-    }
-
-    pub fn dt_s(&self) -> f64 {
-        self.dt_s
     }
 }
 
