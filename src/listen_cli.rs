@@ -37,7 +37,7 @@ pub struct ListenArgs {
     /// FlightGear native FDM (FGNetFDM v24): PORT or HOST:PORT.
     #[arg(long, value_name = "ADDR", value_parser = parse_address)]
     flightgear: Option<SocketAddr>,
-    /// JSBSim socket CSV output (<LABELS> header first): PORT or HOST:PORT.
+    /// JSBSim socket CSV output (`<LABELS>` header first): PORT or HOST:PORT.
     #[arg(long = "jsbsim-csv", value_name = "ADDR", value_parser = parse_address)]
     jsbsim_csv: Option<SocketAddr>,
     /// motioncue's native bincode AircraftMotion: PORT or HOST:PORT.
