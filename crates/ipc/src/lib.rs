@@ -22,6 +22,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
+pub mod recording;
 pub mod transport;
 pub mod wire;
 

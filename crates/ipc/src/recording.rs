@@ -1,0 +1,254 @@
+//! The run log: a versioned header with the full config, then one frame per
+//! message with its time.
+//!
+//! ```text
+//! header  "MCUELOG\0" | u16 format version | u16 minimum reader version | u32 0
+//!         | u32 config length | config (UTF-8 TOML)
+//! frame   u8 kind | 3 bytes 0 | u64 time_ns | u32 payload length | payload
+//! ```
+//!
+//! Integers are little-endian; payloads are fixed-int bincode of the message. A
+//! reader accepts any file whose minimum reader version it meets.
+
+use std::io::{Read, Write};
+
+use crate::{ActuatorCommand, AircraftMotion, LegFeedback, PlatformReference, Telemetry};
+
+/// The file's first eight bytes.
+pub const MAGIC: [u8; 8] = *b"MCUELOG\0";
+/// The format this code writes.
+pub const FORMAT_VERSION: u16 = 1;
+/// The oldest reader that can read what this code writes.
+pub const MIN_READER_VERSION: u16 = 1;
+/// Largest config or payload accepted (bytes), so a corrupt length cannot
+/// exhaust memory.
+pub const MAX_BLOCK: u32 = 1 << 20;
+
+/// A recording failure, naming where in the file.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    #[error("recording I/O failed: {0}")]
+    Io(#[from] std::io::Error),
+    #[error("not a motioncue recording (magic {found:02x?})")]
+    BadMagic { found: Vec<u8> },
+    #[error("recording needs reader version {needed}; this reader is version {FORMAT_VERSION}")]
+    TooNew { needed: u16 },
+    #[error("recording is corrupt at byte {offset}: {reason}")]
+    Corrupt { offset: u64, reason: String },
+    #[error(
+        "recording ends inside the frame starting at byte {offset} ({frames} whole frames read)"
+    )]
+    Truncated { offset: u64, frames: u64 },
+}
+
+/// One recorded message.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Frame {
+    AircraftMotion(AircraftMotion),
+    PlatformReference(PlatformReference),
+    ActuatorCommand(ActuatorCommand),
+    LegFeedback(LegFeedback),
+    Telemetry(Telemetry),
+}
+
+impl Frame {
+    fn kind(&self) -> u8 {
+        match self {
+            Frame::AircraftMotion(_) => 1,
+            Frame::PlatformReference(_) => 2,
+            Frame::ActuatorCommand(_) => 3,
+            Frame::LegFeedback(_) => 4,
+            Frame::Telemetry(_) => 5,
+        }
+    }
+
+    fn encode(&self) -> Result<Vec<u8>, bincode::error::EncodeError> {
+        let config = bincode::config::standard().with_fixed_int_encoding();
+        match self {
+            Frame::AircraftMotion(m) => bincode::serde::encode_to_vec(m, config),
+            Frame::PlatformReference(m) => bincode::serde::encode_to_vec(m, config),
+            Frame::ActuatorCommand(m) => bincode::serde::encode_to_vec(m, config),
+            Frame::LegFeedback(m) => bincode::serde::encode_to_vec(m, config),
+            Frame::Telemetry(m) => bincode::serde::encode_to_vec(m, config),
+        }
+    }
+
+    fn decode(kind: u8, payload: &[u8]) -> Result<Frame, String> {
+        fn decode<T: serde::de::DeserializeOwned>(payload: &[u8]) -> Result<T, String> {
+            let config = bincode::config::standard().with_fixed_int_encoding();
+            let (value, read) =
+                bincode::serde::decode_from_slice(payload, config).map_err(|e| e.to_string())?;
+            if read != payload.len() {
+                return Err(format!(
+                    "payload has {} bytes, the message {read}",
+                    payload.len()
+                ));
+            }
+            Ok(value)
+        }
+        match kind {
+            1 => decode(payload).map(Frame::AircraftMotion),
+            2 => decode(payload).map(Frame::PlatformReference),
+            3 => decode(payload).map(Frame::ActuatorCommand),
+            4 => decode(payload).map(Frame::LegFeedback),
+            5 => decode(payload).map(Frame::Telemetry),
+            other => Err(format!("unknown frame kind {other}")),
+        }
+    }
+}
+
+/// Writes a recording.
+pub struct RecordingWriter<W: Write> {
+    out: W,
+}
+
+impl<W: Write> RecordingWriter<W> {
+    /// Writes the header with the run's full config.
+    pub fn new(mut out: W, config_toml: &str) -> Result<Self, RecordingError> {
+        let config = config_toml.as_bytes();
+        let length = u32::try_from(config.len())
+            .ok()
+            .filter(|length| *length <= MAX_BLOCK)
+            .ok_or_else(|| RecordingError::Corrupt {
+                offset: 0,
+                reason: format!("config of {} bytes is over {MAX_BLOCK}", config.len()),
+            })?;
+        out.write_all(&MAGIC)?;
+        out.write_all(&FORMAT_VERSION.to_le_bytes())?;
+        out.write_all(&MIN_READER_VERSION.to_le_bytes())?;
+        out.write_all(&0u32.to_le_bytes())?;
+        out.write_all(&length.to_le_bytes())?;
+        out.write_all(config)?;
+        Ok(Self { out })
+    }
+
+    /// Appends one message at `time_ns`.
+    pub fn write(&mut self, time_ns: u64, frame: &Frame) -> Result<(), RecordingError> {
+        let payload = frame.encode().map_err(|e| RecordingError::Corrupt {
+            offset: 0,
+            reason: e.to_string(),
+        })?;
+        self.out.write_all(&[frame.kind(), 0, 0, 0])?;
+        self.out.write_all(&time_ns.to_le_bytes())?;
+        self.out.write_all(&(payload.len() as u32).to_le_bytes())?;
+        self.out.write_all(&payload)?;
+        Ok(())
+    }
+
+    /// Flushes and returns the writer.
+    pub fn finish(mut self) -> Result<W, RecordingError> {
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}
+
+/// Reads a recording frame by frame.
+pub struct RecordingReader<R: Read> {
+    input: R,
+    config: String,
+    version: u16,
+    offset: u64,
+    frames: u64,
+}
+
+impl<R: Read> RecordingReader<R> {
+    /// Reads and checks the header.
+    pub fn open(mut input: R) -> Result<Self, RecordingError> {
+        let mut header = [0u8; 20];
+        if let Err(error) = input.read_exact(&mut header) {
+            return Err(match error.kind() {
+                std::io::ErrorKind::UnexpectedEof => RecordingError::BadMagic { found: Vec::new() },
+                _ => RecordingError::Io(error),
+            });
+        }
+        if header[..8] != MAGIC {
+            return Err(RecordingError::BadMagic {
+                found: header[..8].to_vec(),
+            });
+        }
+        let version = u16::from_le_bytes([header[8], header[9]]);
+        let needed = u16::from_le_bytes([header[10], header[11]]);
+        if needed > FORMAT_VERSION {
+            return Err(RecordingError::TooNew { needed });
+        }
+        let length = u32::from_le_bytes([header[16], header[17], header[18], header[19]]);
+        if length > MAX_BLOCK {
+            return Err(RecordingError::Corrupt {
+                offset: 16,
+                reason: format!("config length {length} is over {MAX_BLOCK}"),
+            });
+        }
+        let mut config = vec![0u8; length as usize];
+        input
+            .read_exact(&mut config)
+            .map_err(|_| RecordingError::Truncated {
+                offset: 20,
+                frames: 0,
+            })?;
+        let config = String::from_utf8(config).map_err(|_| RecordingError::Corrupt {
+            offset: 20,
+            reason: "config is not UTF-8".into(),
+        })?;
+        Ok(Self {
+            input,
+            config,
+            version,
+            offset: 20 + u64::from(length),
+            frames: 0,
+        })
+    }
+
+    /// The run's config, as recorded.
+    pub fn config(&self) -> &str {
+        &self.config
+    }
+
+    /// The format version the file was written with.
+    pub fn version(&self) -> u16 {
+        self.version
+    }
+
+    /// The next frame and its time, or `None` at the end of the file.
+    pub fn next_frame(&mut self) -> Result<Option<(u64, Frame)>, RecordingError> {
+        let start = self.offset;
+        let mut head = [0u8; 16];
+        let mut filled = 0;
+        while filled < head.len() {
+            let read = self.input.read(&mut head[filled..])?;
+            if read == 0 {
+                return if filled == 0 {
+                    Ok(None)
+                } else {
+                    Err(RecordingError::Truncated {
+                        offset: start,
+                        frames: self.frames,
+                    })
+                };
+            }
+            filled += read;
+        }
+        let kind = head[0];
+        let time_ns = u64::from_le_bytes(head[4..12].try_into().unwrap_or([0; 8]));
+        let length = u32::from_le_bytes(head[12..16].try_into().unwrap_or([0; 4]));
+        if length > MAX_BLOCK {
+            return Err(RecordingError::Corrupt {
+                offset: start,
+                reason: format!("payload length {length} is over {MAX_BLOCK}"),
+            });
+        }
+        let mut payload = vec![0u8; length as usize];
+        self.input
+            .read_exact(&mut payload)
+            .map_err(|_| RecordingError::Truncated {
+                offset: start,
+                frames: self.frames,
+            })?;
+        let frame = Frame::decode(kind, &payload).map_err(|reason| RecordingError::Corrupt {
+            offset: start,
+            reason,
+        })?;
+        self.offset = start + 16 + u64::from(length);
+        self.frames += 1;
+        Ok(Some((time_ns, frame)))
+    }
+}

@@ -1,0 +1,133 @@
+//! The run log: round trip of every message kind, and clear errors for files that
+//! are not logs, are too new, or end mid-frame.
+
+use ipc::recording::{Frame, MAGIC, RecordingError, RecordingReader, RecordingWriter};
+use ipc::{ActuatorCommand, AircraftMotion, LegFeedback, PlatformReference, Telemetry};
+
+fn frames() -> Vec<(u64, Frame)> {
+    vec![
+        (
+            0,
+            Frame::AircraftMotion(AircraftMotion {
+                sequence: 1,
+                time_ns: 0,
+                specific_force_body_mps2: [0.1, f64::NAN, -9.8],
+                ..AircraftMotion::default()
+            }),
+        ),
+        (
+            10,
+            Frame::PlatformReference(PlatformReference {
+                sequence: 2,
+                pose: [0.01; 6],
+                ..Default::default()
+            }),
+        ),
+        (
+            11,
+            Frame::ActuatorCommand(ActuatorCommand {
+                sequence: 3,
+                leg_force_n: [100.0; 6],
+                saturated_mask: 5,
+                ..Default::default()
+            }),
+        ),
+        (
+            12,
+            Frame::LegFeedback(LegFeedback {
+                sequence: 4,
+                leg_length_m: [1.87; 6],
+                ..Default::default()
+            }),
+        ),
+        (
+            13,
+            Frame::Telemetry(Telemetry {
+                sequence: 5,
+                input_rejected: 9,
+                ..Default::default()
+            }),
+        ),
+    ]
+}
+
+fn recorded() -> Vec<u8> {
+    let mut writer = RecordingWriter::new(Vec::new(), "name = \"test rig\"\n").expect("header");
+    for (time_ns, frame) in frames() {
+        writer.write(time_ns, &frame).expect("frame");
+    }
+    writer.finish().expect("flush")
+}
+
+#[test]
+fn every_kind_round_trips_bit_for_bit() {
+    let bytes = recorded();
+    assert_eq!(&bytes[..8], &MAGIC);
+    let mut reader = RecordingReader::open(bytes.as_slice()).expect("opens");
+    assert_eq!(reader.config(), "name = \"test rig\"\n");
+    assert_eq!(reader.version(), 1);
+    let mut read = Vec::new();
+    while let Some(frame) = reader.next_frame().expect("frame") {
+        read.push(frame);
+    }
+    assert_eq!(read.len(), 5);
+    for ((time, frame), (expected_time, expected)) in read.iter().zip(frames()) {
+        assert_eq!(*time, expected_time);
+        match (frame, expected) {
+            (Frame::AircraftMotion(a), Frame::AircraftMotion(b)) => {
+                assert_eq!(
+                    a.specific_force_body_mps2.map(f64::to_bits),
+                    b.specific_force_body_mps2.map(f64::to_bits)
+                );
+            }
+            (a, b) => assert_eq!(*a, b),
+        }
+    }
+}
+
+#[test]
+fn bad_files_are_clear_errors() {
+    assert!(matches!(
+        RecordingReader::open(&b"not a log at all, no"[..]),
+        Err(RecordingError::BadMagic { .. })
+    ));
+    assert!(matches!(
+        RecordingReader::open(&b""[..]),
+        Err(RecordingError::BadMagic { .. })
+    ));
+
+    let mut newer = recorded();
+    newer[10..12].copy_from_slice(&7u16.to_le_bytes());
+    assert!(matches!(
+        RecordingReader::open(newer.as_slice()),
+        Err(RecordingError::TooNew { needed: 7 })
+    ));
+
+    let bytes = recorded();
+    let cut = &bytes[..bytes.len() - 5];
+    let mut reader = RecordingReader::open(cut).expect("header is whole");
+    let mut whole = 0;
+    let error = loop {
+        match reader.next_frame() {
+            Ok(Some(_)) => whole += 1,
+            Ok(None) => panic!("a cut file must not end cleanly"),
+            Err(error) => break error,
+        }
+    };
+    assert_eq!(whole, 4);
+    assert!(
+        matches!(error, RecordingError::Truncated { frames: 4, .. }),
+        "{error}"
+    );
+    assert!(error.to_string().contains("4 whole frames"));
+
+    let mut unknown = recorded();
+    let first_frame = 20 + "name = \"test rig\"\n".len();
+    unknown[first_frame] = 99;
+    let mut reader = RecordingReader::open(unknown.as_slice()).expect("header");
+    let error = reader.next_frame().unwrap_err();
+    assert!(
+        error.to_string().contains("unknown frame kind 99"),
+        "{error}"
+    );
+}
