@@ -42,6 +42,16 @@ pub struct FlySummary {
     input: Option<InputCounts>,
 }
 
+/// What a run was: where its motion came from and how long it took.
+pub struct RunInfo<'a> {
+    pub source: &'a str,
+    pub scheme: Scheme,
+    pub simulated_s: f64,
+    pub wall_clock_s: f64,
+    /// FDM rate (Hz); 0 when the motion came from outside.
+    pub fdm_rate_hz: f64,
+}
+
 /// Accumulates a run's rows and records.
 pub struct Recorder {
     aircraft_csv: String,
@@ -72,32 +82,18 @@ impl Recorder {
     }
 
     /// Writes every file into `dir` and returns the summary.
-    #[allow(clippy::too_many_arguments)]
     pub fn finish(
         self,
         dir: &Path,
         pipeline: &Pipeline,
-        source: &str,
-        scheme: Scheme,
-        simulated_s: f64,
-        wall_clock_s: f64,
-        fdm_rate_hz: f64,
+        run: &RunInfo<'_>,
         loaded: &LoadedConfig,
         input: Option<InputCounts>,
     ) -> anyhow::Result<FlySummary> {
         std::fs::write(dir.join("aircraft_motion.csv"), &self.aircraft_csv)
             .context("aircraft_motion.csv")?;
         std::fs::write(dir.join("platform.csv"), &self.platform_csv).context("platform.csv")?;
-        let mut summary = summarise(
-            &self.records,
-            pipeline,
-            source,
-            scheme,
-            simulated_s,
-            wall_clock_s,
-            fdm_rate_hz,
-            loaded,
-        )?;
+        let mut summary = summarise(&self.records, pipeline, run, loaded)?;
         summary.input = input;
         std::fs::write(
             dir.join("summary.json"),
@@ -181,16 +177,11 @@ fn write_platform_row(text: &mut String, record: &CueRecord) {
     let _ = writeln!(text, ",{}", record.control.saturated_mask);
 }
 
-#[allow(clippy::too_many_arguments)]
 fn summarise(
     records: &[CueRecord],
     pipeline: &Pipeline,
-    source: &str,
-    scheme: Scheme,
-    simulated_s: f64,
-    wall_clock_s: f64,
-    fdm_rate_hz: f64,
-    loaded: &crate::config::LoadedConfig,
+    run: &RunInfo<'_>,
+    loaded: &LoadedConfig,
 ) -> anyhow::Result<FlySummary> {
     anyhow::ensure!(
         !records.is_empty(),
@@ -223,12 +214,12 @@ fn summarise(
         .fold(f64::NEG_INFINITY, f64::max);
     let model = pipeline.model();
     Ok(FlySummary {
-        aircraft_source: source.to_string(),
-        scheme: scheme.name().to_string(),
-        duration_s: simulated_s,
-        wall_clock_s,
-        real_time_factor: simulated_s / wall_clock_s.max(1e-9),
-        fdm_rate_hz,
+        aircraft_source: run.source.to_string(),
+        scheme: run.scheme.name().to_string(),
+        duration_s: run.simulated_s,
+        wall_clock_s: run.wall_clock_s,
+        real_time_factor: run.simulated_s / run.wall_clock_s.max(1e-9),
+        fdm_rate_hz: run.fdm_rate_hz,
         control_rate_hz: 1.0 / loaded.platform.controller.control_period_s,
         saturated_fraction: saturated as f64 / records.len() as f64,
         max_abs_leg_force_n: max_force,

@@ -11,7 +11,7 @@ use cueing::CueInput;
 use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 
 use crate::config::ConfigArg;
-use crate::flight_output::{Recorder, print_summary};
+use crate::flight_output::{Recorder, RunInfo, print_summary};
 use crate::pipeline::Pipeline;
 
 #[derive(Debug, Args)]
@@ -145,17 +145,14 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let wall_clock_s = started.elapsed().as_secs_f64();
     let simulated_s = pipeline.time_s();
 
-    let summary = recorder.finish(
-        &args.out,
-        &pipeline,
-        &source,
-        args.scheme,
+    let run = RunInfo {
+        source: &source,
+        scheme: args.scheme,
         simulated_s,
         wall_clock_s,
-        args.fdm_rate,
-        &loaded,
-        None,
-    )?;
+        fdm_rate_hz: args.fdm_rate,
+    };
+    let summary = recorder.finish(&args.out, &pipeline, &run, &loaded, None)?;
     print_summary(out, &summary, &args.out)
 }
 

@@ -26,7 +26,7 @@ use ipc::wire::{
 };
 
 use crate::config::ConfigArg;
-use crate::flight_output::{InputCounts, Recorder, print_summary};
+use crate::flight_output::{InputCounts, Recorder, RunInfo, print_summary};
 use crate::pipeline::Pipeline;
 
 #[derive(Debug, Args)]
@@ -280,16 +280,14 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
         .map(|(format, address)| format!("{} on {address}", format.name()))
         .collect::<Vec<_>>()
         .join(", ");
-    let summary = recorder.finish(
-        &args.out,
-        &pipeline,
-        &format!("UDP {source}"),
-        args.scheme,
-        pipeline.time_s(),
-        started.elapsed().as_secs_f64(),
-        0.0,
-        &loaded,
-        Some(input),
-    )?;
+    let source = format!("UDP {source}");
+    let run = RunInfo {
+        source: &source,
+        scheme: args.scheme,
+        simulated_s: pipeline.time_s(),
+        wall_clock_s: started.elapsed().as_secs_f64(),
+        fdm_rate_hz: 0.0,
+    };
+    let summary = recorder.finish(&args.out, &pipeline, &run, &loaded, Some(input))?;
     print_summary(out, &summary, &args.out)
 }
