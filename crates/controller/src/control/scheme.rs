@@ -348,7 +348,10 @@ impl Controller {
         let desired = shaping.map_or(*reference, |shaped| shaped.trajectory);
 
         // 3. Desired leg motion (eq. 2).
-        let desired_legs = self.model.legs(&desired.pose);
+        let desired_legs = match &shaping {
+            Some(shaped) => shaped.legs,
+            None => self.model.legs(&desired.pose),
+        };
         let desired_jacobian_dot = desired_legs.jacobian_dot(&desired.twist);
         let leg_trajectory = LegTrajectory {
             position_m: desired_legs.lengths_m,

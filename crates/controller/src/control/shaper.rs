@@ -21,7 +21,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::kinematics::KinematicsError;
+use crate::kinematics::{KinematicsError, LegKinematics};
 use crate::model::{LegVector, PlatformModel, Pose, Twist, advance_pose, pose_difference_as_twist};
 
 /// How an over-budget acceleration is brought back.
@@ -66,6 +66,8 @@ pub struct TaskTrajectory {
 /// What one shaping step produced.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ShapedReference {
+    /// Inverse kinematics at the shaped pose, which the control law needs too.
+    pub legs: LegKinematics,
     /// The controller's `X_d`: the modified pose, twist and acceleration.
     pub trajectory: TaskTrajectory,
     /// Leg forces the pull-back acceleration would need (N).
@@ -150,6 +152,7 @@ impl TrajectoryShaper {
         };
 
         let shaped = ShapedReference {
+            legs,
             trajectory: TaskTrajectory {
                 pose: self.pose,
                 twist: self.twist,
