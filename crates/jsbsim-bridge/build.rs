@@ -208,33 +208,35 @@ fn compile_jsbsim(source: &Path, lib_dir: &Path) -> Result<(), String> {
     collect_sources(&src, &skipped, &mut cpp_files, &mut c_files)?;
     cpp_files.sort();
     c_files.sort();
-    cc::Build::new()
+    cached_library(lib_dir)
         .files(&c_files)
         .include(src.join("simgear/xml"))
         .include(src.join("models/atmosphere/MSIS"))
         .define("HAVE_EXPAT_CONFIG_H", None)
-        .define("XML_STATIC", None)
-        .opt_level(2)
-        .debug(false)
-        .warnings(false)
-        .out_dir(lib_dir)
-        .cargo_metadata(false)
         .compile("jsbsim_c");
-    cc::Build::new()
+    cached_library(lib_dir)
         .cpp(true)
         .std("c++17")
         .files(&cpp_files)
         .include(&src)
         .include(src.join("simgear/xml"))
         .define("JSBSIM_VERSION", Some(&*format!("\"{VERSION}\"")))
+        .compile("jsbsim");
+    Ok(())
+}
+
+/// A build into `lib_dir` at -O2 without debug info, whatever the Cargo profile, so
+/// the cache holds one build; linking is declared by `build()`.
+fn cached_library(lib_dir: &Path) -> cc::Build {
+    let mut build = cc::Build::new();
+    build
         .define("XML_STATIC", None)
         .opt_level(2)
         .debug(false)
         .warnings(false)
         .out_dir(lib_dir)
-        .cargo_metadata(false)
-        .compile("jsbsim");
-    Ok(())
+        .cargo_metadata(false);
+    build
 }
 
 fn collect_sources(
