@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::scheme::{ControlError, Controller, ControllerConfig, SchemeFeatures};
 use crate::control::shaper::TaskTrajectory;
 use crate::model::{LegVector, PlatformModel, Pose, Twist};
-use crate::plant::{LegDisturbance, PlantConfig, PlantError, PlantSimulator};
+use crate::plant::{PlantConfig, PlantError, PlantSimulator};
 
 /// The experiment's settings; the defaults are the paper's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -203,14 +203,13 @@ impl PaperExperiment {
         self.validate()?;
         let plant_config = PlantConfig {
             control_period_s: config.control_period_s,
-            disturbances: vec![LegDisturbance {
-                leg: self.disturbance_leg,
-                force_n: self.disturbance_n,
-                start_s: self.disturbance_start_s,
-                end_s: None,
-            }],
             ..PlantConfig::default()
-        };
+        }
+        .with_disturbance(
+            self.disturbance_leg,
+            self.disturbance_n,
+            self.disturbance_start_s,
+        );
         let mut plant = PlantSimulator::new(model.clone(), plant_config, &Pose::zeros())?;
         let mut controller =
             Controller::with_features(model.clone(), *config, features, &plant.measured_lengths())?;

@@ -53,6 +53,19 @@ impl Default for PlantConfig {
     }
 }
 
+impl PlantConfig {
+    /// This config with a constant `force_n` on leg `leg` (1 to 6) from `start_s` on.
+    pub fn with_disturbance(mut self, leg: u8, force_n: f64, start_s: f64) -> Self {
+        self.disturbances.push(LegDisturbance {
+            leg,
+            force_n,
+            start_s,
+            end_s: None,
+        });
+        self
+    }
+}
+
 /// Leg-length encoder model.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]

@@ -40,15 +40,7 @@ fn control_ticks_and_plant_steps_do_not_allocate() {
         references.push(experiment.reference(f64::from(tick) * 1e-3));
     }
     for scheme in Scheme::ALL {
-        let plant_config = PlantConfig {
-            disturbances: vec![controller::LegDisturbance {
-                leg: 1,
-                force_n: 100.0,
-                start_s: 0.5,
-                end_s: None,
-            }],
-            ..PlantConfig::default()
-        };
+        let plant_config = PlantConfig::default().with_disturbance(1, 100.0, 0.5);
         let mut plant =
             PlantSimulator::new(model.clone(), plant_config, &Pose::zeros()).expect("plant");
         let mut controller = Controller::new(

@@ -1,23 +1,13 @@
 //! The velocity observer and the fuzzy disturbance observer, in closed loop.
 
-use controller::{
-    LegDisturbance, LegVector, PlantConfig, Pose, Scheme, SchemeFeatures, TaskTrajectory,
-};
+use controller::{LegVector, PlantConfig, Pose, Scheme, SchemeFeatures, TaskTrajectory};
 
 use crate::support::{ClosedLoop, hold, reference};
 
 #[test]
 fn fdo_estimate_converges_to_a_constant_leg_disturbance() {
     let model = reference();
-    let plant_config = PlantConfig {
-        disturbances: vec![LegDisturbance {
-            leg: 1,
-            force_n: 100.0,
-            start_s: 0.5,
-            end_s: None,
-        }],
-        ..PlantConfig::default()
-    };
+    let plant_config = PlantConfig::default().with_disturbance(1, 100.0, 0.5);
     let mut closed = ClosedLoop::new(model, plant_config, Scheme::FdoRts.features());
     let target = hold(Pose::new(0.1, -0.05, 0.0, 0.0, 0.0, 0.0));
     let mut output = closed.tick(&target).expect("step");
@@ -44,15 +34,7 @@ fn fdo_estimate_converges_to_a_constant_leg_disturbance() {
 #[test]
 fn without_fdo_a_constant_disturbance_leaves_a_tracking_error() {
     let model = reference();
-    let plant_config = PlantConfig {
-        disturbances: vec![LegDisturbance {
-            leg: 1,
-            force_n: 100.0,
-            start_s: 0.0,
-            end_s: None,
-        }],
-        ..PlantConfig::default()
-    };
+    let plant_config = PlantConfig::default().with_disturbance(1, 100.0, 0.0);
     let mut closed = ClosedLoop::new(model, plant_config, Scheme::CtcRts.features());
     let target = hold(Pose::zeros());
     for _ in 0..3000 {

@@ -102,15 +102,7 @@ fn locked_legs_hold_the_pose_under_gravity_with_the_static_forces() {
 fn static_forces_hold_the_platform_still_until_a_disturbance_pushes_it() {
     let model = reference();
     let start = Pose::new(-0.1, 0.3, 0.0, 0.0, 0.05, 0.0);
-    let config = PlantConfig {
-        disturbances: vec![LegDisturbance {
-            leg: 1,
-            force_n: 100.0,
-            start_s: 0.5,
-            end_s: None,
-        }],
-        ..PlantConfig::default()
-    };
+    let config = PlantConfig::default().with_disturbance(1, 100.0, 0.5);
     let mut plant = PlantSimulator::new(model.clone(), config, &start).expect("plant");
     let legs = model.legs(&start);
     let hold = model.static_leg_forces(&legs).expect("regular");
@@ -267,15 +259,7 @@ fn bad_input_is_an_error_and_leaves_the_plant_unchanged() {
         ),
         (
             "disturbances[0].leg",
-            PlantConfig {
-                disturbances: vec![LegDisturbance {
-                    leg: 7,
-                    force_n: 1.0,
-                    start_s: 0.0,
-                    end_s: None,
-                }],
-                ..PlantConfig::default()
-            },
+            PlantConfig::default().with_disturbance(7, 1.0, 0.0),
         ),
         (
             "disturbances[0].end_s",
