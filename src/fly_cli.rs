@@ -65,7 +65,10 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
 
     let root = data_root();
     let mut fdm = Fdm::new(&root)?;
-    fdm.set_output_path(&args.out)?;
+    // JSBSim resolves relative paths against its data root: give it an absolute one.
+    let out_dir = std::fs::canonicalize(&args.out)
+        .with_context(|| format!("cannot resolve {}", args.out.display()))?;
+    fdm.set_output_path(&out_dir)?;
     let source = match (&args.script, &args.aircraft, &args.ic) {
         (Some(script), _, _) => {
             fdm.load_script(script)?;
