@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
-use controller::{PlatformConfig, PlatformModel};
+use controller::{PlatformConfig, PlatformModel, REFERENCE_HEXAPOD_TOML};
 use cueing::WashoutConfig;
 
 /// Everything a config file sets, validated.
@@ -12,6 +12,8 @@ pub struct LoadedConfig {
     pub platform: PlatformConfig,
     pub model: PlatformModel,
     pub washout: WashoutConfig,
+    /// The TOML it was read from, as written: what a run log records.
+    pub text: String,
 }
 
 /// The `--config` option every command shares.
@@ -30,14 +32,20 @@ impl ConfigArg {
 
 /// Reads and validates `path`, or the built-in reference hexapod.
 pub fn load(path: Option<&Path>) -> anyhow::Result<LoadedConfig> {
-    let platform = match path {
-        Some(path) => PlatformConfig::from_file(path)?,
-        None => PlatformConfig::reference_hexapod(),
-    };
-    let source = path.map_or_else(
-        || "the reference hexapod".to_string(),
-        |path| path.display().to_string(),
-    );
+    match path {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read config {}", path.display()))?;
+            load_text(&text, &path.display().to_string())
+        }
+        None => load_text(REFERENCE_HEXAPOD_TOML, "the reference hexapod"),
+    }
+}
+
+/// Parses and validates config TOML; `source` names it in errors.
+pub fn load_text(text: &str, source: &str) -> anyhow::Result<LoadedConfig> {
+    let platform =
+        PlatformConfig::from_toml(text).with_context(|| format!("invalid config {source}"))?;
     let model = platform
         .validate()
         .with_context(|| format!("invalid config {source}"))?;
@@ -55,5 +63,6 @@ pub fn load(path: Option<&Path>) -> anyhow::Result<LoadedConfig> {
         platform,
         model,
         washout,
+        text: text.to_string(),
     })
 }

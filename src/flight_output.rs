@@ -70,9 +70,13 @@ impl Recorder {
         }
     }
 
-    /// One aircraft-motion row at simulation time `time_s`.
-    pub fn aircraft(&mut self, time_s: f64, motion: &ipc::AircraftMotion) {
-        write_motion_row(&mut self.aircraft_csv, time_s, motion);
+    /// One aircraft-motion row, at the motion's own time.
+    pub fn aircraft(&mut self, motion: &ipc::AircraftMotion) {
+        write_motion_row(
+            &mut self.aircraft_csv,
+            ipc::seconds_from_nanos(motion.time_ns),
+            motion,
+        );
     }
 
     /// One washout step's platform row.

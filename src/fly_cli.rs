@@ -13,6 +13,7 @@ use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 use crate::config::ConfigArg;
 use crate::flight_output::{Recorder, RunInfo, print_summary};
 use crate::pipeline::Pipeline;
+use crate::run_log::{LogArg, RunHeader, RunLog};
 
 #[derive(Debug, Args)]
 pub struct FlyArgs {
@@ -45,6 +46,8 @@ pub struct FlyArgs {
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out/fly")]
     out: PathBuf,
+    #[command(flatten)]
+    log: LogArg,
 }
 
 pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
@@ -100,6 +103,16 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         });
 
     let mut pipeline = Pipeline::new(&loaded, args.scheme)?;
+    let mut log = RunLog::create(
+        &args.log,
+        &RunHeader {
+            command: "fly".into(),
+            source: source.clone(),
+            scheme: args.scheme.name().into(),
+            input_timeout_s: None,
+            config: loaded.text.clone(),
+        },
+    )?;
     let pilot = PilotMotion::new(&fdm)?;
     let fdm_dt = 1.0 / args.fdm_rate;
     let progress = progress_bar(duration_s);
@@ -109,7 +122,10 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let mut fdm_steps: u64 = 0;
     let mut motion = pilot.read(&fdm);
     let mut script_running = true;
-    recorder.aircraft(fdm.time_s(), &motion);
+    recorder.aircraft(&motion);
+    if let Some(log) = log.as_mut() {
+        log.aircraft(0.0, &motion)?;
+    }
     loop {
         let time_s = pipeline.time_s();
         if time_s >= duration_s {
@@ -122,7 +138,11 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
             }
             fdm_steps += 1;
             motion = pilot.read(&fdm);
-            recorder.aircraft(fdm.time_s(), &motion);
+            motion.sequence = fdm_steps;
+            recorder.aircraft(&motion);
+            if let Some(log) = log.as_mut() {
+                log.aircraft(time_s, &motion)?;
+            }
             if fdm_steps.is_multiple_of(120) {
                 progress.set_position(time_s as u64);
             }
@@ -140,7 +160,11 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
             specific_force_mps2: motion.specific_force_body_mps2,
             angular_velocity_rad_s: motion.angular_velocity_body_rad_s,
         };
-        if let Some(record) = pipeline.tick(&input, true)? {
+        let tick = pipeline.tick(&input, true)?;
+        if let Some(log) = log.as_mut() {
+            log.tick(time_s, &tick, [fdm_steps + 1, 0])?;
+        }
+        if let Some((_, record)) = tick.stepped {
             recorder.platform(record);
         }
     }
@@ -156,7 +180,11 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         fdm_rate_hz: args.fdm_rate,
     };
     let summary = recorder.finish(&args.out, &pipeline, &run, &loaded, None)?;
-    print_summary(out, &summary, &args.out)
+    print_summary(out, &summary, &args.out)?;
+    if let Some(log) = log {
+        writeln!(out, "logged {}", log.finish()?.display())?;
+    }
+    Ok(())
 }
 
 fn progress_bar(duration_s: f64) -> indicatif::ProgressBar {

@@ -27,7 +27,8 @@ use ipc::wire::{
 
 use crate::config::ConfigArg;
 use crate::flight_output::{InputCounts, Recorder, RunInfo, print_summary};
-use crate::pipeline::Pipeline;
+use crate::pipeline::{Pipeline, nanos_from_seconds};
+use crate::run_log::{LogArg, RunHeader, RunLog};
 
 #[derive(Debug, Args)]
 pub struct ListenArgs {
@@ -57,6 +58,8 @@ pub struct ListenArgs {
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out/listen")]
     out: PathBuf,
+    #[command(flatten)]
+    log: LogArg,
 }
 
 fn parse_address(text: &str) -> Result<SocketAddr, String> {
@@ -96,6 +99,16 @@ struct Counters {
 }
 
 impl Counters {
+    /// Accepted and dropped totals, without allocating.
+    fn totals(&self) -> (u64, u64) {
+        let dropped = self
+            .dropped
+            .iter()
+            .map(|count| count.load(Ordering::Relaxed))
+            .sum();
+        (self.accepted.load(Ordering::Relaxed), dropped)
+    }
+
     fn snapshot(&self) -> (u64, BTreeMap<String, u64>) {
         let dropped = DropReason::ALL
             .iter()
@@ -227,7 +240,23 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
 
     let counters = Arc::new(Counters::default());
     let (samples, _sources) = start_sources(&sources, counters.clone(), out)?;
+    let source = sources
+        .iter()
+        .map(|(format, address)| format!("{} on {address}", format.name()))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let source = format!("UDP {source}");
     let mut pipeline = Pipeline::new(&loaded, args.scheme)?;
+    let mut log = RunLog::create(
+        &args.log,
+        &RunHeader {
+            command: "listen".into(),
+            source: source.clone(),
+            scheme: args.scheme.name().into(),
+            input_timeout_s: Some(args.input_timeout),
+            config: loaded.text.clone(),
+        },
+    )?;
     let mut recorder = Recorder::new();
     let started = Instant::now();
     let mut latest: Option<(AircraftMotion, f64)> = None;
@@ -243,8 +272,11 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
             std::thread::sleep(wait);
         }
         while let Ok(mut motion) = samples.try_recv() {
-            motion.time_ns = (time_s * 1e9).round() as u64;
-            recorder.aircraft(time_s, &motion);
+            motion.time_ns = nanos_from_seconds(time_s);
+            recorder.aircraft(&motion);
+            if let Some(log) = log.as_mut() {
+                log.aircraft(time_s, &motion)?;
+            }
             latest = Some((motion, time_s));
         }
         let (input, live) = match latest {
@@ -260,7 +292,12 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
                 (CueInput::AT_REST, false)
             }
         };
-        if let Some(record) = pipeline.tick(&input, live)? {
+        let tick = pipeline.tick(&input, live)?;
+        if let Some(log) = log.as_mut() {
+            let (accepted, rejected) = counters.totals();
+            log.tick(time_s, &tick, [accepted, rejected])?;
+        }
+        if let Some((_, record)) = tick.stepped {
             recorder.platform(record);
         }
         if time_s >= next_report_s {
@@ -275,12 +312,6 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
         dropped,
         stale_s: stale_ticks as f64 * loaded.platform.controller.control_period_s,
     };
-    let source = sources
-        .iter()
-        .map(|(format, address)| format!("{} on {address}", format.name()))
-        .collect::<Vec<_>>()
-        .join(", ");
-    let source = format!("UDP {source}");
     let run = RunInfo {
         source: &source,
         scheme: args.scheme,
@@ -289,5 +320,9 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
         fdm_rate_hz: 0.0,
     };
     let summary = recorder.finish(&args.out, &pipeline, &run, &loaded, Some(input))?;
-    print_summary(out, &summary, &args.out)
+    print_summary(out, &summary, &args.out)?;
+    if let Some(log) = log {
+        writeln!(out, "logged {}", log.finish()?.display())?;
+    }
+    Ok(())
 }

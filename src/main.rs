@@ -10,10 +10,12 @@ mod cue_cli;
 mod flight_output;
 mod fly_cli;
 mod listen_cli;
+mod log_cli;
 mod paper_cli;
 mod pipeline;
 mod platform_cli;
 mod plots;
+mod run_log;
 
 /// Open motion-cueing server for flight simulators on 6-DOF Stewart platforms.
 #[derive(Debug, Parser)]
@@ -40,6 +42,13 @@ enum Command {
     /// Run the washout offline: aircraft motion CSV in, platform reference CSV out,
     /// with a vestibular fidelity report.
     Cue(cue_cli::CueArgs),
+    /// Re-run cueing, controller and plant from a run log's aircraft motion and
+    /// compare the actuator commands with the log's, bit for bit.
+    Replay(log_cli::ReplayArgs),
+    /// Write a run log's messages as CSV, one file per message type.
+    Export(log_cli::ExportArgs),
+    /// Draw PNG plots of a run log.
+    Plot(log_cli::PlotArgs),
 }
 
 fn main() -> ExitCode {
@@ -58,6 +67,9 @@ fn main() -> ExitCode {
         Command::Platform(command) => platform_cli::run(command, &mut stdout),
         Command::Paper(args) => paper_cli::run(args, &mut stdout),
         Command::Cue(args) => cue_cli::run(args, &mut stdout),
+        Command::Replay(args) => log_cli::replay(args, &mut stdout),
+        Command::Export(args) => log_cli::export(args, &mut stdout),
+        Command::Plot(args) => log_cli::plot(args, &mut stdout),
     };
     match result.and_then(|()| stdout.flush().map_err(anyhow::Error::from)) {
         Ok(()) => ExitCode::SUCCESS,
@@ -65,5 +77,15 @@ fn main() -> ExitCode {
             eprintln!("error: {error:#}");
             ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    #[test]
+    fn command_line_is_well_formed() {
+        super::Cli::command().debug_assert();
     }
 }

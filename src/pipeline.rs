@@ -1,30 +1,81 @@
-//! The one-process pipeline: washout, controller and plant on one clock.
+//! The pipeline's stages, and the one-process pipeline that runs them on one clock.
+//!
+//! Each stage turns messages into messages ([`ipc`]): the cueing stage aircraft
+//! motion into platform references, the controller stage references and leg
+//! feedback into actuator commands, the plant stage commands into feedback. The
+//! same stage code runs here, stepped in a fixed order so a run repeats bit for
+//! bit, and in separate processes joined by iceoryx2 (`serve`).
 //!
 //! The controller's tick (1 kHz) is the clock. Aircraft motion arrives at its own
 //! rate and is held; the washout steps at its rate on the latest motion; between
 //! washout steps the controller follows the reference extrapolated along its twist
-//! and twist rate. Everything is stepped in a fixed order, so a run repeats bit
-//! for bit.
+//! and twist rate.
 
 use anyhow::Context;
 use controller::{
-    ControlOutput, Controller, PlantConfig, PlantSimulator, PlantTruth, Pose, Scheme,
-    TaskTrajectory, advance_pose,
+    ControlOutput, Controller, LegVector, PlantConfig, PlantSimulator, PlantTruth, Pose, Scheme,
+    TaskTrajectory, Twist, advance_pose,
 };
 use cueing::perception::MotionSample;
 use cueing::{CueInput, CueOutput, Washout, head_motion};
+use ipc::{ActuatorCommand, ControllerStatus, LegFeedback, PlatformReference, seconds_from_nanos};
 
 use crate::config::LoadedConfig;
 
-/// One washout step's record.
-pub struct CueRecord {
-    pub time_s: f64,
-    pub aircraft: CueInput,
-    pub cue: CueOutput,
-    pub control: ControlOutput,
-    pub truth: PlantTruth,
-    /// What the pilot feels on the platform, from the plant's true motion.
-    pub achieved: MotionSample,
+/// Time over which the platform fades out or in (s).
+pub const FADE_S: f64 = 2.0;
+
+/// Nanoseconds from seconds, for message time stamps.
+pub fn nanos_from_seconds(time_s: f64) -> u64 {
+    (time_s * 1e9).round() as u64
+}
+
+/// The washout as a stage: aircraft motion in, platform references out.
+pub struct CueingStage {
+    washout: Washout,
+    sequence: u64,
+}
+
+impl CueingStage {
+    pub fn new(config: &LoadedConfig) -> anyhow::Result<Self> {
+        Ok(Self {
+            washout: Washout::new(&config.washout, &config.model).context("washout")?,
+            sequence: 0,
+        })
+    }
+
+    /// The washout period (s).
+    pub fn dt_s(&self) -> f64 {
+        self.washout.dt_s()
+    }
+
+    /// Inputs the washout refused (not finite).
+    pub fn rejected_inputs(&self) -> u64 {
+        self.washout.rejected_inputs()
+    }
+
+    /// One washout step on `input`. With `engaged` false the reference asks the
+    /// controller to fade to neutral.
+    pub fn step(&mut self, input: &CueInput, engaged: bool) -> (PlatformReference, CueOutput) {
+        let cue = self.washout.step(input);
+        let reference = PlatformReference {
+            sequence: self.sequence,
+            time_ns: nanos_from_seconds(cue.time_s),
+            pose: array6(cue.reference.pose.as_slice()),
+            twist: array6(cue.reference.twist.as_slice()),
+            twist_rate: array6(cue.reference.twist_rate.as_slice()),
+            engaged: u32::from(engaged),
+            reserved: 0,
+        };
+        self.sequence += 1;
+        (reference, cue)
+    }
+}
+
+fn array6(values: &[f64]) -> [f64; 6] {
+    let mut array = [0.0; 6];
+    array.copy_from_slice(values);
+    array
 }
 
 /// How engaged the platform is: 1 follows the washout, 0 holds neutral. It moves
@@ -59,56 +110,211 @@ impl Engagement {
                 + reference.pose * sddot,
         }
     }
+
+    fn status(&self, engaged: bool) -> ControllerStatus {
+        match (engaged, self.level) {
+            (true, level) if level > 0.999 => ControllerStatus::Active,
+            (true, _) => ControllerStatus::Engaging,
+            (false, level) if level < 1e-3 && self.rate.abs() < 1e-3 => ControllerStatus::Idle,
+            (false, _) => ControllerStatus::FadingToNeutral,
+        }
+    }
 }
 
-/// Time over which the platform fades out or in (s).
-pub const FADE_S: f64 = 2.0;
-
-pub struct Pipeline {
+/// The controller as a stage: the newest reference and feedback in, one actuator
+/// command out per tick. Between references it extrapolates; when the reference
+/// is not engaged, or [`ControllerStage::tick`] is told to park, it fades to
+/// neutral over about [`FADE_S`].
+pub struct ControllerStage {
     engagement: Engagement,
-    washout: Washout,
     controller: Controller,
-    plant: PlantSimulator,
     control_dt_s: f64,
-    cue_dt_s: f64,
-    head_position_m: [f64; 3],
-    tick: u64,
-    cue_steps: u64,
-    last_cue: Option<CueOutput>,
+    sequence: u64,
 }
 
-impl Pipeline {
-    pub fn new(config: &LoadedConfig, scheme: Scheme) -> anyhow::Result<Self> {
-        let model = config.model.clone();
-        let washout = Washout::new(&config.washout, &model).context("washout")?;
-        let plant_config = PlantConfig {
-            control_period_s: config.platform.controller.control_period_s,
-            ..PlantConfig::default()
-        };
-        let mut plant =
-            PlantSimulator::new(model.clone(), plant_config, &Pose::zeros()).context("plant")?;
+impl ControllerStage {
+    /// A controller starting from `feedback`, engaged at `initial_level` (1 follows
+    /// references at once, 0 starts parked and ramps in).
+    pub fn new(
+        config: &LoadedConfig,
+        scheme: Scheme,
+        feedback: &LegFeedback,
+        initial_level: f64,
+    ) -> anyhow::Result<Self> {
         let controller = Controller::new(
-            model,
+            config.model.clone(),
             config.platform.controller,
             scheme,
-            &plant.measured_lengths(),
+            &LegVector::from(feedback.leg_length_m),
         )
         .context("controller")?;
         Ok(Self {
             engagement: Engagement {
-                level: 1.0,
+                level: initial_level,
                 rate: 0.0,
                 acceleration: 0.0,
             },
-            cue_dt_s: washout.dt_s(),
-            washout,
+            controller,
+            control_dt_s: config.platform.controller.control_period_s,
+            sequence: 0,
+        })
+    }
+
+    /// How far the platform follows references: 0 (neutral) to 1.
+    pub fn engagement(&self) -> f64 {
+        self.engagement.level
+    }
+
+    /// One tick at `time_s`. `reference` is the newest; `None` (none yet, or its
+    /// stage died) or `park` fades to neutral.
+    pub fn tick(
+        &mut self,
+        time_s: f64,
+        reference: Option<&PlatformReference>,
+        feedback: &LegFeedback,
+        park: bool,
+    ) -> anyhow::Result<(ActuatorCommand, ControlOutput)> {
+        let engaged = !park && reference.is_some_and(|reference| reference.engaged != 0);
+        self.engagement
+            .advance(engaged, 6.0 / FADE_S, self.control_dt_s);
+        let target = match reference {
+            Some(reference) => extrapolate(
+                &TaskTrajectory {
+                    pose: Pose::from(reference.pose),
+                    twist: Twist::from(reference.twist),
+                    twist_rate: Twist::from(reference.twist_rate),
+                },
+                time_s - seconds_from_nanos(reference.time_ns),
+            ),
+            None => TaskTrajectory {
+                pose: Pose::zeros(),
+                twist: Twist::zeros(),
+                twist_rate: Twist::zeros(),
+            },
+        };
+        let blended = self.engagement.blend(&target);
+        let control = self
+            .controller
+            .step(&blended, &LegVector::from(feedback.leg_length_m))
+            .with_context(|| format!("controller at t = {time_s:.3} s"))?;
+        let command = ActuatorCommand {
+            sequence: self.sequence,
+            time_ns: nanos_from_seconds(time_s),
+            leg_force_n: array6(control.force_command_n.as_slice()),
+            saturated_mask: control.saturated_mask,
+            status: self.engagement.status(engaged).into(),
+        };
+        self.sequence += 1;
+        Ok((command, control))
+    }
+}
+
+/// The simulated plant as a stage: actuator commands in, leg feedback out.
+pub struct PlantStage {
+    plant: PlantSimulator,
+    feedback: LegFeedback,
+}
+
+impl PlantStage {
+    /// The plant at rest at neutral.
+    pub fn new(config: &LoadedConfig) -> anyhow::Result<Self> {
+        let plant_config = PlantConfig {
+            control_period_s: config.platform.controller.control_period_s,
+            ..PlantConfig::default()
+        };
+        let mut plant = PlantSimulator::new(config.model.clone(), plant_config, &Pose::zeros())
+            .context("plant")?;
+        let feedback = LegFeedback {
+            leg_length_m: array6(plant.measured_lengths().as_slice()),
+            ..LegFeedback::default()
+        };
+        Ok(Self { plant, feedback })
+    }
+
+    /// The latest encoder reading.
+    pub fn feedback(&self) -> &LegFeedback {
+        &self.feedback
+    }
+
+    pub fn model(&self) -> &controller::PlatformModel {
+        self.plant.model()
+    }
+
+    /// The true state, which the controller never sees.
+    pub fn truth(&self) -> PlantTruth {
+        self.plant.truth()
+    }
+
+    /// Locks or releases the leg brakes (a parked base holds still).
+    pub fn set_brakes(&mut self, locked: bool) {
+        if locked {
+            self.plant.lock_legs();
+        } else {
+            self.plant.unlock_legs();
+        }
+    }
+
+    /// Applies `command` for one control period; returns the new reading.
+    pub fn step(&mut self, command: &ActuatorCommand) -> anyhow::Result<&LegFeedback> {
+        let time_s = self.plant.time_s();
+        let measured = self
+            .plant
+            .step(&LegVector::from(command.leg_force_n))
+            .with_context(|| format!("plant at t = {time_s:.3} s"))?;
+        self.feedback = LegFeedback {
+            sequence: self.feedback.sequence + 1,
+            time_ns: nanos_from_seconds(self.plant.time_s()),
+            leg_length_m: array6(measured.as_slice()),
+            fault_mask: 0,
+            reserved: 0,
+        };
+        Ok(&self.feedback)
+    }
+}
+
+/// One washout step's record, for CSV, plots and the summary.
+pub struct CueRecord {
+    pub time_s: f64,
+    pub aircraft: CueInput,
+    pub cue: CueOutput,
+    pub control: ControlOutput,
+    pub truth: PlantTruth,
+    /// What the pilot feels on the platform, from the plant's true motion.
+    pub achieved: MotionSample,
+}
+
+/// What one tick of the one-process pipeline produced.
+pub struct Tick {
+    /// The feedback the controller used on this tick.
+    pub feedback: LegFeedback,
+    pub command: ActuatorCommand,
+    /// The reference and record when the washout stepped on this tick.
+    pub stepped: Option<(PlatformReference, CueRecord)>,
+}
+
+/// Cueing, controller and plant in one process on the controller's clock.
+pub struct Pipeline {
+    cueing: CueingStage,
+    controller: ControllerStage,
+    plant: PlantStage,
+    control_dt_s: f64,
+    head_position_m: [f64; 3],
+    tick: u64,
+    latest_reference: Option<PlatformReference>,
+}
+
+impl Pipeline {
+    pub fn new(config: &LoadedConfig, scheme: Scheme) -> anyhow::Result<Self> {
+        let plant = PlantStage::new(config)?;
+        let controller = ControllerStage::new(config, scheme, plant.feedback(), 1.0)?;
+        Ok(Self {
+            cueing: CueingStage::new(config)?,
             controller,
             plant,
             control_dt_s: config.platform.controller.control_period_s,
             head_position_m: config.washout.head_position_m,
             tick: 0,
-            cue_steps: 0,
-            last_cue: None,
+            latest_reference: None,
         })
     }
 
@@ -118,7 +324,7 @@ impl Pipeline {
     }
 
     pub fn rejected_inputs(&self) -> u64 {
-        self.washout.rejected_inputs()
+        self.cueing.rejected_inputs()
     }
 
     pub fn model(&self) -> &controller::PlatformModel {
@@ -127,56 +333,51 @@ impl Pipeline {
 
     /// One control tick with `aircraft` the latest aircraft motion. With `engaged`
     /// false the platform fades to neutral over about [`FADE_S`], and comes back
-    /// as smoothly when it is true again. Returns the record when the washout
-    /// stepped on this tick.
-    pub fn tick(
-        &mut self,
-        aircraft: &CueInput,
-        engaged: bool,
-    ) -> anyhow::Result<Option<CueRecord>> {
+    /// as smoothly when it is true again.
+    pub fn tick(&mut self, aircraft: &CueInput, engaged: bool) -> anyhow::Result<Tick> {
         let time_s = self.time_s();
-        let mut stepped = None;
-        let cue = match self.last_cue {
-            Some(cue) if time_s + 1e-12 < self.cue_steps as f64 * self.cue_dt_s => cue,
-            _ => {
-                let cue = self.washout.step(aircraft);
-                self.cue_steps += 1;
-                self.last_cue = Some(cue);
-                stepped = Some(cue);
-                cue
+        let due = match &self.latest_reference {
+            Some(reference) => {
+                time_s + 1e-12 >= seconds_from_nanos(reference.time_ns) + self.cueing.dt_s()
             }
+            None => true,
         };
-        self.engagement
-            .advance(engaged, 6.0 / FADE_S, self.control_dt_s);
-        let reference = self
-            .engagement
-            .blend(&extrapolate(&cue.reference, time_s - cue.time_s));
-        let measured = self.plant.measured_lengths();
-        let control = self
-            .controller
-            .step(&reference, &measured)
-            .with_context(|| format!("controller at t = {time_s:.3} s"))?;
+        let cue = due.then(|| self.cueing.step(aircraft, engaged));
+        if let Some((reference, _)) = cue {
+            self.latest_reference = Some(reference);
+        }
+        let feedback = *self.plant.feedback();
+        let (command, control) =
+            self.controller
+                .tick(time_s, self.latest_reference.as_ref(), &feedback, false)?;
         // The true state is only recorded with a washout step; it costs a rate evaluation.
-        let truth = stepped.map(|_| self.plant.truth());
-        self.plant
-            .step(&control.force_command_n)
-            .with_context(|| format!("plant at t = {time_s:.3} s"))?;
+        let truth = cue.map(|_| self.plant.truth());
+        self.plant.step(&command)?;
         self.tick += 1;
-        Ok(stepped.zip(truth).map(|(cue, truth)| CueRecord {
-            time_s,
-            aircraft: *aircraft,
-            cue,
-            control,
-            achieved: head_motion(
+        let stepped = cue.zip(truth).map(|((reference, cue), truth)| {
+            let achieved = head_motion(
                 &TaskTrajectory {
                     pose: truth.pose,
                     twist: truth.twist,
                     twist_rate: truth.twist_rate,
                 },
                 &self.head_position_m,
-            ),
-            truth,
-        }))
+            );
+            let record = CueRecord {
+                time_s,
+                aircraft: *aircraft,
+                cue,
+                control,
+                truth,
+                achieved,
+            };
+            (reference, record)
+        });
+        Ok(Tick {
+            feedback,
+            command,
+            stepped,
+        })
     }
 }
 

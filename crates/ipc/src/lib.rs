@@ -60,6 +60,11 @@ pub struct PlatformReference {
     pub twist: [f64; 6],
     /// `Xddot = [vdot; omegadot]` (m/s^2, rad/s^2), base-frame axes.
     pub twist_rate: [f64; 6],
+    /// 1 when the platform should follow this reference; 0 asks the controller to
+    /// fade to neutral (input lost, or a park requested).
+    pub engaged: u32,
+    /// Reserved, zero; keeps the size a multiple of 8 bytes.
+    pub reserved: u32,
 }
 
 /// The controller's output: one force per leg.
@@ -193,7 +198,7 @@ mod tests {
     #[test]
     fn sizes_are_fixed_and_multiples_of_eight() {
         assert_eq!(size_of::<AircraftMotion>(), 16 + 4 * 24);
-        assert_eq!(size_of::<PlatformReference>(), 16 + 3 * 48);
+        assert_eq!(size_of::<PlatformReference>(), 16 + 3 * 48 + 8);
         assert_eq!(size_of::<ActuatorCommand>(), 16 + 48 + 8);
         assert_eq!(size_of::<LegFeedback>(), 16 + 48 + 8);
         assert_eq!(size_of::<Telemetry>(), 16 + 6 * 48 + 16 + 8);

@@ -7,8 +7,10 @@
 //! frame   u8 kind | 3 bytes 0 | u64 time_ns | u32 payload length | payload
 //! ```
 //!
-//! Integers are little-endian; payloads are fixed-int bincode of the message. A
-//! reader accepts any file whose minimum reader version it meets.
+//! Integers are little-endian; payloads are fixed-int bincode of the message. The
+//! frame's time is when the pipeline used the message (its control tick); the
+//! message's own `time_ns` is its source's time. A reader accepts any file whose
+//! minimum reader version it meets.
 
 use std::io::{Read, Write};
 
@@ -17,9 +19,11 @@ use crate::{ActuatorCommand, AircraftMotion, LegFeedback, PlatformReference, Tel
 /// The file's first eight bytes.
 pub const MAGIC: [u8; 8] = *b"MCUELOG\0";
 /// The format this code writes.
-pub const FORMAT_VERSION: u16 = 1;
+pub const FORMAT_VERSION: u16 = 2;
 /// The oldest reader that can read what this code writes.
-pub const MIN_READER_VERSION: u16 = 1;
+pub const MIN_READER_VERSION: u16 = 2;
+/// The oldest format this code reads (version 1 had a shorter `PlatformReference`).
+pub const OLDEST_READABLE: u16 = 2;
 /// Largest config or payload accepted (bytes), so a corrupt length cannot
 /// exhaust memory.
 pub const MAX_BLOCK: u32 = 1 << 20;
@@ -33,6 +37,10 @@ pub enum RecordingError {
     BadMagic { found: Vec<u8> },
     #[error("recording needs reader version {needed}; this reader is version {FORMAT_VERSION}")]
     TooNew { needed: u16 },
+    #[error(
+        "recording has format version {version}; this reader reads {OLDEST_READABLE} to {FORMAT_VERSION}"
+    )]
+    TooOld { version: u16 },
     #[error("recording is corrupt at byte {offset}: {reason}")]
     Corrupt { offset: u64, reason: String },
     #[error(
@@ -62,14 +70,26 @@ impl Frame {
         }
     }
 
-    fn encode(&self) -> Result<Vec<u8>, bincode::error::EncodeError> {
+    /// Encodes into `buffer` without allocating; returns the length.
+    fn encode_into(&self, buffer: &mut [u8]) -> Result<usize, bincode::error::EncodeError> {
         let config = bincode::config::standard().with_fixed_int_encoding();
         match self {
-            Frame::AircraftMotion(m) => bincode::serde::encode_to_vec(m, config),
-            Frame::PlatformReference(m) => bincode::serde::encode_to_vec(m, config),
-            Frame::ActuatorCommand(m) => bincode::serde::encode_to_vec(m, config),
-            Frame::LegFeedback(m) => bincode::serde::encode_to_vec(m, config),
-            Frame::Telemetry(m) => bincode::serde::encode_to_vec(m, config),
+            Frame::AircraftMotion(m) => bincode::serde::encode_into_slice(m, buffer, config),
+            Frame::PlatformReference(m) => bincode::serde::encode_into_slice(m, buffer, config),
+            Frame::ActuatorCommand(m) => bincode::serde::encode_into_slice(m, buffer, config),
+            Frame::LegFeedback(m) => bincode::serde::encode_into_slice(m, buffer, config),
+            Frame::Telemetry(m) => bincode::serde::encode_into_slice(m, buffer, config),
+        }
+    }
+
+    /// The message's own time stamp.
+    pub fn time_ns(&self) -> u64 {
+        match self {
+            Frame::AircraftMotion(m) => m.time_ns,
+            Frame::PlatformReference(m) => m.time_ns,
+            Frame::ActuatorCommand(m) => m.time_ns,
+            Frame::LegFeedback(m) => m.time_ns,
+            Frame::Telemetry(m) => m.time_ns,
         }
     }
 
@@ -122,16 +142,19 @@ impl<W: Write> RecordingWriter<W> {
         Ok(Self { out })
     }
 
-    /// Appends one message at `time_ns`.
+    /// Appends one message at `time_ns`. Allocates nothing.
     pub fn write(&mut self, time_ns: u64, frame: &Frame) -> Result<(), RecordingError> {
-        let payload = frame.encode().map_err(|e| RecordingError::Corrupt {
-            offset: 0,
-            reason: e.to_string(),
-        })?;
+        let mut payload = [0u8; 512];
+        let length = frame
+            .encode_into(&mut payload)
+            .map_err(|e| RecordingError::Corrupt {
+                offset: 0,
+                reason: e.to_string(),
+            })?;
         self.out.write_all(&[frame.kind(), 0, 0, 0])?;
         self.out.write_all(&time_ns.to_le_bytes())?;
-        self.out.write_all(&(payload.len() as u32).to_le_bytes())?;
-        self.out.write_all(&payload)?;
+        self.out.write_all(&(length as u32).to_le_bytes())?;
+        self.out.write_all(&payload[..length])?;
         Ok(())
     }
 
@@ -170,6 +193,9 @@ impl<R: Read> RecordingReader<R> {
         let needed = u16::from_le_bytes([header[10], header[11]]);
         if needed > FORMAT_VERSION {
             return Err(RecordingError::TooNew { needed });
+        }
+        if version < OLDEST_READABLE {
+            return Err(RecordingError::TooOld { version });
         }
         let length = u32::from_le_bytes([header[16], header[17], header[18], header[19]]);
         if length > MAX_BLOCK {

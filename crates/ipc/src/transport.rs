@@ -119,15 +119,60 @@ pub struct Iceoryx {
 impl Iceoryx {
     /// A node for the motioncue server called `instance`.
     pub fn new(instance: &str) -> Result<Self, TransportError> {
+        Self::for_stage(instance, "client")
+    }
+
+    /// A node named `<instance>/<stage>`, so peers can watch whether it lives
+    /// ([`Iceoryx::peers`]).
+    pub fn for_stage(instance: &str, stage: &str) -> Result<Self, TransportError> {
         check_instance(instance)?;
+        check_instance(stage)?;
         iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+        let name = iceoryx2::prelude::NodeName::new(&format!("{instance}/{stage}"))
+            .map_err(|e| port_error("node", "name node", e))?;
         let node = iceoryx2::prelude::NodeBuilder::new()
+            .name(&name)
             .create::<iceoryx2::service::ipc::Service>()
             .map_err(|e| port_error("node", "create node", e))?;
         Ok(Self {
             node,
             instance: instance.to_string(),
         })
+    }
+
+    /// The stages of this instance that are alive, and those that died without
+    /// cleaning up (a SIGKILL, a crash). Dead stages' shared-memory resources are
+    /// removed as they are found, so the next start of that stage works.
+    pub fn peers(&self) -> Result<Peers, TransportError> {
+        use iceoryx2::node::{NodeState, NodeView};
+        let prefix = format!("{}/", self.instance);
+        let stage_of = |details: &Option<iceoryx2::node::NodeDetails>| {
+            details
+                .as_ref()
+                .and_then(|details| details.name().as_str().strip_prefix(&prefix))
+                .map(str::to_string)
+        };
+        let mut peers = Peers::default();
+        iceoryx2::node::Node::<iceoryx2::service::ipc::Service>::list(
+            self.node.config(),
+            |state| {
+                match state {
+                    NodeState::Alive(view) => peers.alive.extend(stage_of(view.details())),
+                    NodeState::Dead(view) => {
+                        if let Some(stage) = stage_of(view.details()) {
+                            peers.dead.push(stage);
+                            // Another peer may be cleaning it at the same moment; either
+                            // way it is gone on the next listing.
+                            let _ = view.try_remove_stale_resources();
+                        }
+                    }
+                    NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
+                }
+                iceoryx2::prelude::CallbackProgression::Continue
+            },
+        )
+        .map_err(|e| port_error("node", "list nodes", e))?;
+        Ok(peers)
     }
 
     fn service<M: Message>(
@@ -156,6 +201,14 @@ impl Iceoryx {
             .open_or_create()
             .map_err(|e| port_error(M::TOPIC, "open or create service", e))
     }
+}
+
+/// The stages of one instance by state, as [`Iceoryx::peers`] found them.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Peers {
+    pub alive: Vec<String>,
+    /// Died without cleaning up; their resources have just been removed.
+    pub dead: Vec<String>,
 }
 
 pub struct IceoryxPublisher<M: Message> {

@@ -65,7 +65,7 @@ fn every_kind_round_trips_bit_for_bit() {
     assert_eq!(&bytes[..8], &MAGIC);
     let mut reader = RecordingReader::open(bytes.as_slice()).expect("opens");
     assert_eq!(reader.config(), "name = \"test rig\"\n");
-    assert_eq!(reader.version(), 1);
+    assert_eq!(reader.version(), ipc::recording::FORMAT_VERSION);
     let mut read = Vec::new();
     while let Some(frame) = reader.next_frame().expect("frame") {
         read.push(frame);
@@ -101,6 +101,13 @@ fn bad_files_are_clear_errors() {
     assert!(matches!(
         RecordingReader::open(newer.as_slice()),
         Err(RecordingError::TooNew { needed: 7 })
+    ));
+
+    let mut older = recorded();
+    older[8..12].copy_from_slice(&[1, 0, 1, 0]);
+    assert!(matches!(
+        RecordingReader::open(older.as_slice()),
+        Err(RecordingError::TooOld { version: 1 })
     ));
 
     let bytes = recorded();

@@ -54,10 +54,11 @@ proptest! {
         forces in prop::array::uniform6(any_f64()),
         mask: u32,
     ) {
-        let reference = PlatformReference { sequence, time_ns: sequence / 2, pose, twist: forces, twist_rate: pose };
+        let reference = PlatformReference { sequence, time_ns: sequence / 2, pose, twist: forces, twist_rate: pose, engaged: mask & 1, reserved: 0 };
         let decoded = bincode_round_trip(&reference);
         prop_assert_eq!(bits(decoded.pose), bits(pose));
         prop_assert_eq!(bits(decoded.twist), bits(forces));
+        prop_assert_eq!(decoded.engaged, mask & 1);
 
         let command = ActuatorCommand { sequence, time_ns: 7, leg_force_n: forces, saturated_mask: mask, status: 2 };
         let decoded = bincode_round_trip(&command);

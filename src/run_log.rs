@@ -1,0 +1,160 @@
+//! Run logs: what `fly`, `listen` and `serve` record, and what `replay`, `export`
+//! and `plot` read. The file format is `ipc::recording`; the header's config is a
+//! [`RunHeader`] in TOML carrying the run's settings and its full platform config.
+
+use std::fs::File;
+use std::io::{BufReader, BufWriter};
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use controller::Scheme;
+use ipc::recording::{Frame, RecordingReader, RecordingWriter};
+use ipc::{AircraftMotion, Telemetry};
+use serde::{Deserialize, Serialize};
+
+use crate::pipeline::{CueRecord, Tick, nanos_from_seconds};
+
+/// The run a log came from, and everything needed to run it again.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunHeader {
+    /// The command that made the log: fly, listen, serve or replay.
+    pub command: String,
+    /// Where the aircraft motion came from.
+    pub source: String,
+    /// Control scheme name.
+    pub scheme: String,
+    /// Seconds without input after which the platform faded to neutral; absent
+    /// when the source never goes stale (JSBSim in process).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_timeout_s: Option<f64>,
+    /// The platform, controller and washout TOML the run used, verbatim.
+    pub config: String,
+}
+
+impl RunHeader {
+    pub fn scheme(&self) -> anyhow::Result<Scheme> {
+        self.scheme
+            .parse()
+            .map_err(|error| anyhow::anyhow!("log header `scheme`: {error}"))
+    }
+}
+
+/// The `--log FILE` option of the commands that run the pipeline.
+#[derive(Debug, clap::Args)]
+pub struct LogArg {
+    /// Record every message of the run to FILE (a motioncue run log), for
+    /// `replay`, `export` and `plot`.
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<PathBuf>,
+}
+
+/// Writes a run log as the pipeline runs; allocates nothing per frame.
+pub struct RunLog {
+    writer: RecordingWriter<BufWriter<File>>,
+    path: PathBuf,
+    telemetry_sequence: u64,
+}
+
+impl RunLog {
+    /// Creates `path` (and its directory) with `header`; `None` when no log was asked for.
+    pub fn create(arg: &LogArg, header: &RunHeader) -> anyhow::Result<Option<Self>> {
+        let Some(path) = &arg.log else {
+            return Ok(None);
+        };
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("cannot create {}", parent.display()))?;
+        }
+        let file =
+            File::create(path).with_context(|| format!("cannot create log {}", path.display()))?;
+        let text = toml::to_string(header).context("log header")?;
+        let writer = RecordingWriter::new(BufWriter::new(file), &text)
+            .with_context(|| format!("log {}", path.display()))?;
+        Ok(Some(Self {
+            writer,
+            path: path.clone(),
+            telemetry_sequence: 0,
+        }))
+    }
+
+    /// Aircraft motion that the pipeline takes up on the tick at `tick_s`.
+    pub fn aircraft(&mut self, tick_s: f64, motion: &AircraftMotion) -> anyhow::Result<()> {
+        self.write(tick_s, &Frame::AircraftMotion(*motion))
+    }
+
+    /// Everything one tick produced: the feedback it read, its command, and at
+    /// washout steps the reference and a telemetry snapshot.
+    pub fn tick(&mut self, tick_s: f64, tick: &Tick, input: [u64; 2]) -> anyhow::Result<()> {
+        if let Some((reference, record)) = &tick.stepped {
+            self.write(tick_s, &Frame::PlatformReference(*reference))?;
+            let telemetry = telemetry(self.telemetry_sequence, record, input, tick);
+            self.telemetry_sequence += 1;
+            self.write(tick_s, &Frame::Telemetry(telemetry))?;
+        }
+        self.write(tick_s, &Frame::LegFeedback(tick.feedback))?;
+        self.write(tick_s, &Frame::ActuatorCommand(tick.command))
+    }
+
+    fn write(&mut self, tick_s: f64, frame: &Frame) -> anyhow::Result<()> {
+        self.writer
+            .write(nanos_from_seconds(tick_s), frame)
+            .with_context(|| format!("log {}", self.path.display()))
+    }
+
+    /// Flushes the file; returns its path.
+    pub fn finish(self) -> anyhow::Result<PathBuf> {
+        self.writer
+            .finish()
+            .with_context(|| format!("log {}", self.path.display()))?;
+        Ok(self.path)
+    }
+}
+
+fn telemetry(sequence: u64, record: &CueRecord, input: [u64; 2], tick: &Tick) -> Telemetry {
+    let array = |values: &[f64]| {
+        let mut array = [0.0; 6];
+        array.copy_from_slice(values);
+        array
+    };
+    Telemetry {
+        sequence,
+        time_ns: nanos_from_seconds(record.time_s),
+        reference_pose: array(record.cue.reference.pose.as_slice()),
+        shaped_pose: array(record.control.desired.pose.as_slice()),
+        measured_pose: array(record.control.measured_pose.as_slice()),
+        leg_length_m: tick.feedback.leg_length_m,
+        leg_force_n: tick.command.leg_force_n,
+        disturbance_estimate_n: array(record.control.disturbance_estimate_n.as_slice()),
+        input_accepted: input[0],
+        input_rejected: input[1],
+        saturated_mask: tick.command.saturated_mask,
+        status: tick.command.status,
+    }
+}
+
+/// A whole log in memory: its header and its frames with their times (ns).
+pub struct LoadedLog {
+    pub header: RunHeader,
+    pub frames: Vec<(u64, Frame)>,
+}
+
+impl LoadedLog {
+    pub fn read(path: &Path) -> anyhow::Result<Self> {
+        let file =
+            File::open(path).with_context(|| format!("cannot open log {}", path.display()))?;
+        let mut reader = RecordingReader::open(BufReader::new(file))
+            .with_context(|| format!("log {}", path.display()))?;
+        let header: RunHeader = toml::from_str(reader.config()).with_context(|| {
+            format!("log {}: the header is not a motioncue run", path.display())
+        })?;
+        let mut frames = Vec::new();
+        while let Some(frame) = reader
+            .next_frame()
+            .with_context(|| format!("log {}", path.display()))?
+        {
+            frames.push(frame);
+        }
+        Ok(Self { header, frames })
+    }
+}
