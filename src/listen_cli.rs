@@ -30,8 +30,9 @@ use crate::flight_output::{InputCounts, Recorder, RunInfo, print_summary};
 use crate::pipeline::{Pipeline, nanos_from_seconds};
 use crate::run_log::{LogArg, RunHeader, RunLog};
 
-#[derive(Debug, Args)]
-pub struct ListenArgs {
+/// The UDP sources, one socket each.
+#[derive(Debug, Clone, Args)]
+pub struct SourceArgs {
     /// X-Plane DATA (groups 4, 16, 17): PORT or HOST:PORT (host 127.0.0.1 unless given).
     #[arg(long, value_name = "ADDR", value_parser = parse_address)]
     xplane: Option<SocketAddr>,
@@ -44,6 +45,37 @@ pub struct ListenArgs {
     /// motioncue's native bincode AircraftMotion: PORT or HOST:PORT.
     #[arg(long, value_name = "ADDR", value_parser = parse_address)]
     native: Option<SocketAddr>,
+}
+
+impl SourceArgs {
+    /// The configured sources, in a fixed order.
+    pub fn list(&self) -> Vec<(Format, SocketAddr)> {
+        [
+            (Format::Xplane, self.xplane),
+            (Format::Flightgear, self.flightgear),
+            (Format::JsbsimCsv, self.jsbsim_csv),
+            (Format::Native, self.native),
+        ]
+        .into_iter()
+        .filter_map(|(format, address)| address.map(|address| (format, address)))
+        .collect()
+    }
+}
+
+/// A description of `sources` for summaries and logs.
+pub fn describe(sources: &[(Format, SocketAddr)]) -> String {
+    let list = sources
+        .iter()
+        .map(|(format, address)| format!("{} on {address}", format.name()))
+        .collect::<Vec<_>>()
+        .join(", ");
+    format!("UDP {list}")
+}
+
+#[derive(Debug, Args)]
+pub struct ListenArgs {
+    #[command(flatten)]
+    sources: SourceArgs,
     /// Seconds to run; until Ctrl-C when absent.
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
@@ -73,7 +105,7 @@ fn parse_address(text: &str) -> Result<SocketAddr, String> {
 }
 
 #[derive(Debug, Clone, Copy)]
-enum Format {
+pub enum Format {
     Xplane,
     Flightgear,
     JsbsimCsv,
@@ -93,14 +125,14 @@ impl Format {
 
 /// Accepted and dropped counts shared between the socket tasks and the loop.
 #[derive(Default)]
-struct Counters {
+pub struct Counters {
     accepted: AtomicU64,
     dropped: [AtomicU64; 8],
 }
 
 impl Counters {
     /// Accepted and dropped totals, without allocating.
-    fn totals(&self) -> (u64, u64) {
+    pub fn totals(&self) -> (u64, u64) {
         let dropped = self
             .dropped
             .iter()
@@ -109,7 +141,7 @@ impl Counters {
         (self.accepted.load(Ordering::Relaxed), dropped)
     }
 
-    fn snapshot(&self) -> (u64, BTreeMap<String, u64>) {
+    pub fn snapshot(&self) -> (u64, BTreeMap<String, u64>) {
         let dropped = DropReason::ALL
             .iter()
             .map(|reason| {
@@ -168,7 +200,7 @@ async fn serve(
 }
 
 /// Binds every configured socket and starts their tasks on a background runtime.
-fn start_sources(
+pub fn start_sources(
     sources: &[(Format, SocketAddr)],
     counters: Arc<Counters>,
     out: &mut impl Write,
@@ -211,15 +243,7 @@ fn start_sources(
 
 pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let loaded = args.config.load()?;
-    let sources: Vec<(Format, SocketAddr)> = [
-        (Format::Xplane, args.xplane),
-        (Format::Flightgear, args.flightgear),
-        (Format::JsbsimCsv, args.jsbsim_csv),
-        (Format::Native, args.native),
-    ]
-    .into_iter()
-    .filter_map(|(format, address)| address.map(|address| (format, address)))
-    .collect();
+    let sources = args.sources.list();
     anyhow::ensure!(
         !sources.is_empty(),
         "give at least one of --xplane, --flightgear, --jsbsim-csv or --native"
@@ -240,12 +264,7 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
 
     let counters = Arc::new(Counters::default());
     let (samples, _sources) = start_sources(&sources, counters.clone(), out)?;
-    let source = sources
-        .iter()
-        .map(|(format, address)| format!("{} on {address}", format.name()))
-        .collect::<Vec<_>>()
-        .join(", ");
-    let source = format!("UDP {source}");
+    let source = describe(&sources);
     let mut pipeline = Pipeline::new(&loaded, args.scheme)?;
     let mut log = RunLog::create(
         &args.log,

@@ -16,6 +16,7 @@ mod pipeline;
 mod platform_cli;
 mod plots;
 mod run_log;
+mod serve_cli;
 
 /// Open motion-cueing server for flight simulators on 6-DOF Stewart platforms.
 #[derive(Debug, Parser)]
@@ -49,6 +50,11 @@ enum Command {
     Export(log_cli::ExportArgs),
     /// Draw PNG plots of a run log.
     Plot(log_cli::PlotArgs),
+    /// Run the pipeline as separate processes joined by iceoryx2: input, cueing,
+    /// controller and plant. Ctrl-C or SIGTERM parks the platform, then exits.
+    Serve(serve_cli::ServeArgs),
+    /// Run one stage of `serve` by itself.
+    Stage(serve_cli::StageArgs),
 }
 
 fn main() -> ExitCode {
@@ -70,6 +76,8 @@ fn main() -> ExitCode {
         Command::Replay(args) => log_cli::replay(args, &mut stdout),
         Command::Export(args) => log_cli::export(args, &mut stdout),
         Command::Plot(args) => log_cli::plot(args, &mut stdout),
+        Command::Serve(args) => serve_cli::serve(args, &mut stdout),
+        Command::Stage(args) => serve_cli::stage(args, &mut stdout),
     };
     match result.and_then(|()| stdout.flush().map_err(anyhow::Error::from)) {
         Ok(()) => ExitCode::SUCCESS,

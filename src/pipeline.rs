@@ -130,6 +130,8 @@ pub struct ControllerStage {
     controller: Controller,
     control_dt_s: f64,
     sequence: u64,
+    /// The last reference followed, held still when references stop.
+    last_target: TaskTrajectory,
 }
 
 impl ControllerStage {
@@ -157,16 +159,16 @@ impl ControllerStage {
             controller,
             control_dt_s: config.platform.controller.control_period_s,
             sequence: 0,
+            last_target: TaskTrajectory {
+                pose: Pose::zeros(),
+                twist: Twist::zeros(),
+                twist_rate: Twist::zeros(),
+            },
         })
     }
 
-    /// How far the platform follows references: 0 (neutral) to 1.
-    pub fn engagement(&self) -> f64 {
-        self.engagement.level
-    }
-
     /// One tick at `time_s`. `reference` is the newest; `None` (none yet, or its
-    /// stage died) or `park` fades to neutral.
+    /// stage died) holds the last one still and fades to neutral, as `park` does.
     pub fn tick(
         &mut self,
         time_s: f64,
@@ -187,11 +189,12 @@ impl ControllerStage {
                 time_s - seconds_from_nanos(reference.time_ns),
             ),
             None => TaskTrajectory {
-                pose: Pose::zeros(),
+                pose: self.last_target.pose,
                 twist: Twist::zeros(),
                 twist_rate: Twist::zeros(),
             },
         };
+        self.last_target = target;
         let blended = self.engagement.blend(&target);
         let control = self
             .controller

@@ -5,3 +5,4 @@ mod fly_cli;
 mod listen_cli;
 mod paper_cli;
 mod platform_cli;
+mod serve_cli;

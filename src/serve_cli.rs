@@ -1,0 +1,623 @@
+//! `motioncue serve` and `motioncue stage NAME`: the pipeline as separate
+//! processes joined by iceoryx2.
+//!
+//! ```text
+//! input --AircraftMotion--> cueing --PlatformReference--> controller --ActuatorCommand--> plant
+//!                                                              ^-------- LegFeedback ------'
+//! ```
+//!
+//! Every stage is time-triggered on its own wall clock and reads the newest
+//! message of each input without blocking (docs/timing.md). A watcher thread per
+//! stage lists the instance's iceoryx2 nodes every [`WATCH_PERIOD`]: a peer that
+//! was alive and is gone, or is reported dead (SIGKILL), is lost, and its stale
+//! resources are removed. Losing the input or cueing stage makes the controller
+//! fade to neutral; losing the controller makes the plant stage park the platform
+//! itself, with its own controller, along the same smooth fade.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::{Child, Command};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use controller::{ForwardKinematics, LegVector, Scheme};
+use cueing::CueInput;
+use ipc::transport::{Iceoryx, Publish, Subscribe, Transport};
+use ipc::{
+    ActuatorCommand, AircraftMotion, ControllerStatus, LegFeedback, PlatformReference, Telemetry,
+};
+use jsbsim_bridge::{Fdm, PilotMotion, data_root};
+
+use crate::config::{ConfigArg, LoadedConfig};
+use crate::listen_cli::{Counters, SourceArgs, describe, start_sources};
+use crate::pipeline::{ControllerStage, CueingStage, PlantStage, nanos_from_seconds};
+
+/// How often each stage lists its peers.
+pub const WATCH_PERIOD: Duration = Duration::from_millis(20);
+
+/// The pipeline's stages, in start order (the plant first, so a platform is
+/// there to hold before anything commands it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum StageName {
+    Plant,
+    Controller,
+    Cueing,
+    Input,
+}
+
+impl StageName {
+    const ALL: [StageName; 4] = [
+        StageName::Plant,
+        StageName::Controller,
+        StageName::Cueing,
+        StageName::Input,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            StageName::Plant => "plant",
+            StageName::Controller => "controller",
+            StageName::Cueing => "cueing",
+            StageName::Input => "input",
+        }
+    }
+}
+
+/// Options every stage shares; `serve` passes its own to each stage.
+#[derive(Debug, Args)]
+pub struct StageOptions {
+    /// Name of this motioncue server, so two can share a machine.
+    #[arg(long, default_value = "motioncue")]
+    instance: String,
+    #[command(flatten)]
+    config: ConfigArg,
+    /// Control scheme: CTC, CTCRTS, FDORTS or FDORTS-DP.
+    #[arg(long, default_value = "FDORTS-DP")]
+    scheme: Scheme,
+    #[command(flatten)]
+    sources: SourceArgs,
+    /// JSBSim script flown in real time when no UDP source is given.
+    #[arg(long, value_name = "PATH", default_value = "scripts/c1723.xml")]
+    script: PathBuf,
+    /// Seconds without valid input before the platform fades to neutral.
+    #[arg(long, default_value_t = 0.5)]
+    input_timeout: f64,
+    /// Seconds to run; until Ctrl-C or SIGTERM when absent.
+    #[arg(long, value_name = "S")]
+    duration: Option<f64>,
+}
+
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    #[command(flatten)]
+    options: StageOptions,
+}
+
+#[derive(Debug, Args)]
+pub struct StageArgs {
+    /// The stage to run.
+    #[arg(value_enum)]
+    name: StageName,
+    #[command(flatten)]
+    options: StageOptions,
+}
+
+/// Set by Ctrl-C or SIGTERM.
+fn stop_flag() -> anyhow::Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+        .context("cannot install the Ctrl-C and SIGTERM handler")?;
+    Ok(stop)
+}
+
+/// Starts every stage as a child process and waits for them. Ctrl-C or SIGTERM
+/// is passed on to the stages, which park before they exit.
+pub fn serve(_args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
+    let stop = stop_flag()?;
+    let executable = std::env::current_exe().context("cannot find the motioncue executable")?;
+    // The stages take exactly the options serve was given.
+    let options: Vec<String> = std::env::args()
+        .skip_while(|argument| argument != "serve")
+        .skip(1)
+        .collect();
+    let mut children: Vec<(StageName, Child)> = Vec::new();
+    for stage in StageName::ALL {
+        let child = Command::new(&executable)
+            .arg("stage")
+            .arg(stage.name())
+            .args(&options)
+            .spawn()
+            .with_context(|| format!("cannot start the {} stage", stage.name()))?;
+        writeln!(out, "started {} stage, pid {}", stage.name(), child.id())?;
+        children.push((stage, child));
+    }
+    out.flush()?;
+    let mut forwarded = false;
+    let mut failures = Vec::new();
+    while !children.is_empty() {
+        if stop.load(Ordering::SeqCst) && !forwarded {
+            for (_, child) in &children {
+                // SAFETY: kill(2) with a child's pid and a valid signal has no
+                // memory effects; a child that already exited just makes it fail.
+                unsafe {
+                    libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+                }
+            }
+            forwarded = true;
+        }
+        let mut index = 0;
+        while index < children.len() {
+            if let Some(status) = children[index].1.try_wait()? {
+                let (stage, _) = children.remove(index);
+                writeln!(out, "{} stage exited: {status}", stage.name())?;
+                if !status.success() {
+                    failures.push(stage.name());
+                }
+            } else {
+                index += 1;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    anyhow::ensure!(
+        failures.is_empty(),
+        "stages failed: {}",
+        failures.join(", ")
+    );
+    Ok(())
+}
+
+pub fn stage(args: StageArgs, out: &mut impl Write) -> anyhow::Result<()> {
+    let options = &args.options;
+    if !(options.input_timeout.is_finite() && options.input_timeout > 0.0) {
+        anyhow::bail!(
+            "--input-timeout {} is out of range: expected a positive number of seconds",
+            options.input_timeout
+        );
+    }
+    if let Some(duration) = options.duration
+        && !(duration.is_finite() && duration > 0.0)
+    {
+        anyhow::bail!("--duration {duration} is out of range: expected a positive number");
+    }
+    let loaded = options.config.load()?;
+    let stop = stop_flag()?;
+    let transport = Iceoryx::for_stage(&options.instance, args.name.name())
+        .with_context(|| format!("{} stage", args.name.name()))?;
+    // Listing the peers once removes what a killed earlier run left behind.
+    let stale = transport.peers()?;
+    if !stale.dead.is_empty() {
+        writeln!(
+            out,
+            "removed stale resources of dead stages: {}",
+            stale.dead.join(", ")
+        )?;
+    }
+    let watched: &[StageName] = match args.name {
+        StageName::Input => &[],
+        StageName::Cueing => &[StageName::Input],
+        StageName::Controller => &[StageName::Cueing, StageName::Input],
+        StageName::Plant => &[StageName::Controller],
+    };
+    let watch = PeerWatch::start(&options.instance, args.name, watched)?;
+    let clock = StageClock::new(args.name, options.duration, stop);
+    match args.name {
+        StageName::Input => run_input(&transport, options, &clock, out),
+        StageName::Cueing => run_cueing(&transport, &loaded, options, &clock, &watch, out),
+        StageName::Controller => run_controller(&transport, &loaded, options, &clock, &watch, out),
+        StageName::Plant => run_plant(&transport, &loaded, &clock, &watch, out),
+    }
+}
+
+/// When a stage should stop, and sleeping to the next tick of its period.
+struct StageClock {
+    stage: StageName,
+    started: Instant,
+    duration_s: f64,
+    stop: Arc<AtomicBool>,
+}
+
+impl StageClock {
+    fn new(stage: StageName, duration_s: Option<f64>, stop: Arc<AtomicBool>) -> Self {
+        Self {
+            stage,
+            started: Instant::now(),
+            duration_s: duration_s.unwrap_or(f64::INFINITY),
+            stop,
+        }
+    }
+
+    fn now_s(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+
+    /// Ctrl-C, SIGTERM or the end of --duration.
+    fn stop_requested(&self) -> bool {
+        self.stop.load(Ordering::Relaxed) || self.now_s() >= self.duration_s
+    }
+
+    /// Sleeps until tick `tick` of `period_s`; a stage that fell more than ten
+    /// periods behind skips ahead instead of racing to catch up.
+    fn wait_for(&self, tick: &mut u64, period_s: f64) -> f64 {
+        let target_s = *tick as f64 * period_s;
+        let now_s = self.now_s();
+        if now_s < target_s {
+            std::thread::sleep(Duration::from_secs_f64(target_s - now_s));
+        } else if now_s - target_s > 10.0 * period_s {
+            *tick = (now_s / period_s).ceil() as u64;
+        }
+        *tick += 1;
+        *tick as f64 * period_s - period_s
+    }
+}
+
+const UNSEEN: u8 = 0;
+const ALIVE: u8 = 1;
+const LOST: u8 = 2;
+
+/// Peer states kept up to date by a watcher thread, read without locks.
+struct PeerWatch {
+    states: Arc<[AtomicU8; 4]>,
+}
+
+impl PeerWatch {
+    fn start(instance: &str, me: StageName, watched: &[StageName]) -> anyhow::Result<Self> {
+        let states: Arc<[AtomicU8; 4]> = Arc::new(std::array::from_fn(|_| AtomicU8::new(UNSEEN)));
+        let shared = states.clone();
+        let instance = instance.to_string();
+        let watched = watched.to_vec();
+        let watcher_name = format!("watch-{}", me.name());
+        let (ready, started) = std::sync::mpsc::channel();
+        std::thread::Builder::new()
+            .name(watcher_name.clone())
+            .spawn(move || {
+                // The node lives on this thread (iceoryx2 nodes are not Send).
+                let node = match Iceoryx::for_stage(&instance, &watcher_name) {
+                    Ok(node) => {
+                        let _ = ready.send(Ok(()));
+                        node
+                    }
+                    Err(error) => {
+                        let _ = ready.send(Err(error));
+                        return;
+                    }
+                };
+                loop {
+                    if let Ok(peers) = node.peers() {
+                        for stage in &watched {
+                            let state = &shared[*stage as usize];
+                            let alive = peers.alive.iter().any(|name| name == stage.name());
+                            let dead = peers.dead.iter().any(|name| name == stage.name());
+                            let previous = state.load(Ordering::Relaxed);
+                            if alive && !dead {
+                                state.store(ALIVE, Ordering::Relaxed);
+                            } else if previous == ALIVE || dead {
+                                state.store(LOST, Ordering::Relaxed);
+                            }
+                        }
+                    }
+                    std::thread::sleep(WATCH_PERIOD);
+                }
+            })
+            .context("cannot start the peer watcher")?;
+        started
+            .recv()
+            .context("the peer watcher did not start")?
+            .context("peer watcher")?;
+        Ok(Self { states })
+    }
+
+    fn state(&self, stage: StageName) -> u8 {
+        self.states[stage as usize].load(Ordering::Relaxed)
+    }
+
+    fn lost(&self, stage: StageName) -> bool {
+        self.state(stage) == LOST
+    }
+
+    fn alive(&self, stage: StageName) -> bool {
+        self.state(stage) == ALIVE
+    }
+}
+
+fn line(out: &mut impl Write, clock: &StageClock, text: &str) -> anyhow::Result<()> {
+    writeln!(
+        out,
+        "{}: t = {:.3} s: {text}",
+        clock.stage.name(),
+        clock.now_s()
+    )?;
+    out.flush()?;
+    Ok(())
+}
+
+/// UDP sources, or a JSBSim script flown in real time.
+fn run_input(
+    transport: &Iceoryx,
+    options: &StageOptions,
+    clock: &StageClock,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
+    let mut publisher = transport.publisher::<AircraftMotion>()?;
+    let sources = options.sources.list();
+    let mut sequence = 0;
+    if !sources.is_empty() {
+        let counters = Arc::new(Counters::default());
+        let (samples, _sockets) = start_sources(&sources, counters.clone(), out)?;
+        line(out, clock, &format!("input from {}", describe(&sources)))?;
+        let mut tick = 0;
+        let mut next_report_s = 5.0;
+        while !clock.stop_requested() {
+            let now_s = clock.wait_for(&mut tick, 1e-3);
+            while let Ok(mut motion) = samples.try_recv() {
+                motion.sequence = sequence;
+                motion.time_ns = nanos_from_seconds(now_s);
+                publisher.publish(&motion)?;
+                sequence += 1;
+            }
+            if now_s >= next_report_s {
+                let (accepted, dropped) = counters.snapshot();
+                line(
+                    out,
+                    clock,
+                    &format!("input {accepted} accepted, dropped {dropped:?}"),
+                )?;
+                next_report_s += 5.0;
+            }
+        }
+        return Ok(());
+    }
+    let mut fdm = Fdm::new(&data_root())?;
+    fdm.load_script(&options.script)?;
+    fdm.disable_output()?;
+    let fdm_dt = 1.0 / 120.0;
+    fdm.set_dt(fdm_dt)?;
+    fdm.run_ic()?;
+    let pilot = PilotMotion::new(&fdm)?;
+    line(
+        out,
+        clock,
+        &format!("input from JSBSim {}", options.script.display()),
+    )?;
+    let mut tick = 0;
+    while !clock.stop_requested() {
+        let now_s = clock.wait_for(&mut tick, fdm_dt);
+        if !fdm.step()? {
+            line(out, clock, "the script ended")?;
+            break;
+        }
+        let mut motion = pilot.read(&fdm);
+        motion.sequence = sequence;
+        motion.time_ns = nanos_from_seconds(now_s);
+        publisher.publish(&motion)?;
+        sequence += 1;
+    }
+    Ok(())
+}
+
+/// The washout on the newest aircraft motion, at its own rate.
+fn run_cueing(
+    transport: &Iceoryx,
+    loaded: &LoadedConfig,
+    options: &StageOptions,
+    clock: &StageClock,
+    watch: &PeerWatch,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
+    let mut motions = transport.subscriber::<AircraftMotion>()?;
+    let mut references = transport.publisher::<PlatformReference>()?;
+    let mut cueing = CueingStage::new(loaded)?;
+    let period_s = cueing.dt_s();
+    let mut latest: Option<(AircraftMotion, f64)> = None;
+    let mut was_live = false;
+    let mut tick = 0;
+    while !clock.stop_requested() {
+        let now_s = clock.wait_for(&mut tick, period_s);
+        if let Some(motion) = motions.latest()? {
+            latest = Some((motion, now_s));
+        }
+        let (input, live) = match latest {
+            Some((motion, at_s))
+                if now_s - at_s <= options.input_timeout && !watch.lost(StageName::Input) =>
+            {
+                (
+                    CueInput {
+                        specific_force_mps2: motion.specific_force_body_mps2,
+                        angular_velocity_rad_s: motion.angular_velocity_body_rad_s,
+                    },
+                    true,
+                )
+            }
+            _ => (CueInput::AT_REST, false),
+        };
+        if live != was_live {
+            let text = if live {
+                "input live: engaging"
+            } else {
+                "no valid input: fading to neutral"
+            };
+            line(out, clock, text)?;
+            was_live = live;
+        }
+        let (mut reference, _) = cueing.step(&input, live);
+        reference.time_ns = nanos_from_seconds(now_s);
+        references.publish(&reference)?;
+    }
+    Ok(())
+}
+
+/// The 1 kHz controller: newest reference and feedback in, a command out.
+fn run_controller(
+    transport: &Iceoryx,
+    loaded: &LoadedConfig,
+    options: &StageOptions,
+    clock: &StageClock,
+    watch: &PeerWatch,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
+    let mut references = transport.subscriber::<PlatformReference>()?;
+    let mut feedback_in = transport.subscriber::<LegFeedback>()?;
+    let mut commands = transport.publisher::<ActuatorCommand>()?;
+    let mut telemetry_out = transport.publisher::<Telemetry>()?;
+    let period_s = loaded.platform.controller.control_period_s;
+    line(out, clock, "waiting for leg feedback")?;
+    let mut feedback = loop {
+        if let Some(feedback) = feedback_in.latest()? {
+            break feedback;
+        }
+        if clock.stop_requested() {
+            return Ok(());
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    };
+    let mut stage = ControllerStage::new(loaded, options.scheme, &feedback, 0.0)?;
+    line(out, clock, "controlling")?;
+    let mut latest: Option<(PlatformReference, f64)> = None;
+    let mut status = ControllerStatus::Idle;
+    let mut tick = (clock.now_s() / period_s).ceil() as u64;
+    let mut sequence = 0;
+    loop {
+        let now_s = clock.wait_for(&mut tick, period_s);
+        if let Some(mut reference) = references.latest()? {
+            // Extrapolate from when it arrived: the stages' clocks are not shared.
+            reference.time_ns = nanos_from_seconds(now_s);
+            latest = Some((reference, now_s));
+        }
+        if let Some(newest) = feedback_in.latest()? {
+            feedback = newest;
+        }
+        let upstream_lost = watch.lost(StageName::Cueing)
+            || watch.lost(StageName::Input)
+            || latest.is_some_and(|(_, at_s)| now_s - at_s > options.input_timeout);
+        let reference = latest
+            .as_ref()
+            .filter(|_| !upstream_lost)
+            .map(|(reference, _)| reference);
+        let stopping = clock.stop_requested();
+        let (command, control) = stage.tick(now_s, reference, &feedback, stopping)?;
+        commands.publish(&command)?;
+        let new_status = ControllerStatus::try_from(command.status).unwrap_or(status);
+        if new_status != status {
+            line(out, clock, &format!("controller {new_status:?}"))?;
+            status = new_status;
+        }
+        if tick.is_multiple_of(10) {
+            let array = |values: &LegVector| {
+                let mut array = [0.0; 6];
+                array.copy_from_slice(values.as_slice());
+                array
+            };
+            telemetry_out.publish(&Telemetry {
+                sequence,
+                time_ns: command.time_ns,
+                reference_pose: reference.map_or([0.0; 6], |r| r.pose),
+                shaped_pose: array(&control.desired.pose),
+                measured_pose: array(&control.measured_pose),
+                leg_length_m: feedback.leg_length_m,
+                leg_force_n: command.leg_force_n,
+                disturbance_estimate_n: array(&control.disturbance_estimate_n),
+                input_accepted: 0,
+                input_rejected: 0,
+                saturated_mask: command.saturated_mask,
+                status: command.status,
+            })?;
+            sequence += 1;
+        }
+        if stopping && status == ControllerStatus::Idle {
+            line(out, clock, "parked")?;
+            return Ok(());
+        }
+    }
+}
+
+/// The simulated motion base. It holds still on its brakes until commands
+/// arrive, and parks itself if the controller is lost.
+fn run_plant(
+    transport: &Iceoryx,
+    loaded: &LoadedConfig,
+    clock: &StageClock,
+    watch: &PeerWatch,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
+    let mut commands = transport.subscriber::<ActuatorCommand>()?;
+    let mut feedback_out = transport.publisher::<LegFeedback>()?;
+    let mut plant = PlantStage::new(loaded)?;
+    let period_s = loaded.platform.controller.control_period_s;
+    let mut forward_kinematics = ForwardKinematics::new();
+    plant.set_brakes(true);
+    feedback_out.publish(plant.feedback())?;
+    let mut last_command: Option<(ActuatorCommand, f64)> = None;
+    let mut parker: Option<(ControllerStage, PlatformReference)> = None;
+    let mut parked = false;
+    let mut tick = 0;
+    let hold = ActuatorCommand::default();
+    loop {
+        let now_s = clock.wait_for(&mut tick, period_s);
+        if let Some(command) = commands.latest()? {
+            if parker.is_none() || watch.alive(StageName::Controller) {
+                if parker.take().is_some() || parked {
+                    line(out, clock, "controller back: following its commands")?;
+                }
+                parked = false;
+                plant.set_brakes(false);
+            }
+            last_command = Some((command, now_s));
+        }
+        let controller_lost = watch.lost(StageName::Controller)
+            || last_command.is_some_and(|(_, at_s)| now_s - at_s > 0.05);
+        let left_parked = last_command
+            .is_some_and(|(command, _)| command.status == u32::from(ControllerStatus::Idle));
+        if controller_lost && left_parked && !parked {
+            line(
+                out,
+                clock,
+                "controller left the platform parked: holding on the brakes",
+            )?;
+            parked = true;
+            plant.set_brakes(true);
+        }
+        if controller_lost && last_command.is_some() && parker.is_none() && !parked {
+            let legs = LegVector::from(plant.feedback().leg_length_m);
+            let pose = forward_kinematics
+                .solve(plant.model(), &legs)
+                .context("forward kinematics of the measured legs")?;
+            let mut from = PlatformReference {
+                time_ns: nanos_from_seconds(now_s),
+                ..PlatformReference::default()
+            };
+            from.pose.copy_from_slice(pose.as_slice());
+            let stage = ControllerStage::new(
+                loaded,
+                Scheme::FdoRtsDirectionPreserving,
+                plant.feedback(),
+                1.0,
+            )?;
+            parker = Some((stage, from));
+            line(out, clock, "controller lost: parking")?;
+        }
+        let command = match (&mut parker, last_command) {
+            (Some((stage, from)), _) => {
+                let (command, _) = stage.tick(now_s, Some(from), plant.feedback(), true)?;
+                if command.status == u32::from(ControllerStatus::Idle) {
+                    line(out, clock, "parked at neutral")?;
+                    parker = None;
+                    parked = true;
+                    plant.set_brakes(true);
+                }
+                command
+            }
+            (None, Some((command, _))) if !parked => command,
+            _ => hold,
+        };
+        let feedback = *plant.step(&command)?;
+        feedback_out.publish(&feedback)?;
+        let controller_gone = !watch.alive(StageName::Controller);
+        if clock.stop_requested() && controller_gone && parker.is_none() {
+            return Ok(());
+        }
+    }
+}

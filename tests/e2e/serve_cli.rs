@@ -1,0 +1,370 @@
+//! `motioncue stage NAME` and `serve`: the pipeline as separate processes over
+//! iceoryx2. A stage is killed with SIGKILL mid-flight; its peers must notice and
+//! park the platform smoothly at neutral.
+
+use std::io::{BufRead, BufReader};
+use std::net::UdpSocket;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use ipc::transport::{Iceoryx, Subscribe, Transport};
+use ipc::wire::encode_native;
+use ipc::{AircraftMotion, LegFeedback, seconds_from_nanos};
+
+/// Lines a stage printed, with when the test read them.
+type Lines = Arc<Mutex<Vec<(Instant, String)>>>;
+
+struct Stage {
+    child: Child,
+    lines: Lines,
+}
+
+impl Drop for Stage {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn unique_instance(test: &str) -> String {
+    static COUNT: AtomicU32 = AtomicU32::new(0);
+    format!(
+        "t{}-{}-{}",
+        std::process::id(),
+        test,
+        COUNT.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+fn start_stage(name: &str, instance: &str, extra: &[&str]) -> Stage {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args([
+            "stage",
+            name,
+            "--instance",
+            instance,
+            "--input-timeout",
+            "0.3",
+        ])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("stage starts");
+    let lines: Lines = Arc::default();
+    let stdout = child.stdout.take().expect("stdout");
+    let sink = lines.clone();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines() {
+            let Ok(line) = line else { return };
+            sink.lock().expect("lines").push((Instant::now(), line));
+        }
+    });
+    Stage { child, lines }
+}
+
+/// Waits up to `timeout` for a line containing `text`; returns when it was read.
+fn wait_for_line(stage: &Stage, text: &str, timeout: Duration) -> Instant {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if let Some((at, _)) = stage
+            .lines
+            .lock()
+            .expect("lines")
+            .iter()
+            .find(|(_, line)| line.contains(text))
+        {
+            return *at;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no line with {text:?} within {timeout:?}; got {:?}",
+            stage.lines.lock().expect("lines")
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// Sends a manoeuvring aircraft at 100 Hz until `stop`.
+fn send_motion(address: String, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<()> {
+    std::thread::spawn(move || {
+        let socket = UdpSocket::bind("127.0.0.1:0").expect("bind");
+        let started = Instant::now();
+        while !stop.load(Ordering::Relaxed) {
+            let t = started.elapsed().as_secs_f64();
+            let motion = AircraftMotion {
+                specific_force_body_mps2: [
+                    3.0 * (std::f64::consts::TAU * 0.4 * t).sin(),
+                    2.0 * (std::f64::consts::TAU * 0.3 * t).cos(),
+                    -9.81,
+                ],
+                angular_velocity_body_rad_s: [
+                    0.3 * (std::f64::consts::TAU * 0.5 * t).sin(),
+                    0.0,
+                    0.1,
+                ],
+                ..AircraftMotion::default()
+            };
+            let bytes = encode_native(&motion).expect("encode");
+            let _ = socket.send_to(&bytes, &address);
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    })
+}
+
+/// Records every leg reading the plant publishes until `stop`.
+fn record_legs(
+    instance: String,
+    stop: Arc<AtomicBool>,
+) -> std::thread::JoinHandle<Vec<LegFeedback>> {
+    std::thread::spawn(move || {
+        let transport = Iceoryx::new(&instance).expect("transport");
+        let mut subscriber = transport.subscriber::<LegFeedback>().expect("subscriber");
+        let mut readings = Vec::new();
+        while !stop.load(Ordering::Relaxed) {
+            while let Some(feedback) = subscriber.receive().expect("receive") {
+                readings.push(feedback);
+            }
+            std::thread::sleep(Duration::from_micros(500));
+        }
+        readings
+    })
+}
+
+/// The platform's path after `from_s`: the largest leg speed over 10 ms windows,
+/// the largest change of that speed between windows, and the final distance of
+/// each leg from neutral.
+struct Path {
+    largest_excursion_m: f64,
+    max_speed_mps: f64,
+    max_speed_change_mps: f64,
+    final_offset_m: f64,
+}
+
+fn path_after(readings: &[LegFeedback], from_s: f64) -> Path {
+    let neutral = readings[0].leg_length_m;
+    let offset = |r: &LegFeedback| {
+        (0..6)
+            .map(|leg| (r.leg_length_m[leg] - neutral[leg]).abs())
+            .fold(0.0, f64::max)
+    };
+    let after: Vec<&LegFeedback> = readings
+        .iter()
+        .filter(|r| seconds_from_nanos(r.time_ns) >= from_s)
+        .collect();
+    let windows: Vec<&&LegFeedback> = after.iter().step_by(10).collect();
+    let speeds: Vec<f64> = windows
+        .windows(2)
+        .map(|pair| {
+            let dt = seconds_from_nanos(pair[1].time_ns) - seconds_from_nanos(pair[0].time_ns);
+            (0..6)
+                .map(|leg| (pair[1].leg_length_m[leg] - pair[0].leg_length_m[leg]).abs() / dt)
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    Path {
+        largest_excursion_m: readings.iter().map(offset).fold(0.0, f64::max),
+        max_speed_mps: speeds.iter().copied().fold(0.0, f64::max),
+        max_speed_change_mps: speeds
+            .windows(2)
+            .map(|pair| (pair[1] - pair[0]).abs())
+            .fold(0.0, f64::max),
+        final_offset_m: after.last().map_or(f64::INFINITY, |r| offset(r)),
+    }
+}
+
+/// Starts the four stages with native UDP input; returns them and the input address.
+fn start_pipeline(instance: &str) -> (Stage, Stage, Stage, Stage, String) {
+    let plant = start_stage("plant", instance, &[]);
+    let controller = start_stage("controller", instance, &[]);
+    let cueing = start_stage("cueing", instance, &[]);
+    let input = start_stage("input", instance, &["--native", "0"]);
+    wait_for_line(&input, "listening native on", Duration::from_secs(20));
+    let address = input
+        .lines
+        .lock()
+        .expect("lines")
+        .iter()
+        .find_map(|(_, line)| {
+            line.strip_prefix("listening native on ")
+                .map(str::to_string)
+        })
+        .expect("address");
+    assert!(address.starts_with("127.0.0.1:"), "{address}");
+    wait_for_line(&controller, "controlling", Duration::from_secs(20));
+    (plant, controller, cueing, input, address)
+}
+
+#[test]
+fn killing_the_controller_makes_the_plant_park_smoothly() {
+    let instance = unique_instance("ctl");
+    let (plant, mut controller, _cueing, _input, address) = start_pipeline(&instance);
+    let stop = Arc::new(AtomicBool::new(false));
+    let recorder = record_legs(instance.clone(), stop.clone());
+    let sender = send_motion(address, stop.clone());
+    wait_for_line(&controller, "controller Active", Duration::from_secs(15));
+    std::thread::sleep(Duration::from_secs(1));
+
+    controller.child.kill().expect("SIGKILL the controller");
+    let killed = Instant::now();
+    let noticed = wait_for_line(&plant, "controller lost: parking", Duration::from_secs(5));
+    let detection = noticed.saturating_duration_since(killed);
+    let parked = wait_for_line(&plant, "parked at neutral", Duration::from_secs(15));
+    std::thread::sleep(Duration::from_millis(200));
+    stop.store(true, Ordering::Relaxed);
+    sender.join().expect("sender");
+    let readings = recorder.join().expect("recorder");
+    assert!(readings.len() > 1000, "{} readings", readings.len());
+
+    // When the kill happened on the plant's clock: the last reading before it.
+    let kill_s = seconds_from_nanos(readings.last().expect("readings").time_ns)
+        - Instant::now().duration_since(killed).as_secs_f64();
+    let path = path_after(&readings, kill_s);
+    eprintln!(
+        "detected after {detection:?}, parked {:?} after the kill; excursion {:.4} m, speed {:.3} m/s, speed change {:.4} m/s per 10 ms, final {:.5} m",
+        parked.duration_since(killed),
+        path.largest_excursion_m,
+        path.max_speed_mps,
+        path.max_speed_change_mps,
+        path.final_offset_m
+    );
+    // Dead-node detection polls every 20 ms; the margin is for a loaded CI machine.
+    assert!(detection < Duration::from_millis(500), "{detection:?}");
+    assert!(
+        path.largest_excursion_m > 0.005,
+        "the platform moved before the kill"
+    );
+    assert!(path.max_speed_mps < 0.5, "{} m/s", path.max_speed_mps);
+    assert!(
+        path.max_speed_change_mps < 0.05,
+        "{} m/s",
+        path.max_speed_change_mps
+    );
+    assert!(path.final_offset_m < 0.002, "{} m", path.final_offset_m);
+}
+
+#[test]
+fn killing_the_input_fades_the_platform_to_neutral() {
+    let instance = unique_instance("inp");
+    let (plant, controller, cueing, mut input, address) = start_pipeline(&instance);
+    let stop = Arc::new(AtomicBool::new(false));
+    let recorder = record_legs(instance.clone(), stop.clone());
+    let sender = send_motion(address, stop.clone());
+    wait_for_line(&controller, "controller Active", Duration::from_secs(15));
+    std::thread::sleep(Duration::from_secs(1));
+
+    input.child.kill().expect("SIGKILL the input");
+    let killed = Instant::now();
+    let noticed = wait_for_line(&cueing, "fading to neutral", Duration::from_secs(5));
+    wait_for_line(&controller, "controller Idle", Duration::from_secs(15));
+    std::thread::sleep(Duration::from_millis(200));
+    stop.store(true, Ordering::Relaxed);
+    sender.join().expect("sender");
+    let readings = recorder.join().expect("recorder");
+    let kill_s = seconds_from_nanos(readings.last().expect("readings").time_ns)
+        - Instant::now().duration_since(killed).as_secs_f64();
+    let path = path_after(&readings, kill_s);
+    let detection = noticed.saturating_duration_since(killed);
+    eprintln!(
+        "detected after {detection:?}; excursion {:.4} m, speed {:.3} m/s, speed change {:.4} m/s per 10 ms, final {:.5} m",
+        path.largest_excursion_m,
+        path.max_speed_mps,
+        path.max_speed_change_mps,
+        path.final_offset_m
+    );
+    assert!(detection < Duration::from_millis(500), "{detection:?}");
+    assert!(
+        path.largest_excursion_m > 0.005,
+        "the platform moved before the kill"
+    );
+    assert!(path.max_speed_mps < 0.5, "{} m/s", path.max_speed_mps);
+    assert!(
+        path.max_speed_change_mps < 0.05,
+        "{} m/s",
+        path.max_speed_change_mps
+    );
+    assert!(path.final_offset_m < 0.002, "{} m", path.final_offset_m);
+    // The plant never had to step in: the controller parked it.
+    assert!(
+        !plant
+            .lines
+            .lock()
+            .expect("lines")
+            .iter()
+            .any(|(_, line)| line.contains("controller lost")),
+        "the controller stayed in charge"
+    );
+}
+
+#[test]
+fn serve_runs_every_stage_and_parks_on_sigterm() {
+    let instance = unique_instance("srv");
+    let mut serve = Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args(["serve", "--instance", &instance, "--native", "0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("serve starts");
+    let lines: Lines = Arc::default();
+    let stdout = serve.stdout.take().expect("stdout");
+    let sink = lines.clone();
+    let reader = std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines() {
+            let Ok(line) = line else { return };
+            sink.lock().expect("lines").push((Instant::now(), line));
+        }
+    });
+    let stage = Stage {
+        child: serve,
+        lines,
+    };
+    wait_for_line(&stage, "listening native on", Duration::from_secs(20));
+    let address = stage
+        .lines
+        .lock()
+        .expect("lines")
+        .iter()
+        .find_map(|(_, line)| {
+            line.strip_prefix("listening native on ")
+                .map(str::to_string)
+        })
+        .expect("address");
+    let stop = Arc::new(AtomicBool::new(false));
+    let sender = send_motion(address, stop.clone());
+    wait_for_line(&stage, "controller Active", Duration::from_secs(20));
+    // SAFETY: kill(2) on our own child's pid with a valid signal.
+    unsafe {
+        libc::kill(stage.child.id() as libc::pid_t, libc::SIGTERM);
+    }
+    let terminated = Instant::now();
+    let fading = wait_for_line(&stage, "controller FadingToNeutral", Duration::from_secs(5));
+    wait_for_line(&stage, "plant stage exited", Duration::from_secs(20));
+    stop.store(true, Ordering::Relaxed);
+    sender.join().expect("sender");
+    let mut stage = stage;
+    let status = stage.child.wait().expect("serve exits");
+    reader.join().expect("reader");
+    let lines: Vec<String> = stage
+        .lines
+        .lock()
+        .expect("lines")
+        .iter()
+        .map(|(_, line)| line.clone())
+        .collect();
+    assert!(status.success(), "{status}: {lines:#?}");
+    let position = |text: &str| {
+        lines
+            .iter()
+            .position(|line| line.contains(text))
+            .unwrap_or_else(|| panic!("no {text:?} in {lines:#?}"))
+    };
+    assert!(position("controller FadingToNeutral") < position("controller Idle"));
+    assert!(position("controller Idle") < position(" s: parked"));
+    assert!(position(" s: parked") < position("controller stage exited: exit status: 0"));
+    for stage_name in ["input", "cueing", "controller", "plant"] {
+        position(&format!("{stage_name} stage exited: exit status: 0"));
+    }
+    assert!(fading.duration_since(terminated) < Duration::from_secs(1));
+}
