@@ -199,12 +199,20 @@ async fn serve(
     }
 }
 
+/// The running UDP sources: good samples arrive on `samples`.
+pub struct RunningSources {
+    pub samples: Receiver<AircraftMotion>,
+    /// Each source's format and the address it is bound to.
+    pub bound: Vec<(Format, SocketAddr)>,
+    _thread: std::thread::JoinHandle<()>,
+}
+
 /// Binds every configured socket and starts their tasks on a background runtime.
 pub fn start_sources(
     sources: &[(Format, SocketAddr)],
     counters: Arc<Counters>,
     out: &mut impl Write,
-) -> anyhow::Result<(Receiver<AircraftMotion>, std::thread::JoinHandle<()>)> {
+) -> anyhow::Result<RunningSources> {
     let (sender, receiver) = channel();
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_io()
@@ -212,6 +220,7 @@ pub fn start_sources(
         .build()
         .context("tokio runtime")?;
     let mut sockets = Vec::new();
+    let mut bound_addresses = Vec::new();
     for (format, address) in sources {
         let socket = runtime
             .block_on(tokio::net::UdpSocket::bind(address))
@@ -219,6 +228,7 @@ pub fn start_sources(
         let bound = socket.local_addr().context("socket address")?;
         writeln!(out, "listening {} on {bound}", format.name())?;
         sockets.push((socket, *format));
+        bound_addresses.push((*format, bound));
     }
     out.flush()?;
     let handle = std::thread::spawn(move || {
@@ -238,7 +248,11 @@ pub fn start_sources(
             }
         });
     });
-    Ok((receiver, handle))
+    Ok(RunningSources {
+        samples: receiver,
+        bound: bound_addresses,
+        _thread: handle,
+    })
 }
 
 pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
@@ -263,8 +277,9 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
         .with_context(|| format!("cannot create {}", args.out.display()))?;
 
     let counters = Arc::new(Counters::default());
-    let (samples, _sources) = start_sources(&sources, counters.clone(), out)?;
-    let source = describe(&sources);
+    let running = start_sources(&sources, counters.clone(), out)?;
+    let samples = &running.samples;
+    let source = describe(&running.bound);
     let mut pipeline = Pipeline::new(&loaded, args.scheme)?;
     let mut log = RunLog::create(
         &args.log,

@@ -347,8 +347,13 @@ fn run_input(
     let mut sequence = 0;
     if !sources.is_empty() {
         let counters = Arc::new(Counters::default());
-        let (samples, _sockets) = start_sources(&sources, counters.clone(), out)?;
-        line(out, clock, &format!("input from {}", describe(&sources)))?;
+        let running = start_sources(&sources, counters.clone(), out)?;
+        let samples = &running.samples;
+        line(
+            out,
+            clock,
+            &format!("input from {}", describe(&running.bound)),
+        )?;
         let mut tick = 0;
         let mut next_report_s = 5.0;
         while !clock.stop_requested() {

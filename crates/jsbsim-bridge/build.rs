@@ -52,7 +52,51 @@ fn build() -> Result<(), String> {
     println!("cargo:rustc-link-lib=static=jsbsim_c");
     println!("cargo:rustc-link-lib=dylib=stdc++");
     println!("cargo:rustc-env=JSBSIM_DATA_ROOT={}", source.display());
+    let executable = standalone_program(&source, &lib_dir)?;
+    println!("cargo:rustc-env=JSBSIM_EXECUTABLE={}", executable.display());
     Ok(())
+}
+
+/// JSBSim's own command-line program (`src/JSBSim.cpp`) linked against the built
+/// libraries, next to them: a real external simulator for the UDP tests.
+fn standalone_program(source: &Path, lib_dir: &Path) -> Result<PathBuf, String> {
+    let executable = lib_dir.join("JSBSim");
+    if executable.exists() {
+        return Ok(executable);
+    }
+    let src = source.join("src");
+    let staging = lib_dir.join(format!("JSBSim-linking-{}", std::process::id()));
+    let compiler = cc::Build::new()
+        .cpp(true)
+        .std("c++17")
+        .opt_level(2)
+        .debug(false)
+        .cargo_metadata(false)
+        .try_get_compiler()
+        .map_err(|e| e.to_string())?;
+    let status = compiler
+        .to_command()
+        .arg(src.join("JSBSim.cpp"))
+        .arg("-I")
+        .arg(&src)
+        .arg("-I")
+        .arg(src.join("simgear/xml"))
+        .arg(format!("-DJSBSIM_VERSION=\"{VERSION}\""))
+        .arg("-DXML_STATIC")
+        .arg("-o")
+        .arg(&staging)
+        .arg("-L")
+        .arg(lib_dir)
+        .args(["-ljsbsim", "-ljsbsim_c", "-lpthread"])
+        .status()
+        .map_err(|e| format!("cannot run the C++ compiler: {e}"))?;
+    if !status.success() {
+        return Err(format!("linking the JSBSim program failed ({status})"));
+    }
+    if std::fs::rename(&staging, &executable).is_err() {
+        let _ = std::fs::remove_file(&staging);
+    }
+    Ok(executable)
 }
 
 /// The cached source and libraries, fetching and compiling them if absent.

@@ -317,7 +317,8 @@ impl JsbsimCsv {
         if let Some(labels) = text.strip_prefix("<LABELS>") {
             let names: Vec<String> = labels
                 .split(',')
-                .map(|name| name.trim().to_ascii_lowercase())
+                // JSBSim writes `_` in property names as spaces in its labels.
+                .map(|name| name.trim().to_ascii_lowercase().replace(' ', "_"))
                 .filter(|name| !name.is_empty())
                 .collect();
             let mut columns = [0usize; 7];

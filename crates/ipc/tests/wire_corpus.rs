@@ -168,6 +168,19 @@ fn jsbsim_csv_learns_its_labels_then_reads_lines() {
         parser.parse(&[0xff, 0xfe]).unwrap_err().reason,
         DropReason::Malformed
     );
+
+    // What JSBSim 1.3.3's SOCKET output really sends: an empty first label and
+    // spaces for the underscores of the property names.
+    let mut real = JsbsimCsv::new();
+    let labels = b"<LABELS> ,Time,a-pilot-x-ft sec2,a-pilot-y-ft sec2,a-pilot-z-ft sec2,p-rad sec,q-rad sec,r-rad sec\n";
+    assert_eq!(real.parse(labels), Ok(None));
+    let motion = real
+        .parse(b"  0.01666667,   -0.377584,    2.222404,   -32.91055, 0.004165313, 0.001600845,-4.234253e-10\n")
+        .expect("parses")
+        .expect("a sample");
+    assert!((motion.specific_force_body_mps2[2] - -32.91055 * 0.3048).abs() < 1e-9);
+    assert_eq!(motion.angular_velocity_body_rad_s[0], 0.004165313);
+
     let mut other = JsbsimCsv::new();
     assert_eq!(
         other

@@ -71,6 +71,15 @@ pub fn data_root() -> PathBuf {
     }
 }
 
+/// JSBSim's own command-line program, built from the same source distribution:
+/// an external simulator to feed motioncue over UDP (`JSBSIM_EXECUTABLE` overrides).
+pub fn standalone_program() -> PathBuf {
+    match std::env::var_os("JSBSIM_EXECUTABLE") {
+        Some(path) => PathBuf::from(path),
+        None => PathBuf::from(env!("JSBSIM_EXECUTABLE")),
+    }
+}
+
 /// `path` as given if it exists from the working directory, else under `root`.
 pub fn resolve(path: &Path, root: &Path) -> Result<PathBuf, JsbsimError> {
     if path.exists() {
