@@ -4,6 +4,7 @@ mod cue_cli;
 mod fly_cli;
 mod jsbsim_udp;
 mod listen_cli;
+mod log_cli;
 mod paper_cli;
 mod platform_cli;
 mod serve_cli;
