@@ -169,6 +169,7 @@ async fn serve(
         let Ok((length, _)) = socket.recv_from(&mut buffer).await else {
             continue;
         };
+        let arrived_ns = ipc::monotonic_ns();
         let bytes = &buffer[..length];
         let parsed: Result<Option<AircraftMotion>, InputError> = if length > MAX_DATAGRAM {
             Err(InputError {
@@ -184,7 +185,8 @@ async fn serve(
             }
         };
         match parsed {
-            Ok(Some(motion)) => {
+            Ok(Some(mut motion)) => {
+                motion.origin_ns = arrived_ns;
                 counters.accepted.fetch_add(1, Ordering::Relaxed);
                 if samples.send(motion).is_err() {
                     return;

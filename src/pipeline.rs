@@ -54,9 +54,14 @@ impl CueingStage {
         self.washout.rejected_inputs()
     }
 
-    /// One washout step on `input`. With `engaged` false the reference asks the
-    /// controller to fade to neutral.
-    pub fn step(&mut self, input: &CueInput, engaged: bool) -> (PlatformReference, CueOutput) {
+    /// One washout step on `input`, which arrived at `origin_ns` (0 when unknown).
+    /// With `engaged` false the reference asks the controller to fade to neutral.
+    pub fn step(
+        &mut self,
+        input: &CueInput,
+        engaged: bool,
+        origin_ns: u64,
+    ) -> (PlatformReference, CueOutput) {
         let cue = self.washout.step(input);
         let reference = PlatformReference {
             sequence: self.sequence,
@@ -66,6 +71,7 @@ impl CueingStage {
             twist_rate: array6(cue.reference.twist_rate.as_slice()),
             engaged: u32::from(engaged),
             reserved: 0,
+            origin_ns,
         };
         self.sequence += 1;
         (reference, cue)
@@ -206,6 +212,7 @@ impl ControllerStage {
             leg_force_n: array6(control.force_command_n.as_slice()),
             saturated_mask: control.saturated_mask,
             status: self.engagement.status(engaged).into(),
+            origin_ns: reference.map_or(0, |reference| reference.origin_ns),
         };
         self.sequence += 1;
         Ok((command, control))
@@ -345,7 +352,7 @@ impl Pipeline {
             }
             None => true,
         };
-        let cue = due.then(|| self.cueing.step(aircraft, engaged));
+        let cue = due.then(|| self.cueing.step(aircraft, engaged, 0));
         if let Some((reference, _)) = cue {
             self.latest_reference = Some(reference);
         }

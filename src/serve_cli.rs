@@ -354,16 +354,17 @@ fn run_input(
             clock,
             &format!("input from {}", describe(&running.bound)),
         )?;
-        let mut tick = 0;
         let mut next_report_s = 5.0;
+        // This stage has no period: it blocks until a sample arrives and passes it
+        // on at once (docs/timing.md).
         while !clock.stop_requested() {
-            let now_s = clock.wait_for(&mut tick, 1e-3);
-            while let Ok(mut motion) = samples.try_recv() {
+            if let Ok(mut motion) = samples.recv_timeout(Duration::from_millis(50)) {
                 motion.sequence = sequence;
-                motion.time_ns = nanos_from_seconds(now_s);
+                motion.time_ns = nanos_from_seconds(clock.now_s());
                 publisher.publish(&motion)?;
                 sequence += 1;
             }
+            let now_s = clock.now_s();
             if now_s >= next_report_s {
                 let (accepted, dropped) = counters.snapshot();
                 line(
@@ -398,6 +399,7 @@ fn run_input(
         let mut motion = pilot.read(&fdm);
         motion.sequence = sequence;
         motion.time_ns = nanos_from_seconds(now_s);
+        motion.origin_ns = ipc::monotonic_ns();
         publisher.publish(&motion)?;
         sequence += 1;
     }
@@ -425,7 +427,7 @@ fn run_cueing(
         if let Some(motion) = motions.latest()? {
             latest = Some((motion, now_s));
         }
-        let (input, live) = match latest {
+        let (input, live, origin_ns) = match latest {
             Some((motion, at_s))
                 if now_s - at_s <= options.input_timeout && !watch.lost(StageName::Input) =>
             {
@@ -435,9 +437,10 @@ fn run_cueing(
                         angular_velocity_rad_s: motion.angular_velocity_body_rad_s,
                     },
                     true,
+                    motion.origin_ns,
                 )
             }
-            _ => (CueInput::AT_REST, false),
+            _ => (CueInput::AT_REST, false, 0),
         };
         if live != was_live {
             let text = if live {
@@ -448,7 +451,7 @@ fn run_cueing(
             line(out, clock, text)?;
             was_live = live;
         }
-        let (mut reference, _) = cueing.step(&input, live);
+        let (mut reference, _) = cueing.step(&input, live, origin_ns);
         reference.time_ns = nanos_from_seconds(now_s);
         references.publish(&reference)?;
     }

@@ -131,9 +131,9 @@ fn a_tampered_or_corrupt_log_is_a_clear_error() {
     let dir = tempfile::tempdir().expect("temp dir");
     let mut bytes = std::fs::read(golden().join("c172x-glide-1s.mclog")).expect("golden log");
     // The last frame is the last actuator command; its payload ends with leg
-    // force 6 (8 bytes), the saturation mask and the status (4 bytes each).
-    // Flip a mantissa bit of leg force 6.
-    let force_6 = bytes.len() - 8 - 8;
+    // force 6 (8 bytes), the saturation mask and the status (4 bytes each) and
+    // origin_ns (8 bytes). Flip a mantissa bit of leg force 6.
+    let force_6 = bytes.len() - 8 - 8 - 8;
     bytes[force_6 + 3] ^= 1;
     std::fs::write(dir.path().join("tampered.mclog"), &bytes).expect("write");
     let output = motioncue(

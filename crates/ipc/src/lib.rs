@@ -43,6 +43,8 @@ pub struct AircraftMotion {
     /// Attitude of the body frame relative to local north-east-down,
     /// `[roll, pitch, yaw]` (rad).
     pub attitude_rad: [f64; 3],
+    /// [`monotonic_ns`] when this sample arrived from outside; 0 when unknown.
+    pub origin_ns: u64,
 }
 
 /// A platform reference: pose, twist and twist rate of the moving frame relative to
@@ -65,6 +67,8 @@ pub struct PlatformReference {
     pub engaged: u32,
     /// Reserved, zero; keeps the size a multiple of 8 bytes.
     pub reserved: u32,
+    /// `origin_ns` of the aircraft motion this reference was computed from.
+    pub origin_ns: u64,
 }
 
 /// The controller's output: one force per leg.
@@ -81,6 +85,8 @@ pub struct ActuatorCommand {
     pub saturated_mask: u32,
     /// A [`ControllerStatus`] code.
     pub status: u32,
+    /// `origin_ns` of the reference this command followed, for end-to-end latency.
+    pub origin_ns: u64,
 }
 
 /// What the actuators report: leg lengths only, as encoders measure them.
@@ -184,6 +190,21 @@ impl From<ControllerStatus> for u32 {
 /// Nanoseconds in a second, for the `time_ns` stamps.
 pub const NANOS_PER_SECOND: u64 = 1_000_000_000;
 
+/// Nanoseconds on the machine's monotonic clock (`CLOCK_MONOTONIC`), the same in
+/// every process: what `origin_ns` stamps use to measure latency across stages.
+pub fn monotonic_ns() -> u64 {
+    let mut now = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    let result = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut now) };
+    if result != 0 {
+        return 0;
+    }
+    (now.tv_sec as u64) * NANOS_PER_SECOND + now.tv_nsec as u64
+}
+
 /// Converts a `time_ns` stamp to seconds.
 pub fn seconds_from_nanos(time_ns: u64) -> f64 {
     time_ns as f64 / NANOS_PER_SECOND as f64
@@ -197,9 +218,9 @@ mod tests {
     /// Sizes are part of the wire and recording format: a change here is a format change.
     #[test]
     fn sizes_are_fixed_and_multiples_of_eight() {
-        assert_eq!(size_of::<AircraftMotion>(), 16 + 4 * 24);
-        assert_eq!(size_of::<PlatformReference>(), 16 + 3 * 48 + 8);
-        assert_eq!(size_of::<ActuatorCommand>(), 16 + 48 + 8);
+        assert_eq!(size_of::<AircraftMotion>(), 16 + 4 * 24 + 8);
+        assert_eq!(size_of::<PlatformReference>(), 16 + 3 * 48 + 8 + 8);
+        assert_eq!(size_of::<ActuatorCommand>(), 16 + 48 + 8 + 8);
         assert_eq!(size_of::<LegFeedback>(), 16 + 48 + 8);
         assert_eq!(size_of::<Telemetry>(), 16 + 6 * 48 + 16 + 8);
         for (size, align) in [
@@ -231,6 +252,13 @@ mod tests {
         let error = ControllerStatus::try_from(5).unwrap_err();
         assert_eq!(error, UnknownStatus(5));
         assert!(error.to_string().contains("status code 5"));
+    }
+
+    #[test]
+    fn the_monotonic_clock_moves_forward() {
+        let first = monotonic_ns();
+        let second = monotonic_ns();
+        assert!(first > 0 && second >= first);
     }
 
     #[test]

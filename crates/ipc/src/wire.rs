@@ -209,6 +209,7 @@ pub fn parse_xplane(bytes: &[u8], time_ns: u64) -> Result<AircraftMotion, InputE
     // Group 16: Q, P, R (rad/s). Group 17: pitch, roll, heading (deg).
     validated(AircraftMotion {
         sequence: 0,
+        origin_ns: 0,
         time_ns,
         specific_force_body_mps2: [
             loads[3] * GRAVITY_MPS2,
@@ -268,6 +269,7 @@ pub fn parse_flightgear(bytes: &[u8], time_ns: u64) -> Result<AircraftMotion, In
     let (sin_theta, cos_theta) = theta.sin_cos();
     validated(AircraftMotion {
         sequence: 0,
+        origin_ns: 0,
         time_ns,
         specific_force_body_mps2: [float(17), float(18), float(19)].map(|a| a * FEET_TO_METRES),
         angular_velocity_body_rad_s: [
@@ -360,6 +362,7 @@ impl JsbsimCsv {
         }
         validated(AircraftMotion {
             sequence: 0,
+            origin_ns: 0,
             time_ns: (values[0] * 1e9).round() as u64,
             specific_force_body_mps2: [values[1], values[2], values[3]].map(|a| a * FEET_TO_METRES),
             angular_velocity_body_rad_s: [values[4], values[5], values[6]],

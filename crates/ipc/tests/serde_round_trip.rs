@@ -39,8 +39,10 @@ proptest! {
             angular_velocity_body_rad_s: [values[3], values[4], values[5]],
             angular_acceleration_body_rad_s2: [values[6], values[7], values[8]],
             attitude_rad: [values[9], values[10], values[11]],
+            origin_ns: time_ns ^ sequence,
         };
         let decoded = bincode_round_trip(&message);
+        prop_assert_eq!(decoded.origin_ns, time_ns ^ sequence);
         prop_assert_eq!(decoded.sequence, sequence);
         prop_assert_eq!(decoded.time_ns, time_ns);
         prop_assert_eq!(bits(decoded.specific_force_body_mps2), bits(message.specific_force_body_mps2));
@@ -54,13 +56,13 @@ proptest! {
         forces in prop::array::uniform6(any_f64()),
         mask: u32,
     ) {
-        let reference = PlatformReference { sequence, time_ns: sequence / 2, pose, twist: forces, twist_rate: pose, engaged: mask & 1, reserved: 0 };
+        let reference = PlatformReference { sequence, time_ns: sequence / 2, pose, twist: forces, twist_rate: pose, engaged: mask & 1, reserved: 0, origin_ns: sequence };
         let decoded = bincode_round_trip(&reference);
         prop_assert_eq!(bits(decoded.pose), bits(pose));
         prop_assert_eq!(bits(decoded.twist), bits(forces));
         prop_assert_eq!(decoded.engaged, mask & 1);
 
-        let command = ActuatorCommand { sequence, time_ns: 7, leg_force_n: forces, saturated_mask: mask, status: 2 };
+        let command = ActuatorCommand { sequence, time_ns: 7, leg_force_n: forces, saturated_mask: mask, status: 2, origin_ns: sequence };
         let decoded = bincode_round_trip(&command);
         prop_assert_eq!(bits(decoded.leg_force_n), bits(forces));
         prop_assert_eq!(decoded.saturated_mask, mask);

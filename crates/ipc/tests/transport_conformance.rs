@@ -73,6 +73,7 @@ fn every_subscriber_gets_every_message_and_topics_stay_apart<T: Transport>(trans
         leg_force_n: [1.0, -2.0, 3.0, -4.0, 5.0, f64::NAN],
         saturated_mask: 0b100001,
         status: 2,
+        origin_ns: 99,
     };
     publisher.publish(&command).expect("publish");
     for subscriber in [&mut first, &mut second] {

@@ -200,6 +200,7 @@ fn native_datagrams_round_trip_and_bad_ones_drop() {
         angular_velocity_body_rad_s: [0.01, 0.0, -0.02],
         angular_acceleration_body_rad_s2: [0.0; 3],
         attitude_rad: [0.0, 0.05, 1.0],
+        origin_ns: 0,
     };
     let bytes = encode_native(&motion).expect("encodes");
     assert_eq!(parse_native(&bytes), Ok(motion));
