@@ -243,6 +243,12 @@ fn killing_the_controller_makes_the_plant_park_smoothly() {
         path.max_speed_change_mps
     );
     assert!(path.final_offset_m < 0.002, "{} m", path.final_offset_m);
+
+    // The killed controller left its node behind; a new one starts anyway and
+    // takes the platform back.
+    let restarted = start_stage("controller", &instance, &[]);
+    wait_for_line(&restarted, "controlling", Duration::from_secs(20));
+    wait_for_line(&plant, "controller back", Duration::from_secs(20));
 }
 
 #[test]
