@@ -1,0 +1,112 @@
+//! Actuator-position frames for DIY rigs: leg lengths scaled to counts and
+//! framed as binary (header, six 16-bit values, terminator) or ASCII text.
+
+/// How a frame is written.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "format", rename_all = "snake_case", deny_unknown_fields)]
+pub enum FrameFormat {
+    /// `header`, then six `u16` counts, then `terminator`.
+    Binary {
+        header: Vec<u8>,
+        big_endian: bool,
+        terminator: Vec<u8>,
+    },
+    /// `prefix`, six decimal counts joined by `separator`, then `suffix`; for
+    /// example `"<"`, `","`, `">\n"`.
+    Ascii {
+        prefix: String,
+        separator: String,
+        suffix: String,
+    },
+}
+
+/// A DIY rig's frame and scaling.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LegFrameConfig {
+    #[serde(flatten)]
+    pub format: FrameFormat,
+    /// Leg lengths (m) that map to count 0 and to `full_scale`: the stroke.
+    pub stroke_m: [f64; 2],
+    /// Counts at the longest leg, for example 4095 for a 12-bit drive.
+    pub full_scale: u16,
+}
+
+/// A frame config that cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LegFrameError {
+    #[error("`stroke_m` = {0:?}: expected two finite lengths, shortest first")]
+    Stroke([f64; 2]),
+    #[error("`full_scale` = 0: expected at least 1")]
+    FullScale,
+    #[error("leg {leg} length {value} is not finite")]
+    NotFinite { leg: usize, value: f64 },
+}
+
+impl LegFrameConfig {
+    pub fn validate(&self) -> Result<(), LegFrameError> {
+        let [shortest, longest] = self.stroke_m;
+        if !(shortest.is_finite() && longest.is_finite() && shortest < longest) {
+            return Err(LegFrameError::Stroke(self.stroke_m));
+        }
+        if self.full_scale == 0 {
+            return Err(LegFrameError::FullScale);
+        }
+        Ok(())
+    }
+
+    /// Counts for a leg length, clamped to the stroke.
+    pub fn counts(&self, length_m: f64) -> u16 {
+        let [shortest, longest] = self.stroke_m;
+        let fraction = ((length_m - shortest) / (longest - shortest)).clamp(0.0, 1.0);
+        (fraction * f64::from(self.full_scale)).round() as u16
+    }
+
+    /// Appends the frame for six leg lengths (m) to `out`.
+    pub fn encode(&self, lengths_m: &[f64; 6], out: &mut Vec<u8>) -> Result<(), LegFrameError> {
+        if let Some((leg, value)) = lengths_m
+            .iter()
+            .enumerate()
+            .find(|(_, value)| !value.is_finite())
+        {
+            return Err(LegFrameError::NotFinite {
+                leg: leg + 1,
+                value: *value,
+            });
+        }
+        let counts = lengths_m.map(|length| self.counts(length));
+        match &self.format {
+            FrameFormat::Binary {
+                header,
+                big_endian,
+                terminator,
+            } => {
+                out.extend_from_slice(header);
+                for count in counts {
+                    let bytes = if *big_endian {
+                        count.to_be_bytes()
+                    } else {
+                        count.to_le_bytes()
+                    };
+                    out.extend_from_slice(&bytes);
+                }
+                out.extend_from_slice(terminator);
+            }
+            FrameFormat::Ascii {
+                prefix,
+                separator,
+                suffix,
+            } => {
+                out.extend_from_slice(prefix.as_bytes());
+                for (index, count) in counts.iter().enumerate() {
+                    if index > 0 {
+                        out.extend_from_slice(separator.as_bytes());
+                    }
+                    out.extend_from_slice(count.to_string().as_bytes());
+                }
+                out.extend_from_slice(suffix.as_bytes());
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,72 @@
+//! Motion bases: what closes the loop when motioncue drives hardware.
+//!
+//! - [`moog`]: the Moog 6DOF2000E-style ethernet protocol (32-byte command, 40-byte
+//!   status, big-endian), the conversion from motioncue's axes, and
+//!   [`moog::MoogBridge`], the engage / stream / park state machine.
+//! - [`sim_base`]: a simulated base that speaks the same protocol, for tests and
+//!   `motioncue sim-base`.
+//! - [`leg_frame`]: actuator-position frames for DIY rigs (binary or ASCII).
+//! - [`envelope`]: the pose, velocity and acceleration envelope every command
+//!   passes through.
+//! - [`Driver`]: what every base looks like to the pipeline.
+//!
+//! Everything here is sans-I/O: codecs and state machines take bytes and times and
+//! return bytes, so the binary owns the sockets.
+
+pub mod envelope;
+pub mod leg_frame;
+pub mod moog;
+pub mod sim_base;
+
+/// Where a driven base is in its sequence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum DriveState {
+    /// Not moving; parked or powered down.
+    Idle,
+    /// Being brought up to follow commands.
+    Engaging,
+    /// Following commands.
+    Engaged,
+    /// Going back to its park position.
+    Parking,
+    /// Stopped by a fault; parked or parking.
+    Faulted,
+}
+
+/// One command to a base: the pose setpoint relative to neutral (m, rad; x
+/// forward, y right, z down; roll, pitch, yaw), and the leg lengths that realise
+/// it (m), so pose-controlled and leg-controlled bases take the same command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveCommand {
+    pub pose: [f64; 6],
+    pub leg_length_m: [f64; 6],
+}
+
+/// What a base reported back.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveFeedback {
+    pub state: DriveState,
+    /// The base's own pose feedback, when it reports one.
+    pub pose: Option<[f64; 6]>,
+}
+
+/// A motion base as the pipeline sees it: engage, follow commands, park. The
+/// simulated plant and the hardware drivers all implement it.
+pub trait Driver {
+    /// Asks the base to engage; it follows commands once [`DriveState::Engaged`].
+    fn engage(&mut self);
+    /// Asks the base to park.
+    fn park(&mut self);
+    /// One period at time `now_s`: sends `command` (or what the sequence needs
+    /// instead) and returns the latest feedback.
+    fn step(&mut self, now_s: f64, command: &DriveCommand) -> Result<DriveFeedback, DriverError>;
+}
+
+/// A driver failure, naming what failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DriverError {
+    #[error("motion base I/O failed: {0}")]
+    Io(String),
+    #[error("motion base fault: {0}")]
+    Fault(String),
+}

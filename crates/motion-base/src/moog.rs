@@ -1,0 +1,543 @@
+//! The Moog 6DOF2000E-style ethernet interface (DESIGN.md section 7).
+//!
+//! ```text
+//! command (32 bytes, big-endian)  u32 word | f32 roll pitch heave surge yaw lateral | u32 spare
+//! status  (40 bytes, big-endian)  u32 faults | u32 io | u32 machine state
+//!                                 | f32 roll pitch heave surge yaw lateral | u32 spare
+//! ```
+//!
+//! Axes: roll, pitch and yaw are motioncue's (rad); surge is x (m, forward),
+//! lateral is y (m, right) and heave is up, `-z` (m), measured from the neutral
+//! pose plus a configurable offset (sites differ on where heave 0 is).
+
+use crate::{DriveCommand, DriveFeedback, DriveState, Driver, DriverError};
+
+/// Bytes in a command datagram.
+pub const COMMAND_SIZE: usize = 32;
+/// Bytes in a status datagram.
+pub const STATUS_SIZE: usize = 40;
+
+/// Command words.
+pub mod word {
+    pub const NEW_POSITION: u32 = 130;
+    pub const DOF_MODE: u32 = 170;
+    pub const ENGAGE: u32 = 180;
+    pub const PARK: u32 = 210;
+}
+
+/// Machine states as the status word carries them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[repr(u32)]
+pub enum MachineState {
+    PowerUp = 0,
+    Idle = 1,
+    Standby = 2,
+    Engaged = 3,
+    Parking = 7,
+    Fault1 = 8,
+    Fault2 = 9,
+    Fault3 = 10,
+    Disabled = 11,
+    Inhibited = 12,
+}
+
+impl MachineState {
+    /// The state for a status word's code, if it is one.
+    pub fn from_code(code: u32) -> Option<Self> {
+        Some(match code {
+            0 => Self::PowerUp,
+            1 => Self::Idle,
+            2 => Self::Standby,
+            3 => Self::Engaged,
+            7 => Self::Parking,
+            8 => Self::Fault1,
+            9 => Self::Fault2,
+            10 => Self::Fault3,
+            11 => Self::Disabled,
+            12 => Self::Inhibited,
+            _ => return None,
+        })
+    }
+
+    pub fn is_fault(self) -> bool {
+        matches!(
+            self,
+            Self::Fault1 | Self::Fault2 | Self::Fault3 | Self::Disabled | Self::Inhibited
+        )
+    }
+}
+
+/// The six degrees of freedom in the base's order and axes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MoogDof {
+    pub roll_rad: f32,
+    pub pitch_rad: f32,
+    pub heave_m: f32,
+    pub surge_m: f32,
+    pub yaw_rad: f32,
+    pub lateral_m: f32,
+}
+
+impl MoogDof {
+    /// From a motioncue pose `[x, y, z, roll, pitch, yaw]` relative to neutral.
+    pub fn from_pose(pose: &[f64; 6], heave_offset_m: f64) -> Self {
+        let [x, y, z, roll, pitch, yaw] = *pose;
+        Self {
+            roll_rad: roll as f32,
+            pitch_rad: pitch as f32,
+            heave_m: (-z + heave_offset_m) as f32,
+            surge_m: x as f32,
+            yaw_rad: yaw as f32,
+            lateral_m: y as f32,
+        }
+    }
+
+    /// Back to a motioncue pose.
+    pub fn to_pose(&self, heave_offset_m: f64) -> [f64; 6] {
+        [
+            f64::from(self.surge_m),
+            f64::from(self.lateral_m),
+            -(f64::from(self.heave_m) - heave_offset_m),
+            f64::from(self.roll_rad),
+            f64::from(self.pitch_rad),
+            f64::from(self.yaw_rad),
+        ]
+    }
+
+    fn values(&self) -> [f32; 6] {
+        [
+            self.roll_rad,
+            self.pitch_rad,
+            self.heave_m,
+            self.surge_m,
+            self.yaw_rad,
+            self.lateral_m,
+        ]
+    }
+
+    fn from_values(values: [f32; 6]) -> Self {
+        let [roll_rad, pitch_rad, heave_m, surge_m, yaw_rad, lateral_m] = values;
+        Self {
+            roll_rad,
+            pitch_rad,
+            heave_m,
+            surge_m,
+            yaw_rad,
+            lateral_m,
+        }
+    }
+}
+
+/// A datagram that is not what the protocol says, and why.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ProtocolError {
+    #[error("{what} datagram has {found} bytes, expected {expected}")]
+    Length {
+        what: &'static str,
+        found: usize,
+        expected: usize,
+    },
+    #[error("status machine state {0} is not a known state (0-3, 7-12)")]
+    UnknownState(u32),
+    #[error("{what} field {field} is not finite")]
+    NotFinite {
+        what: &'static str,
+        field: &'static str,
+    },
+}
+
+const FIELDS: [&str; 6] = ["roll", "pitch", "heave", "surge", "yaw", "lateral"];
+
+fn u32_at(bytes: &[u8], at: usize) -> u32 {
+    u32::from_be_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]])
+}
+
+fn dof_at(bytes: &[u8], at: usize, what: &'static str) -> Result<MoogDof, ProtocolError> {
+    let mut values = [0.0f32; 6];
+    for (index, value) in values.iter_mut().enumerate() {
+        *value = f32::from_bits(u32_at(bytes, at + 4 * index));
+        if !value.is_finite() {
+            return Err(ProtocolError::NotFinite {
+                what,
+                field: FIELDS[index],
+            });
+        }
+    }
+    Ok(MoogDof::from_values(values))
+}
+
+fn put_dof(out: &mut [u8], at: usize, dof: &MoogDof) {
+    for (index, value) in dof.values().iter().enumerate() {
+        out[at + 4 * index..at + 4 * index + 4].copy_from_slice(&value.to_be_bytes());
+    }
+}
+
+/// A command datagram.
+pub fn encode_command(command_word: u32, dof: &MoogDof) -> [u8; COMMAND_SIZE] {
+    let mut out = [0u8; COMMAND_SIZE];
+    out[..4].copy_from_slice(&command_word.to_be_bytes());
+    put_dof(&mut out, 4, dof);
+    out
+}
+
+/// Reads a command datagram: its word and degrees of freedom.
+pub fn decode_command(bytes: &[u8]) -> Result<(u32, MoogDof), ProtocolError> {
+    if bytes.len() != COMMAND_SIZE {
+        return Err(ProtocolError::Length {
+            what: "command",
+            found: bytes.len(),
+            expected: COMMAND_SIZE,
+        });
+    }
+    Ok((u32_at(bytes, 0), dof_at(bytes, 4, "command")?))
+}
+
+/// A status reply.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MoogStatus {
+    /// Fault bits; 0 is healthy.
+    pub faults: u32,
+    /// Discrete inputs and outputs.
+    pub io: u32,
+    pub state: MachineState,
+    /// The base's measured degrees of freedom.
+    pub feedback: MoogDof,
+}
+
+pub fn encode_status(status: &MoogStatus) -> [u8; STATUS_SIZE] {
+    let mut out = [0u8; STATUS_SIZE];
+    out[..4].copy_from_slice(&status.faults.to_be_bytes());
+    out[4..8].copy_from_slice(&status.io.to_be_bytes());
+    out[8..12].copy_from_slice(&(status.state as u32).to_be_bytes());
+    put_dof(&mut out, 12, &status.feedback);
+    out
+}
+
+pub fn decode_status(bytes: &[u8]) -> Result<MoogStatus, ProtocolError> {
+    if bytes.len() != STATUS_SIZE {
+        return Err(ProtocolError::Length {
+            what: "status",
+            found: bytes.len(),
+            expected: STATUS_SIZE,
+        });
+    }
+    let code = u32_at(bytes, 8);
+    Ok(MoogStatus {
+        faults: u32_at(bytes, 0),
+        io: u32_at(bytes, 4),
+        state: MachineState::from_code(code).ok_or(ProtocolError::UnknownState(code))?,
+        feedback: dof_at(bytes, 12, "status")?,
+    })
+}
+
+/// Bridge settings.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BridgeConfig {
+    /// Command rate (Hz).
+    pub rate_hz: f64,
+    /// No status for this long is a fault (s).
+    pub status_timeout_s: f64,
+    /// Longest wait for the engaged state (s).
+    pub engage_timeout_s: f64,
+    /// Added to heave (m): where the base's heave 0 is relative to neutral.
+    pub heave_offset_m: f64,
+}
+
+impl Default for BridgeConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: 60.0,
+            status_timeout_s: 0.25,
+            engage_timeout_s: 15.0,
+            heave_offset_m: 0.0,
+        }
+    }
+}
+
+/// Why the bridge stopped following commands.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub enum BridgeFault {
+    /// No status reply for this long (s).
+    StatusTimeout(f64),
+    /// The base reported these fault bits.
+    FaultBits(u32),
+    /// The base went to a fault state.
+    MachineFault(MachineState),
+    /// The base did not reach the engaged state in time.
+    EngageTimeout,
+}
+
+impl std::fmt::Display for BridgeFault {
+    fn fmt(&self, formatter: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BridgeFault::StatusTimeout(s) => write!(formatter, "no status reply for {s:.3} s"),
+            BridgeFault::FaultBits(bits) => write!(formatter, "fault bits {bits:#010x}"),
+            BridgeFault::MachineFault(state) => write!(formatter, "machine state {state:?}"),
+            BridgeFault::EngageTimeout => write!(formatter, "the base did not engage in time"),
+        }
+    }
+}
+
+/// The bridge's sequence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum BridgePhase {
+    /// Waiting for an engage request.
+    Idle,
+    /// Sending DOF_MODE.
+    SettingMode,
+    /// Sending ENGAGE until the base reports engaged.
+    Engaging,
+    /// Streaming NEW_POSITION.
+    Engaged,
+    /// Sending PARK until the base reports idle.
+    Parking,
+}
+
+/// The engage, stream and park sequence, sans I/O: feed it status replies and
+/// call [`MoogBridge::tick`] at the command rate for the datagram to send.
+#[derive(Debug, Clone)]
+pub struct MoogBridge {
+    config: BridgeConfig,
+    phase: BridgePhase,
+    phase_since_s: f64,
+    engage_requested: bool,
+    park_requested: bool,
+    last_status: Option<(f64, MoogStatus)>,
+    started_s: Option<f64>,
+    fault: Option<BridgeFault>,
+    transitions: Vec<(f64, BridgePhase)>,
+}
+
+impl MoogBridge {
+    pub fn new(config: BridgeConfig) -> Self {
+        Self {
+            config,
+            phase: BridgePhase::Idle,
+            phase_since_s: 0.0,
+            engage_requested: false,
+            park_requested: false,
+            last_status: None,
+            started_s: None,
+            fault: None,
+            transitions: Vec::new(),
+        }
+    }
+
+    pub fn config(&self) -> &BridgeConfig {
+        &self.config
+    }
+
+    pub fn phase(&self) -> BridgePhase {
+        self.phase
+    }
+
+    /// The fault that made the bridge park, if any.
+    pub fn fault(&self) -> Option<&BridgeFault> {
+        self.fault.as_ref()
+    }
+
+    /// Every phase change with its time.
+    pub fn transitions(&self) -> &[(f64, BridgePhase)] {
+        &self.transitions
+    }
+
+    pub fn last_status(&self) -> Option<&MoogStatus> {
+        self.last_status.as_ref().map(|(_, status)| status)
+    }
+
+    /// Asks for engagement (ignored after a fault).
+    pub fn request_engage(&mut self) {
+        self.engage_requested = true;
+        self.park_requested = false;
+    }
+
+    pub fn request_park(&mut self) {
+        self.park_requested = true;
+        self.engage_requested = false;
+    }
+
+    /// A status reply received at `now_s`.
+    pub fn on_status(&mut self, now_s: f64, status: MoogStatus) {
+        self.last_status = Some((now_s, status));
+        if self.fault.is_none() {
+            if status.faults != 0 {
+                self.fault = Some(BridgeFault::FaultBits(status.faults));
+            } else if status.state.is_fault() {
+                self.fault = Some(BridgeFault::MachineFault(status.state));
+            }
+        }
+    }
+
+    fn enter(&mut self, now_s: f64, phase: BridgePhase) {
+        if phase != self.phase {
+            self.phase = phase;
+            self.phase_since_s = now_s;
+            self.transitions.push((now_s, phase));
+        }
+    }
+
+    /// The datagram to send at `now_s` with `setpoint` (a motioncue pose), or none.
+    pub fn tick(&mut self, now_s: f64, setpoint: &[f64; 6]) -> Option<[u8; COMMAND_SIZE]> {
+        let started_s = *self.started_s.get_or_insert(now_s);
+        let state = self.last_status.map(|(_, status)| status.state);
+        // A silent base is a fault once the bridge is talking to it.
+        if self.phase != BridgePhase::Idle && self.fault.is_none() {
+            let heard_s = self.last_status.map_or(started_s, |(at, _)| at);
+            let silent_s = now_s - heard_s;
+            if silent_s > self.config.status_timeout_s
+                && now_s - self.phase_since_s > self.config.status_timeout_s
+            {
+                self.fault = Some(BridgeFault::StatusTimeout(silent_s));
+            }
+        }
+        if self.fault.is_some() && self.phase != BridgePhase::Idle {
+            self.park_requested = true;
+            self.engage_requested = false;
+        }
+        let neutral = MoogDof::from_pose(&[0.0; 6], self.config.heave_offset_m);
+        match self.phase {
+            BridgePhase::Idle => {
+                if self.engage_requested && self.fault.is_none() {
+                    self.enter(now_s, BridgePhase::SettingMode);
+                    return Some(encode_command(word::DOF_MODE, &neutral));
+                }
+                None
+            }
+            _ if self.park_requested => {
+                if self.phase == BridgePhase::Parking
+                    && matches!(state, Some(MachineState::Idle))
+                    && now_s > self.phase_since_s
+                {
+                    self.enter(now_s, BridgePhase::Idle);
+                    self.park_requested = false;
+                    return None;
+                }
+                self.enter(now_s, BridgePhase::Parking);
+                Some(encode_command(word::PARK, &neutral))
+            }
+            BridgePhase::SettingMode => {
+                self.enter(now_s, BridgePhase::Engaging);
+                Some(encode_command(word::ENGAGE, &neutral))
+            }
+            BridgePhase::Engaging => {
+                if matches!(state, Some(MachineState::Engaged)) {
+                    self.enter(now_s, BridgePhase::Engaged);
+                    return Some(encode_command(
+                        word::NEW_POSITION,
+                        &MoogDof::from_pose(setpoint, self.config.heave_offset_m),
+                    ));
+                }
+                if now_s - self.phase_since_s > self.config.engage_timeout_s {
+                    self.fault = Some(BridgeFault::EngageTimeout);
+                    self.enter(now_s, BridgePhase::Parking);
+                    return Some(encode_command(word::PARK, &neutral));
+                }
+                Some(encode_command(word::ENGAGE, &neutral))
+            }
+            BridgePhase::Engaged => Some(encode_command(
+                word::NEW_POSITION,
+                &MoogDof::from_pose(setpoint, self.config.heave_offset_m),
+            )),
+            BridgePhase::Parking => {
+                // A park that was cancelled by a new engage request waits for idle first.
+                if matches!(state, Some(MachineState::Idle)) {
+                    self.enter(now_s, BridgePhase::Idle);
+                    return None;
+                }
+                Some(encode_command(word::PARK, &neutral))
+            }
+        }
+    }
+
+    /// The phase as a [`DriveState`].
+    pub fn drive_state(&self) -> DriveState {
+        match (self.phase, self.fault.is_some()) {
+            (_, true) => DriveState::Faulted,
+            (BridgePhase::Idle, false) => DriveState::Idle,
+            (BridgePhase::SettingMode | BridgePhase::Engaging, false) => DriveState::Engaging,
+            (BridgePhase::Engaged, false) => DriveState::Engaged,
+            (BridgePhase::Parking, false) => DriveState::Parking,
+        }
+    }
+}
+
+/// A Moog-style base over UDP: the bridge plus a non-blocking socket.
+pub struct MoogUdpDriver {
+    bridge: MoogBridge,
+    socket: std::net::UdpSocket,
+    base: std::net::SocketAddr,
+    /// Datagrams from the base that were not a valid status, by count.
+    pub bad_replies: u64,
+}
+
+impl MoogUdpDriver {
+    /// Binds a local socket (127.0.0.1, any port, unless `local` says otherwise)
+    /// for talking to the base at `base`.
+    pub fn new(
+        config: BridgeConfig,
+        base: std::net::SocketAddr,
+        local: Option<std::net::SocketAddr>,
+    ) -> Result<Self, DriverError> {
+        let local = local.unwrap_or_else(|| std::net::SocketAddr::from(([127, 0, 0, 1], 0)));
+        let socket = std::net::UdpSocket::bind(local)
+            .map_err(|e| DriverError::Io(format!("bind {local}: {e}")))?;
+        socket
+            .set_nonblocking(true)
+            .map_err(|e| DriverError::Io(e.to_string()))?;
+        Ok(Self {
+            bridge: MoogBridge::new(config),
+            socket,
+            base,
+            bad_replies: 0,
+        })
+    }
+
+    pub fn bridge(&self) -> &MoogBridge {
+        &self.bridge
+    }
+}
+
+impl Driver for MoogUdpDriver {
+    fn engage(&mut self) {
+        self.bridge.request_engage();
+    }
+
+    fn park(&mut self) {
+        self.bridge.request_park();
+    }
+
+    fn step(&mut self, now_s: f64, command: &DriveCommand) -> Result<DriveFeedback, DriverError> {
+        let mut buffer = [0u8; 64];
+        loop {
+            match self.socket.recv_from(&mut buffer) {
+                Ok((length, from)) if from == self.base => match decode_status(&buffer[..length]) {
+                    Ok(status) => self.bridge.on_status(now_s, status),
+                    Err(_) => self.bad_replies += 1,
+                },
+                Ok(_) => self.bad_replies += 1,
+                Err(error) if error.kind() == std::io::ErrorKind::WouldBlock => break,
+                // A refused send shows up here on Linux: the base is not listening.
+                Err(error) if error.kind() == std::io::ErrorKind::ConnectionRefused => break,
+                Err(error) => return Err(DriverError::Io(error.to_string())),
+            }
+        }
+        if let Some(datagram) = self.bridge.tick(now_s, &command.pose) {
+            match self.socket.send_to(&datagram, self.base) {
+                Ok(_) => {}
+                Err(error) if error.kind() == std::io::ErrorKind::ConnectionRefused => {}
+                Err(error) => {
+                    return Err(DriverError::Io(format!("send to {}: {error}", self.base)));
+                }
+            }
+        }
+        let heave_offset_m = self.bridge.config().heave_offset_m;
+        Ok(DriveFeedback {
+            state: self.bridge.drive_state(),
+            pose: self
+                .bridge
+                .last_status()
+                .map(|status| status.feedback.to_pose(heave_offset_m)),
+        })
+    }
+}
