@@ -94,7 +94,7 @@ pub struct ListenArgs {
     log: LogArg,
 }
 
-fn parse_address(text: &str) -> Result<SocketAddr, String> {
+pub fn parse_address(text: &str) -> Result<SocketAddr, String> {
     let full = if text.contains(':') {
         text.to_string()
     } else {

@@ -17,6 +17,7 @@ mod platform_cli;
 mod plots;
 mod run_log;
 mod serve_cli;
+mod sim_base_cli;
 
 /// Open motion-cueing server for flight simulators on 6-DOF Stewart platforms.
 #[derive(Debug, Parser)]
@@ -55,6 +56,8 @@ enum Command {
     Serve(serve_cli::ServeArgs),
     /// Run one stage of `serve` by itself.
     Stage(serve_cli::StageArgs),
+    /// A simulated Moog-style motion base on a UDP port.
+    SimBase(sim_base_cli::SimBaseArgs),
 }
 
 fn main() -> ExitCode {
@@ -78,6 +81,7 @@ fn main() -> ExitCode {
         Command::Plot(args) => log_cli::plot(args, &mut stdout),
         Command::Serve(args) => serve_cli::serve(args, &mut stdout),
         Command::Stage(args) => serve_cli::stage(args, &mut stdout),
+        Command::SimBase(args) => sim_base_cli::run(args, &mut stdout),
     };
     match result.and_then(|()| stdout.flush().map_err(anyhow::Error::from)) {
         Ok(()) => ExitCode::SUCCESS,

@@ -18,7 +18,7 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::{Child, Command};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
+use std::sync::atomic::{AtomicU8, AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -46,15 +46,20 @@ pub enum StageName {
     Controller,
     Cueing,
     Input,
+    /// A real (or simulated) Moog-style base instead of controller and plant.
+    Driver,
 }
 
 impl StageName {
-    const ALL: [StageName; 4] = [
+    /// The stages of a server with the simulated plant.
+    const SIMULATED: [StageName; 4] = [
         StageName::Plant,
         StageName::Controller,
         StageName::Cueing,
         StageName::Input,
     ];
+    /// The stages of a server driving a motion base.
+    const DRIVEN: [StageName; 3] = [StageName::Driver, StageName::Cueing, StageName::Input];
 
     fn name(self) -> &'static str {
         match self {
@@ -62,6 +67,7 @@ impl StageName {
             StageName::Controller => "controller",
             StageName::Cueing => "cueing",
             StageName::Input => "input",
+            StageName::Driver => "driver",
         }
     }
 }
@@ -88,6 +94,13 @@ pub struct StageOptions {
     /// Seconds to run; until Ctrl-C or SIGTERM when absent.
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
+    /// Drive a Moog 6DOF2000E-style base at ADDR (PORT or HOST:PORT) instead of
+    /// the simulated plant: `serve` then runs input, cueing and driver stages.
+    #[arg(long, value_name = "ADDR", value_parser = crate::listen_cli::parse_address)]
+    moog: Option<std::net::SocketAddr>,
+    /// Let a second Ctrl-C or SIGTERM exit at once instead of finishing the park.
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Debug, Args)]
@@ -105,19 +118,21 @@ pub struct StageArgs {
     options: StageOptions,
 }
 
-/// Set by Ctrl-C or SIGTERM.
-fn stop_flag() -> anyhow::Result<Arc<AtomicBool>> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
-        .context("cannot install the Ctrl-C and SIGTERM handler")?;
-    Ok(stop)
+/// Counts Ctrl-C and SIGTERM.
+fn stop_signals() -> anyhow::Result<Arc<AtomicU32>> {
+    let count = Arc::new(AtomicU32::new(0));
+    let counter = count.clone();
+    ctrlc::set_handler(move || {
+        counter.fetch_add(1, Ordering::SeqCst);
+    })
+    .context("cannot install the Ctrl-C and SIGTERM handler")?;
+    Ok(count)
 }
 
 /// Starts every stage as a child process and waits for them. Ctrl-C or SIGTERM
 /// is passed on to the stages, which park before they exit.
-pub fn serve(_args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
-    let stop = stop_flag()?;
+pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
+    let signals = stop_signals()?;
     let executable = std::env::current_exe().context("cannot find the motioncue executable")?;
     // The stages take exactly the options serve was given.
     let options: Vec<String> = std::env::args()
@@ -125,7 +140,12 @@ pub fn serve(_args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
         .skip(1)
         .collect();
     let mut children: Vec<(StageName, Child)> = Vec::new();
-    for stage in StageName::ALL {
+    let stages: &[StageName] = if args.options.moog.is_some() {
+        &StageName::DRIVEN
+    } else {
+        &StageName::SIMULATED
+    };
+    for &stage in stages {
         let child = Command::new(&executable)
             .arg("stage")
             .arg(stage.name())
@@ -136,10 +156,12 @@ pub fn serve(_args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
         children.push((stage, child));
     }
     out.flush()?;
-    let mut forwarded = false;
+    let mut forwarded = 0;
     let mut failures = Vec::new();
     while !children.is_empty() {
-        if stop.load(Ordering::SeqCst) && !forwarded {
+        // Each signal is passed on once; the stages decide what a second one means.
+        let received = signals.load(Ordering::SeqCst);
+        while forwarded < received {
             for (_, child) in &children {
                 // SAFETY: kill(2) with a child's pid and a valid signal has no
                 // memory effects; a child that already exited just makes it fail.
@@ -147,7 +169,7 @@ pub fn serve(_args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
                     libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
                 }
             }
-            forwarded = true;
+            forwarded += 1;
         }
         let mut index = 0;
         while index < children.len() {
@@ -185,7 +207,7 @@ pub fn stage(args: StageArgs, out: &mut impl Write) -> anyhow::Result<()> {
         anyhow::bail!("--duration {duration} is out of range: expected a positive number");
     }
     let loaded = options.config.load()?;
-    let stop = stop_flag()?;
+    let signals = stop_signals()?;
     let transport = Iceoryx::for_stage(&options.instance, args.name.name())
         .with_context(|| format!("{} stage", args.name.name()))?;
     // Listing the peers once removes what a killed earlier run left behind.
@@ -202,14 +224,16 @@ pub fn stage(args: StageArgs, out: &mut impl Write) -> anyhow::Result<()> {
         StageName::Cueing => &[StageName::Input],
         StageName::Controller => &[StageName::Cueing, StageName::Input],
         StageName::Plant => &[StageName::Controller],
+        StageName::Driver => &[StageName::Cueing, StageName::Input],
     };
     let watch = PeerWatch::start(&options.instance, args.name, watched)?;
-    let clock = StageClock::new(args.name, options.duration, stop);
+    let clock = StageClock::new(args.name, options.duration, signals, options.force);
     match args.name {
         StageName::Input => run_input(&transport, options, &clock, out),
         StageName::Cueing => run_cueing(&transport, &loaded, options, &clock, &watch, out),
         StageName::Controller => run_controller(&transport, &loaded, options, &clock, &watch, out),
         StageName::Plant => run_plant(&transport, &loaded, &clock, &watch, out),
+        StageName::Driver => run_driver(&transport, &loaded, options, &clock, &watch, out),
     }
 }
 
@@ -218,17 +242,29 @@ struct StageClock {
     stage: StageName,
     started: Instant,
     duration_s: f64,
-    stop: Arc<AtomicBool>,
+    signals: Arc<AtomicU32>,
+    force: bool,
 }
 
 impl StageClock {
-    fn new(stage: StageName, duration_s: Option<f64>, stop: Arc<AtomicBool>) -> Self {
+    fn new(
+        stage: StageName,
+        duration_s: Option<f64>,
+        signals: Arc<AtomicU32>,
+        force: bool,
+    ) -> Self {
         Self {
             stage,
             started: Instant::now(),
             duration_s: duration_s.unwrap_or(f64::INFINITY),
-            stop,
+            signals,
+            force,
         }
+    }
+
+    /// A second signal with `--force`: exit without finishing the park.
+    fn forced(&self) -> bool {
+        self.force && self.signals.load(Ordering::Relaxed) >= 2
     }
 
     fn now_s(&self) -> f64 {
@@ -237,7 +273,7 @@ impl StageClock {
 
     /// Ctrl-C, SIGTERM or the end of --duration.
     fn stop_requested(&self) -> bool {
-        self.stop.load(Ordering::Relaxed) || self.now_s() >= self.duration_s
+        self.signals.load(Ordering::Relaxed) > 0 || self.now_s() >= self.duration_s
     }
 
     /// Sleeps until tick `tick` of `period_s`; a stage that fell more than ten
@@ -261,12 +297,12 @@ const LOST: u8 = 2;
 
 /// Peer states kept up to date by a watcher thread, read without locks.
 struct PeerWatch {
-    states: Arc<[AtomicU8; 4]>,
+    states: Arc<[AtomicU8; 5]>,
 }
 
 impl PeerWatch {
     fn start(instance: &str, me: StageName, watched: &[StageName]) -> anyhow::Result<Self> {
-        let states: Arc<[AtomicU8; 4]> = Arc::new(std::array::from_fn(|_| AtomicU8::new(UNSEEN)));
+        let states: Arc<[AtomicU8; 5]> = Arc::new(std::array::from_fn(|_| AtomicU8::new(UNSEEN)));
         let shared = states.clone();
         let instance = instance.to_string();
         let watched = watched.to_vec();
@@ -535,6 +571,14 @@ fn run_controller(
             })?;
             sequence += 1;
         }
+        if clock.forced() {
+            line(
+                out,
+                clock,
+                "second signal with --force: exiting without parking",
+            )?;
+            return Ok(());
+        }
         if stopping && status == ControllerStatus::Idle {
             line(out, clock, "parked")?;
             return Ok(());
@@ -623,8 +667,140 @@ fn run_plant(
         };
         let feedback = *plant.step(&command)?;
         feedback_out.publish(&feedback)?;
+        if clock.forced() {
+            line(
+                out,
+                clock,
+                "second signal with --force: exiting without parking",
+            )?;
+            return Ok(());
+        }
         let controller_gone = !watch.alive(StageName::Controller);
         if clock.stop_requested() && controller_gone && parker.is_none() {
+            return Ok(());
+        }
+    }
+}
+
+/// Drives a Moog-style base: the newest reference through the envelope to the
+/// bridge at its command rate. It engages only once input is live and the first
+/// reference is at neutral, ramps in along the envelope, and on Ctrl-C, SIGTERM,
+/// input loss or a dead upstream stage fades to neutral and parks.
+fn run_driver(
+    transport: &Iceoryx,
+    loaded: &LoadedConfig,
+    options: &StageOptions,
+    clock: &StageClock,
+    watch: &PeerWatch,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
+    use motion_base::envelope::{Envelope, EnvelopeLimiter};
+    use motion_base::moog::{BridgeConfig, BridgePhase, MoogUdpDriver};
+    use motion_base::{DriveCommand, Driver};
+
+    let Some(base) = options.moog else {
+        anyhow::bail!("the driver stage needs --moog ADDR");
+    };
+    let mut references = transport.subscriber::<PlatformReference>()?;
+    let mut feedback_out = transport.publisher::<LegFeedback>()?;
+    let config = BridgeConfig::default();
+    let mut driver = MoogUdpDriver::new(config, base, None)?;
+    let mut limiter = EnvelopeLimiter::new(Envelope::default())?;
+    let period_s = 1.0 / config.rate_hz;
+    line(out, clock, &format!("driving a Moog-style base at {base}"))?;
+    let mut latest: Option<(PlatformReference, f64)> = None;
+    let mut phase = BridgePhase::Idle;
+    let mut reported_fault = false;
+    let mut engage_requested = false;
+    let mut parking_since: Option<f64> = None;
+    let mut tick = 0;
+    let mut sequence = 0;
+    loop {
+        let now_s = clock.wait_for(&mut tick, period_s);
+        if let Some(reference) = references.latest()? {
+            latest = Some((reference, now_s));
+        }
+        let upstream_lost = watch.lost(StageName::Cueing) || watch.lost(StageName::Input);
+        let live = latest.is_some_and(|(reference, at_s)| {
+            reference.engaged != 0 && now_s - at_s <= options.input_timeout
+        }) && !upstream_lost;
+        let stopping = clock.stop_requested();
+        let follow = live && !stopping && phase == BridgePhase::Engaged;
+        let target = match latest {
+            Some((reference, _)) if follow => reference.pose,
+            _ => [0.0; 6],
+        };
+        let pose = limiter.step(&target, period_s);
+        let at_neutral = pose.iter().all(|value| value.abs() < 1e-4)
+            && limiter.velocity().iter().all(|value| value.abs() < 1e-3);
+        let wants_park = stopping || (!live && engage_requested);
+        if wants_park && at_neutral && parking_since.is_none() {
+            driver.park();
+            engage_requested = false;
+            parking_since = Some(now_s);
+        }
+        // Engage only on live input whose first reference is at neutral.
+        let reference_at_neutral = latest
+            .is_some_and(|(reference, _)| reference.pose.iter().all(|value| value.abs() < 1e-3));
+        if !stopping
+            && live
+            && !engage_requested
+            && phase == BridgePhase::Idle
+            && reference_at_neutral
+        {
+            driver.engage();
+            engage_requested = true;
+            parking_since = None;
+        }
+        let legs = loaded.model.legs(&controller::Pose::from(pose));
+        let mut leg_length_m = [0.0; 6];
+        leg_length_m.copy_from_slice(legs.lengths_m.as_slice());
+        let feedback = driver.step(now_s, &DriveCommand { pose, leg_length_m })?;
+        let new_phase = driver.bridge().phase();
+        if new_phase != phase {
+            line(out, clock, &format!("base {new_phase:?}"))?;
+            phase = new_phase;
+        }
+        if let Some(fault) = driver.bridge().fault()
+            && !reported_fault
+        {
+            line(out, clock, &format!("base fault: {fault}; parking"))?;
+            reported_fault = true;
+        }
+        if let Some(pose) = feedback.pose {
+            let measured = loaded.model.legs(&controller::Pose::from(pose));
+            let mut lengths = [0.0; 6];
+            lengths.copy_from_slice(measured.lengths_m.as_slice());
+            feedback_out.publish(&LegFeedback {
+                sequence,
+                time_ns: nanos_from_seconds(now_s),
+                leg_length_m: lengths,
+                fault_mask: u32::from(driver.bridge().fault().is_some()),
+                reserved: 0,
+            })?;
+            sequence += 1;
+        }
+        if clock.forced() {
+            line(
+                out,
+                clock,
+                "second signal with --force: exiting without parking",
+            )?;
+            return Ok(());
+        }
+        let parked = phase == BridgePhase::Idle && !engage_requested;
+        // A faulted, silent base cannot confirm the park: give it 10 s.
+        let gave_up = parking_since.is_some_and(|since| now_s - since > 10.0);
+        if stopping && (parked || gave_up) {
+            line(
+                out,
+                clock,
+                if parked {
+                    "parked"
+                } else {
+                    "park not confirmed"
+                },
+            )?;
             return Ok(());
         }
     }

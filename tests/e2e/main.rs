@@ -8,3 +8,4 @@ mod log_cli;
 mod paper_cli;
 mod platform_cli;
 mod serve_cli;
+mod sim_base;

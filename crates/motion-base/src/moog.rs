@@ -406,7 +406,7 @@ impl MoogBridge {
             }
             _ if self.park_requested => {
                 if self.phase == BridgePhase::Parking
-                    && matches!(state, Some(MachineState::Idle))
+                    && self.base_parked()
                     && now_s > self.phase_since_s
                 {
                     self.enter(now_s, BridgePhase::Idle);
@@ -441,12 +441,34 @@ impl MoogBridge {
             )),
             BridgePhase::Parking => {
                 // A park that was cancelled by a new engage request waits for idle first.
-                if matches!(state, Some(MachineState::Idle)) {
+                if self.base_parked() {
                     self.enter(now_s, BridgePhase::Idle);
                     return None;
                 }
                 Some(encode_command(word::PARK, &neutral))
             }
+        }
+    }
+
+    /// Idle, or faulted and settled at its park position.
+    fn base_parked(&self) -> bool {
+        match self.last_status {
+            Some((_, status)) if status.state == MachineState::Idle => true,
+            Some((_, status)) if status.state.is_fault() => {
+                let settled = |value: f32| value.abs() < 1e-3;
+                let dof = status.feedback;
+                [
+                    dof.roll_rad,
+                    dof.pitch_rad,
+                    dof.surge_m,
+                    dof.yaw_rad,
+                    dof.lateral_m,
+                ]
+                .into_iter()
+                .all(settled)
+                    && (f64::from(dof.heave_m) - self.config.heave_offset_m).abs() < 1e-3
+            }
+            _ => false,
         }
     }
 

@@ -174,8 +174,9 @@ fn an_envelope_fault_makes_the_bridge_park_and_report_it() {
     run.bridge.request_engage();
     run.run(2.0, &[0.0; 6]);
     assert_eq!(run.bridge.phase(), BridgePhase::Engaged);
+    run.run(1.0, &[0.0, 0.0, -0.1, 0.0, 0.0, 0.0]);
     // Heave 0.4 m is outside the simulated base's 0.25 m envelope.
-    run.run(0.2, &[0.0, 0.0, -0.4, 0.0, 0.0, 0.0]);
+    run.run(0.05, &[0.0, 0.0, -0.4, 0.0, 0.0, 0.0]);
     assert_eq!(run.base.faults() & FAULT_ENVELOPE, FAULT_ENVELOPE);
     assert_eq!(
         run.bridge.fault(),
@@ -183,6 +184,10 @@ fn an_envelope_fault_makes_the_bridge_park_and_report_it() {
     );
     assert_eq!(run.bridge.phase(), BridgePhase::Parking);
     assert_eq!(run.bridge.drive_state(), motion_base::DriveState::Faulted);
+    // The faulted base settles at park on its own; the bridge sees it and is idle.
+    run.run(1.0, &[0.0; 6]);
+    assert_eq!(run.base.state(), MachineState::Fault1);
+    assert_eq!(run.bridge.phase(), BridgePhase::Idle);
     // A faulted bridge ignores a new engage request until it is restarted.
     run.bridge.request_engage();
     run.run(0.5, &[0.0; 6]);

@@ -1,0 +1,275 @@
+//! The driver path end to end over loopback UDP: `serve --moog` (input, cueing
+//! and driver stages) drives `motioncue sim-base`, engages on live input, streams
+//! inside the envelope, and parks on SIGTERM; an envelope fault makes it park.
+
+use std::io::{BufRead, BufReader};
+use std::net::UdpSocket;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use ipc::AircraftMotion;
+use ipc::wire::encode_native;
+
+struct Process {
+    child: Child,
+    lines: Arc<Mutex<Vec<String>>>,
+    reader: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Process {
+    fn start(args: &[&str]) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_motioncue"))
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("motioncue starts");
+        let stdout = child.stdout.take().expect("stdout");
+        let lines: Arc<Mutex<Vec<String>>> = Arc::default();
+        let sink = lines.clone();
+        let reader = std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                sink.lock().expect("lines").push(line);
+            }
+        });
+        Self {
+            child,
+            lines,
+            reader: Some(reader),
+        }
+    }
+
+    fn wait_for(&self, text: &str, timeout: Duration) -> String {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(line) = self
+                .lines
+                .lock()
+                .expect("lines")
+                .iter()
+                .find(|line| line.contains(text))
+            {
+                return line.clone();
+            }
+            assert!(
+                Instant::now() < deadline,
+                "no {text:?} within {timeout:?}: {:#?}",
+                self.lines.lock().expect("lines")
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    fn terminate(&mut self) -> (bool, Vec<String>) {
+        // SAFETY: kill(2) on our own child's pid with a valid signal.
+        unsafe {
+            libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM);
+        }
+        let status = self.child.wait().expect("exits");
+        if let Some(reader) = self.reader.take() {
+            reader.join().expect("reader");
+        }
+        (status.success(), self.lines.lock().expect("lines").clone())
+    }
+}
+
+impl Drop for Process {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn address_after(process: &Process, prefix: &str) -> String {
+    let line = process.wait_for(prefix, Duration::from_secs(20));
+    line.split(prefix)
+        .nth(1)
+        .expect("address")
+        .trim()
+        .to_string()
+}
+
+fn send_motion(address: String, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<()> {
+    std::thread::spawn(move || {
+        let socket = UdpSocket::bind("127.0.0.1:0").expect("bind");
+        let started = Instant::now();
+        while !stop.load(Ordering::Relaxed) {
+            let t = started.elapsed().as_secs_f64();
+            let motion = AircraftMotion {
+                specific_force_body_mps2: [
+                    3.0 * (std::f64::consts::TAU * 0.4 * t).sin(),
+                    2.0 * (std::f64::consts::TAU * 0.3 * t).cos(),
+                    -9.81,
+                ],
+                angular_velocity_body_rad_s: [
+                    0.3 * (std::f64::consts::TAU * 0.5 * t).sin(),
+                    0.0,
+                    0.1,
+                ],
+                ..AircraftMotion::default()
+            };
+            let _ = socket.send_to(&encode_native(&motion).expect("encode"), &address);
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    })
+}
+
+fn instance(name: &str) -> String {
+    format!("sb{}-{name}", std::process::id())
+}
+
+/// The largest steps between positions the base printed, in its order.
+fn largest_steps(lines: &[String]) -> Vec<f64> {
+    let line = lines
+        .iter()
+        .find(|line| line.contains("largest step"))
+        .expect("summary line");
+    let list = line.rsplit('[').next().expect("list").trim_end_matches(']');
+    list.split(',')
+        .map(|v| v.trim().parse().expect("number"))
+        .collect()
+}
+
+#[test]
+fn serve_engages_a_moog_style_base_streams_inside_the_envelope_and_parks_on_sigterm() {
+    let mut base = Process::start(&["sim-base", "--port", "0"]);
+    let base_address = address_after(&base, "sim-base listening on ");
+    let mut serve = Process::start(&[
+        "serve",
+        "--instance",
+        &instance("ok"),
+        "--moog",
+        &base_address,
+        "--native",
+        "0",
+    ]);
+    let input = address_after(&serve, "listening native on ");
+    // Nothing is sent to the base before input is live.
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(
+        !base
+            .lines
+            .lock()
+            .expect("lines")
+            .iter()
+            .any(|l| l.contains("Standby")),
+        "engaged before input was live"
+    );
+    let stop = Arc::new(AtomicBool::new(false));
+    let sender = send_motion(input, stop.clone());
+    base.wait_for("state Engaged", Duration::from_secs(15));
+    serve.wait_for("base Engaged", Duration::from_secs(5));
+    std::thread::sleep(Duration::from_secs(2));
+
+    let (serve_ok, serve_lines) = serve.terminate();
+    stop.store(true, Ordering::Relaxed);
+    sender.join().expect("sender");
+    base.wait_for("state Idle", Duration::from_secs(1));
+    let (_, base_lines) = base.terminate();
+    assert!(serve_ok, "{serve_lines:#?}");
+    let position = |lines: &[String], text: &str| {
+        lines
+            .iter()
+            .position(|line| line.contains(text))
+            .unwrap_or_else(|| panic!("no {text:?} in {lines:#?}"))
+    };
+    // The sequence, in order, on both sides.
+    let driver = [
+        "base SettingMode",
+        "base Engaging",
+        "base Engaged",
+        "base Parking",
+        "base Idle",
+        "driver: t = ",
+    ];
+    let indices: Vec<usize> = driver[..5]
+        .iter()
+        .map(|t| position(&serve_lines, t))
+        .collect();
+    assert!(
+        indices.windows(2).all(|pair| pair[0] < pair[1]),
+        "{serve_lines:#?}"
+    );
+    assert!(position(&serve_lines, ": parked") > indices[4]);
+    let states: Vec<usize> = [
+        "state Standby",
+        "state Engaged",
+        "state Parking",
+        "state Idle",
+    ]
+    .iter()
+    .map(|t| position(&base_lines, t))
+    .collect();
+    assert!(
+        states.windows(2).all(|pair| pair[0] < pair[1]),
+        "{base_lines:#?}"
+    );
+    assert!(
+        base_lines
+            .iter()
+            .all(|line| !line.contains("faults 0x1") && !line.contains("Fault")),
+        "{base_lines:#?}"
+    );
+    // Continuous commands inside the envelope's velocity limit (60 Hz), in the
+    // base's order: roll, pitch, heave, surge, yaw, lateral.
+    let velocity = [0.6, 0.6, 0.4, 0.5, 0.8, 0.5];
+    let steps = largest_steps(&base_lines);
+    for (axis, step) in steps.iter().enumerate() {
+        assert!(*step <= velocity[axis] / 60.0 + 1e-5, "axis {axis}: {step}");
+    }
+    assert!(
+        steps.iter().any(|step| *step > 1e-3),
+        "the base moved: {steps:?}"
+    );
+}
+
+#[test]
+fn an_envelope_fault_on_the_base_makes_the_driver_park_and_report_it() {
+    let mut base = Process::start(&[
+        "sim-base",
+        "--port",
+        "0",
+        "--envelope",
+        "0.01,0.01,0.01,0.01,0.01,0.01",
+    ]);
+    let base_address = address_after(&base, "sim-base listening on ");
+    let mut serve = Process::start(&[
+        "serve",
+        "--instance",
+        &instance("fault"),
+        "--moog",
+        &base_address,
+        "--native",
+        "0",
+    ]);
+    let input = address_after(&serve, "listening native on ");
+    let stop = Arc::new(AtomicBool::new(false));
+    let sender = send_motion(input, stop.clone());
+    let fault = serve.wait_for("base fault", Duration::from_secs(20));
+    assert!(fault.contains("fault bits 0x00000001"), "{fault}");
+    serve.wait_for("base Idle", Duration::from_secs(5));
+    stop.store(true, Ordering::Relaxed);
+    sender.join().expect("sender");
+    let (serve_ok, serve_lines) = serve.terminate();
+    let (_, base_lines) = base.terminate();
+    assert!(serve_ok, "{serve_lines:#?}");
+    assert!(
+        base_lines
+            .iter()
+            .any(|line| line.contains("state Fault1, faults 0x1")),
+        "{base_lines:#?}"
+    );
+    // After the fault the driver never engages again on its own.
+    let fault_at = serve_lines
+        .iter()
+        .position(|line| line.contains("base fault"))
+        .expect("fault line");
+    assert!(
+        !serve_lines[fault_at..]
+            .iter()
+            .any(|line| line.contains("base Engaged")),
+        "{serve_lines:#?}"
+    );
+}
