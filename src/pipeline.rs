@@ -404,3 +404,89 @@ fn extrapolate(reference: &TaskTrajectory, dt_s: f64) -> TaskTrajectory {
         twist_rate: reference.twist_rate,
     }
 }
+
+/// The paper's controller and the simulated plant together as a pose-controlled
+/// motion base, so a driver stage drives it exactly as it drives hardware
+/// ([`motion_base::Driver`]). Each [`motion_base::Driver::step`] runs the 1 kHz
+/// control ticks up to its time, following the commanded pose.
+pub struct SimulatedBase {
+    controller: ControllerStage,
+    plant: PlantStage,
+    control_dt_s: f64,
+    ticks: u64,
+    state: motion_base::DriveState,
+    target: PlatformReference,
+    forward_kinematics: controller::ForwardKinematics,
+}
+
+impl SimulatedBase {
+    pub fn new(config: &LoadedConfig, scheme: Scheme) -> anyhow::Result<Self> {
+        let plant = PlantStage::new(config)?;
+        let controller = ControllerStage::new(config, scheme, plant.feedback(), 0.0)?;
+        Ok(Self {
+            controller,
+            plant,
+            control_dt_s: config.platform.controller.control_period_s,
+            ticks: 0,
+            state: motion_base::DriveState::Idle,
+            target: PlatformReference::default(),
+            forward_kinematics: controller::ForwardKinematics::new(),
+        })
+    }
+}
+
+impl motion_base::Driver for SimulatedBase {
+    fn engage(&mut self) {
+        if self.state == motion_base::DriveState::Idle {
+            self.state = motion_base::DriveState::Engaging;
+        }
+    }
+
+    fn park(&mut self) {
+        if self.state != motion_base::DriveState::Idle {
+            self.state = motion_base::DriveState::Parking;
+        }
+    }
+
+    fn step(
+        &mut self,
+        now_s: f64,
+        command: &motion_base::DriveCommand,
+    ) -> Result<motion_base::DriveFeedback, motion_base::DriverError> {
+        use motion_base::DriveState;
+        self.target.pose = command.pose;
+        self.target.engaged = u32::from(matches!(
+            self.state,
+            DriveState::Engaging | DriveState::Engaged
+        ));
+        while (self.ticks as f64) * self.control_dt_s <= now_s {
+            let time_s = self.ticks as f64 * self.control_dt_s;
+            self.target.time_ns = nanos_from_seconds(time_s);
+            let feedback = *self.plant.feedback();
+            let (actuator, _) = self
+                .controller
+                .tick(time_s, Some(&self.target), &feedback, false)
+                .map_err(|error| motion_base::DriverError::Fault(format!("{error:#}")))?;
+            self.plant
+                .step(&actuator)
+                .map_err(|error| motion_base::DriverError::Fault(format!("{error:#}")))?;
+            self.state = match (self.state, ControllerStatus::try_from(actuator.status)) {
+                (DriveState::Engaging, Ok(ControllerStatus::Active)) => DriveState::Engaged,
+                (DriveState::Parking, Ok(ControllerStatus::Idle)) => DriveState::Idle,
+                (state, _) => state,
+            };
+            self.ticks += 1;
+        }
+        let legs = LegVector::from(self.plant.feedback().leg_length_m);
+        let pose = self
+            .forward_kinematics
+            .solve(self.plant.model(), &legs)
+            .map_err(|error| motion_base::DriverError::Fault(error.to_string()))?;
+        let mut measured = [0.0; 6];
+        measured.copy_from_slice(pose.as_slice());
+        Ok(motion_base::DriveFeedback {
+            state: self.state,
+            pose: Some(measured),
+        })
+    }
+}

@@ -682,10 +682,12 @@ fn run_plant(
     }
 }
 
-/// Drives a Moog-style base: the newest reference through the envelope to the
-/// bridge at its command rate. It engages only once input is live and the first
-/// reference is at neutral, ramps in along the envelope, and on Ctrl-C, SIGTERM,
-/// input loss or a dead upstream stage fades to neutral and parks.
+/// Drives a motion base: a Moog-style base with `--moog`, else the paper's
+/// controller and the simulated plant behind the same [`motion_base::Driver`]
+/// interface. The newest reference goes through the envelope to the base at the
+/// driver's rate. It engages only once input is live and the first reference is
+/// at neutral, ramps in along the envelope, and on Ctrl-C, SIGTERM, input loss or
+/// a dead upstream stage fades to neutral and parks.
 fn run_driver(
     transport: &Iceoryx,
     loaded: &LoadedConfig,
@@ -695,21 +697,35 @@ fn run_driver(
     out: &mut impl Write,
 ) -> anyhow::Result<()> {
     use motion_base::envelope::{Envelope, EnvelopeLimiter};
-    use motion_base::moog::{BridgeConfig, BridgePhase, MoogUdpDriver};
-    use motion_base::{DriveCommand, Driver};
+    use motion_base::moog::{BridgeConfig, MoogUdpDriver};
+    use motion_base::{DriveCommand, DriveState, Driver};
 
-    let Some(base) = options.moog else {
-        anyhow::bail!("the driver stage needs --moog ADDR");
-    };
     let mut references = transport.subscriber::<PlatformReference>()?;
     let mut feedback_out = transport.publisher::<LegFeedback>()?;
-    let config = BridgeConfig::default();
-    let mut driver = MoogUdpDriver::new(config, base, None)?;
+    let (mut driver, period_s): (Box<dyn Driver>, f64) = match options.moog {
+        Some(base) => {
+            let config = BridgeConfig::default();
+            line(out, clock, &format!("driving a Moog-style base at {base}"))?;
+            (
+                Box::new(MoogUdpDriver::new(config, base, None)?),
+                1.0 / config.rate_hz,
+            )
+        }
+        None => {
+            line(
+                out,
+                clock,
+                "driving the simulated base (controller and plant)",
+            )?;
+            (
+                Box::new(crate::pipeline::SimulatedBase::new(loaded, options.scheme)?),
+                0.01,
+            )
+        }
+    };
     let mut limiter = EnvelopeLimiter::new(Envelope::default())?;
-    let period_s = 1.0 / config.rate_hz;
-    line(out, clock, &format!("driving a Moog-style base at {base}"))?;
     let mut latest: Option<(PlatformReference, f64)> = None;
-    let mut phase = BridgePhase::Idle;
+    let mut state = DriveState::Idle;
     let mut reported_fault = false;
     let mut engage_requested = false;
     let mut parking_since: Option<f64> = None;
@@ -725,7 +741,7 @@ fn run_driver(
             reference.engaged != 0 && now_s - at_s <= options.input_timeout
         }) && !upstream_lost;
         let stopping = clock.stop_requested();
-        let follow = live && !stopping && phase == BridgePhase::Engaged;
+        let follow = live && !stopping && state == DriveState::Engaged;
         let target = match latest {
             Some((reference, _)) if follow => reference.pose,
             _ => [0.0; 6],
@@ -739,13 +755,14 @@ fn run_driver(
             engage_requested = false;
             parking_since = Some(now_s);
         }
-        // Engage only on live input whose first reference is at neutral.
+        // Engage only on live input whose reference is at neutral, never after a fault.
         let reference_at_neutral = latest
             .is_some_and(|(reference, _)| reference.pose.iter().all(|value| value.abs() < 1e-3));
         if !stopping
             && live
             && !engage_requested
-            && phase == BridgePhase::Idle
+            && !reported_fault
+            && state == DriveState::Idle
             && reference_at_neutral
         {
             driver.engage();
@@ -756,16 +773,16 @@ fn run_driver(
         let mut leg_length_m = [0.0; 6];
         leg_length_m.copy_from_slice(legs.lengths_m.as_slice());
         let feedback = driver.step(now_s, &DriveCommand { pose, leg_length_m })?;
-        let new_phase = driver.bridge().phase();
-        if new_phase != phase {
-            line(out, clock, &format!("base {new_phase:?}"))?;
-            phase = new_phase;
+        if feedback.state != state {
+            line(out, clock, &format!("base {:?}", feedback.state))?;
+            state = feedback.state;
         }
-        if let Some(fault) = driver.bridge().fault()
+        if let Some(fault) = driver.fault()
             && !reported_fault
         {
             line(out, clock, &format!("base fault: {fault}; parking"))?;
             reported_fault = true;
+            engage_requested = false;
         }
         if let Some(pose) = feedback.pose {
             let measured = loaded.model.legs(&controller::Pose::from(pose));
@@ -775,7 +792,7 @@ fn run_driver(
                 sequence,
                 time_ns: nanos_from_seconds(now_s),
                 leg_length_m: lengths,
-                fault_mask: u32::from(driver.bridge().fault().is_some()),
+                fault_mask: u32::from(reported_fault),
                 reserved: 0,
             })?;
             sequence += 1;
@@ -788,7 +805,7 @@ fn run_driver(
             )?;
             return Ok(());
         }
-        let parked = phase == BridgePhase::Idle && !engage_requested;
+        let parked = state == DriveState::Idle && !engage_requested;
         // A faulted, silent base cannot confirm the park: give it 10 s.
         let gave_up = parking_since.is_some_and(|since| now_s - since > 10.0);
         if stopping && (parked || gave_up) {

@@ -176,23 +176,13 @@ fn serve_engages_a_moog_style_base_streams_inside_the_envelope_and_parks_on_sigt
             .unwrap_or_else(|| panic!("no {text:?} in {lines:#?}"))
     };
     // The sequence, in order, on both sides.
-    let driver = [
-        "base SettingMode",
-        "base Engaging",
-        "base Engaged",
-        "base Parking",
-        "base Idle",
-        "driver: t = ",
-    ];
-    let indices: Vec<usize> = driver[..5]
-        .iter()
-        .map(|t| position(&serve_lines, t))
-        .collect();
+    let driver = ["base Engaging", "base Engaged", "base Parking", "base Idle"];
+    let indices: Vec<usize> = driver.iter().map(|t| position(&serve_lines, t)).collect();
     assert!(
         indices.windows(2).all(|pair| pair[0] < pair[1]),
         "{serve_lines:#?}"
     );
-    assert!(position(&serve_lines, ": parked") > indices[4]);
+    assert!(position(&serve_lines, ": parked") > indices[3]);
     let states: Vec<usize> = [
         "state Standby",
         "state Engaged",
@@ -272,4 +262,38 @@ fn an_envelope_fault_on_the_base_makes_the_driver_park_and_report_it() {
             .any(|line| line.contains("base Engaged")),
         "{serve_lines:#?}"
     );
+}
+
+#[test]
+fn the_driver_stage_drives_the_simulated_platform_through_the_same_interface() {
+    let name = instance("sim");
+    let mut driver = Process::start(&["stage", "driver", "--instance", &name]);
+    let _cueing = Process::start(&["stage", "cueing", "--instance", &name]);
+    let input = Process::start(&["stage", "input", "--instance", &name, "--native", "0"]);
+    let address = address_after(&input, "listening native on ");
+    driver.wait_for("driving the simulated base", Duration::from_secs(20));
+    let stop = Arc::new(AtomicBool::new(false));
+    let sender = send_motion(address, stop.clone());
+    driver.wait_for("base Engaged", Duration::from_secs(20));
+    std::thread::sleep(Duration::from_secs(1));
+    let (ok, lines) = driver.terminate();
+    stop.store(true, Ordering::Relaxed);
+    sender.join().expect("sender");
+    assert!(ok, "{lines:#?}");
+    let order: Vec<usize> = [
+        "base Engaging",
+        "base Engaged",
+        "base Parking",
+        "base Idle",
+        ": parked",
+    ]
+    .iter()
+    .map(|text| {
+        lines
+            .iter()
+            .position(|line| line.contains(text))
+            .unwrap_or_else(|| panic!("no {text:?} in {lines:#?}"))
+    })
+    .collect();
+    assert!(order.windows(2).all(|pair| pair[0] < pair[1]), "{lines:#?}");
 }

@@ -29,7 +29,8 @@ pub enum DriveState {
     Engaged,
     /// Going back to its park position.
     Parking,
-    /// Stopped by a fault; parked or parking.
+    /// Stopped by a fault and not yet parked ([`Driver::fault`] says why; once
+    /// parked the state is `Idle` and the fault stays reported).
     Faulted,
 }
 
@@ -60,6 +61,11 @@ pub trait Driver {
     /// One period at time `now_s`: sends `command` (or what the sequence needs
     /// instead) and returns the latest feedback.
     fn step(&mut self, now_s: f64, command: &DriveCommand) -> Result<DriveFeedback, DriverError>;
+
+    /// The fault that stopped the base, if any; it stays reported after the park.
+    fn fault(&self) -> Option<String> {
+        None
+    }
 }
 
 /// A driver failure, naming what failed.

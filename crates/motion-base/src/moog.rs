@@ -475,8 +475,8 @@ impl MoogBridge {
     /// The phase as a [`DriveState`].
     pub fn drive_state(&self) -> DriveState {
         match (self.phase, self.fault.is_some()) {
+            (BridgePhase::Idle, _) => DriveState::Idle,
             (_, true) => DriveState::Faulted,
-            (BridgePhase::Idle, false) => DriveState::Idle,
             (BridgePhase::SettingMode | BridgePhase::Engaging, false) => DriveState::Engaging,
             (BridgePhase::Engaged, false) => DriveState::Engaged,
             (BridgePhase::Parking, false) => DriveState::Parking,
@@ -561,5 +561,9 @@ impl Driver for MoogUdpDriver {
                 .last_status()
                 .map(|status| status.feedback.to_pose(heave_offset_m)),
         })
+    }
+
+    fn fault(&self) -> Option<String> {
+        self.bridge.fault().map(ToString::to_string)
     }
 }
