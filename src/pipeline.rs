@@ -78,7 +78,8 @@ impl CueingStage {
     }
 }
 
-fn array6(values: &[f64]) -> [f64; 6] {
+/// The first six values as an array (poses, twists and leg vectors in messages).
+pub fn array6(values: &[f64]) -> [f64; 6] {
     let mut array = [0.0; 6];
     array.copy_from_slice(values);
     array
@@ -482,11 +483,9 @@ impl motion_base::Driver for SimulatedBase {
             .forward_kinematics
             .solve(self.plant.model(), &legs)
             .map_err(|error| motion_base::DriverError::Fault(error.to_string()))?;
-        let mut measured = [0.0; 6];
-        measured.copy_from_slice(pose.as_slice());
         Ok(motion_base::DriveFeedback {
             state: self.state,
-            pose: Some(measured),
+            pose: Some(array6(pose.as_slice())),
         })
     }
 }

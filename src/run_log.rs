@@ -12,7 +12,7 @@ use ipc::recording::{Frame, RecordingReader, RecordingWriter};
 use ipc::{AircraftMotion, Telemetry};
 use serde::{Deserialize, Serialize};
 
-use crate::pipeline::{CueRecord, Tick, nanos_from_seconds};
+use crate::pipeline::{CueRecord, Tick, array6, nanos_from_seconds};
 
 /// The run a log came from, and everything needed to run it again.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -112,20 +112,15 @@ impl RunLog {
 }
 
 fn telemetry(sequence: u64, record: &CueRecord, input: [u64; 2], tick: &Tick) -> Telemetry {
-    let array = |values: &[f64]| {
-        let mut array = [0.0; 6];
-        array.copy_from_slice(values);
-        array
-    };
     Telemetry {
         sequence,
         time_ns: nanos_from_seconds(record.time_s),
-        reference_pose: array(record.cue.reference.pose.as_slice()),
-        shaped_pose: array(record.control.desired.pose.as_slice()),
-        measured_pose: array(record.control.measured_pose.as_slice()),
+        reference_pose: array6(record.cue.reference.pose.as_slice()),
+        shaped_pose: array6(record.control.desired.pose.as_slice()),
+        measured_pose: array6(record.control.measured_pose.as_slice()),
         leg_length_m: tick.feedback.leg_length_m,
         leg_force_n: tick.command.leg_force_n,
-        disturbance_estimate_n: array(record.control.disturbance_estimate_n.as_slice()),
+        disturbance_estimate_n: array6(record.control.disturbance_estimate_n.as_slice()),
         input_accepted: input[0],
         input_rejected: input[1],
         saturated_mask: tick.command.saturated_mask,

@@ -33,7 +33,7 @@ use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 
 use crate::config::{ConfigArg, LoadedConfig};
 use crate::listen_cli::{Counters, SourceArgs, describe, start_sources};
-use crate::pipeline::{ControllerStage, CueingStage, PlantStage, nanos_from_seconds};
+use crate::pipeline::{ControllerStage, CueingStage, PlantStage, array6, nanos_from_seconds};
 
 /// How often each stage lists its peers.
 pub const WATCH_PERIOD: Duration = Duration::from_millis(20);
@@ -371,6 +371,19 @@ fn line(out: &mut impl Write, clock: &StageClock, text: &str) -> anyhow::Result<
     Ok(())
 }
 
+/// A second signal with `--force`: says so and tells the stage to exit now.
+fn forced_exit(clock: &StageClock, out: &mut impl Write) -> anyhow::Result<bool> {
+    if !clock.forced() {
+        return Ok(false);
+    }
+    line(
+        out,
+        clock,
+        "second signal with --force: exiting without parking",
+    )?;
+    Ok(true)
+}
+
 /// UDP sources, or a JSBSim script flown in real time.
 fn run_input(
     transport: &Iceoryx,
@@ -550,20 +563,15 @@ fn run_controller(
             status = new_status;
         }
         if tick.is_multiple_of(10) {
-            let array = |values: &LegVector| {
-                let mut array = [0.0; 6];
-                array.copy_from_slice(values.as_slice());
-                array
-            };
             telemetry_out.publish(&Telemetry {
                 sequence,
                 time_ns: command.time_ns,
                 reference_pose: reference.map_or([0.0; 6], |r| r.pose),
-                shaped_pose: array(&control.desired.pose),
-                measured_pose: array(&control.measured_pose),
+                shaped_pose: array6(control.desired.pose.as_slice()),
+                measured_pose: array6(control.measured_pose.as_slice()),
                 leg_length_m: feedback.leg_length_m,
                 leg_force_n: command.leg_force_n,
-                disturbance_estimate_n: array(&control.disturbance_estimate_n),
+                disturbance_estimate_n: array6(control.disturbance_estimate_n.as_slice()),
                 input_accepted: 0,
                 input_rejected: 0,
                 saturated_mask: command.saturated_mask,
@@ -571,12 +579,7 @@ fn run_controller(
             })?;
             sequence += 1;
         }
-        if clock.forced() {
-            line(
-                out,
-                clock,
-                "second signal with --force: exiting without parking",
-            )?;
+        if forced_exit(clock, out)? {
             return Ok(());
         }
         if stopping && status == ControllerStatus::Idle {
@@ -641,7 +644,7 @@ fn run_plant(
                 time_ns: nanos_from_seconds(now_s),
                 ..PlatformReference::default()
             };
-            from.pose.copy_from_slice(pose.as_slice());
+            from.pose = array6(pose.as_slice());
             let stage = ControllerStage::new(
                 loaded,
                 Scheme::FdoRtsDirectionPreserving,
@@ -667,12 +670,7 @@ fn run_plant(
         };
         let feedback = *plant.step(&command)?;
         feedback_out.publish(&feedback)?;
-        if clock.forced() {
-            line(
-                out,
-                clock,
-                "second signal with --force: exiting without parking",
-            )?;
+        if forced_exit(clock, out)? {
             return Ok(());
         }
         let controller_gone = !watch.alive(StageName::Controller);
@@ -786,23 +784,16 @@ fn run_driver(
         }
         if let Some(pose) = feedback.pose {
             let measured = loaded.model.legs(&controller::Pose::from(pose));
-            let mut lengths = [0.0; 6];
-            lengths.copy_from_slice(measured.lengths_m.as_slice());
             feedback_out.publish(&LegFeedback {
                 sequence,
                 time_ns: nanos_from_seconds(now_s),
-                leg_length_m: lengths,
+                leg_length_m: array6(measured.lengths_m.as_slice()),
                 fault_mask: u32::from(reported_fault),
                 reserved: 0,
             })?;
             sequence += 1;
         }
-        if clock.forced() {
-            line(
-                out,
-                clock,
-                "second signal with --force: exiting without parking",
-            )?;
+        if forced_exit(clock, out)? {
             return Ok(());
         }
         let parked = state == DriveState::Idle && !engage_requested;

@@ -91,14 +91,7 @@ pub fn run(args: SimBaseArgs, out: &mut impl Write) -> anyhow::Result<()> {
                     && command_word == word::NEW_POSITION
                     && base.state() == MachineState::Engaged
                 {
-                    let values = [
-                        dof.roll_rad,
-                        dof.pitch_rad,
-                        dof.heave_m,
-                        dof.surge_m,
-                        dof.yaw_rad,
-                        dof.lateral_m,
-                    ];
+                    let values = dof.values();
                     if let Some(previous) = last_position {
                         for axis in 0..6 {
                             largest_step[axis] =
@@ -118,7 +111,9 @@ pub fn run(args: SimBaseArgs, out: &mut impl Write) -> anyhow::Result<()> {
             Err(error)
                 if matches!(
                     error.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                    std::io::ErrorKind::WouldBlock
+                        | std::io::ErrorKind::TimedOut
+                        | std::io::ErrorKind::Interrupted
                 ) => {}
             Err(error) => return Err(error).context("sim-base receive"),
         }

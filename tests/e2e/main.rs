@@ -9,3 +9,4 @@ mod paper_cli;
 mod platform_cli;
 mod serve_cli;
 mod sim_base;
+mod support;

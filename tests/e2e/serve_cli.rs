@@ -3,15 +3,15 @@
 //! park the platform smoothly at neutral.
 
 use std::io::{BufRead, BufReader};
-use std::net::UdpSocket;
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use ipc::transport::{Iceoryx, Subscribe, Transport};
-use ipc::wire::encode_native;
-use ipc::{AircraftMotion, LegFeedback, seconds_from_nanos};
+use ipc::{LegFeedback, seconds_from_nanos};
+
+use crate::support::send_motion;
 
 /// Lines a stage printed, with when the test read them.
 type Lines = Arc<Mutex<Vec<(Instant, String)>>>;
@@ -87,33 +87,6 @@ fn wait_for_line(stage: &Stage, text: &str, timeout: Duration) -> Instant {
     }
 }
 
-/// Sends a manoeuvring aircraft at 100 Hz until `stop`.
-fn send_motion(address: String, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<()> {
-    std::thread::spawn(move || {
-        let socket = UdpSocket::bind("127.0.0.1:0").expect("bind");
-        let started = Instant::now();
-        while !stop.load(Ordering::Relaxed) {
-            let t = started.elapsed().as_secs_f64();
-            let motion = AircraftMotion {
-                specific_force_body_mps2: [
-                    3.0 * (std::f64::consts::TAU * 0.4 * t).sin(),
-                    2.0 * (std::f64::consts::TAU * 0.3 * t).cos(),
-                    -9.81,
-                ],
-                angular_velocity_body_rad_s: [
-                    0.3 * (std::f64::consts::TAU * 0.5 * t).sin(),
-                    0.0,
-                    0.1,
-                ],
-                ..AircraftMotion::default()
-            };
-            let bytes = encode_native(&motion).expect("encode");
-            let _ = socket.send_to(&bytes, &address);
-            std::thread::sleep(Duration::from_millis(10));
-        }
-    })
-}
-
 /// Records every leg reading the plant publishes until `stop`.
 fn record_legs(
     instance: String,
@@ -175,6 +148,34 @@ fn path_after(readings: &[LegFeedback], from_s: f64) -> Path {
     }
 }
 
+/// The readings after the kill at `killed`, checked: detected in time, the
+/// platform had moved, and it parked smoothly at neutral.
+fn assert_parked_smoothly(readings: &[LegFeedback], killed: Instant, detection: Duration) {
+    let kill_s = seconds_from_nanos(readings.last().expect("readings").time_ns)
+        - Instant::now().duration_since(killed).as_secs_f64();
+    let path = path_after(readings, kill_s);
+    eprintln!(
+        "detected after {detection:?}; excursion {:.4} m, speed {:.3} m/s, speed change {:.4} m/s per 10 ms, final {:.5} m",
+        path.largest_excursion_m,
+        path.max_speed_mps,
+        path.max_speed_change_mps,
+        path.final_offset_m
+    );
+    // Dead-node detection polls every 20 ms; the margin is for a loaded CI machine.
+    assert!(detection < Duration::from_millis(500), "{detection:?}");
+    assert!(
+        path.largest_excursion_m > 0.005,
+        "the platform moved before the kill"
+    );
+    assert!(path.max_speed_mps < 0.5, "{} m/s", path.max_speed_mps);
+    assert!(
+        path.max_speed_change_mps < 0.05,
+        "{} m/s",
+        path.max_speed_change_mps
+    );
+    assert!(path.final_offset_m < 0.002, "{} m", path.final_offset_m);
+}
+
 /// Starts the four stages with native UDP input; returns them and the input address.
 fn start_pipeline(instance: &str) -> (Stage, Stage, Stage, Stage, String) {
     let plant = start_stage("plant", instance, &[]);
@@ -218,31 +219,8 @@ fn killing_the_controller_makes_the_plant_park_smoothly() {
     let readings = recorder.join().expect("recorder");
     assert!(readings.len() > 1000, "{} readings", readings.len());
 
-    // When the kill happened on the plant's clock: the last reading before it.
-    let kill_s = seconds_from_nanos(readings.last().expect("readings").time_ns)
-        - Instant::now().duration_since(killed).as_secs_f64();
-    let path = path_after(&readings, kill_s);
-    eprintln!(
-        "detected after {detection:?}, parked {:?} after the kill; excursion {:.4} m, speed {:.3} m/s, speed change {:.4} m/s per 10 ms, final {:.5} m",
-        parked.duration_since(killed),
-        path.largest_excursion_m,
-        path.max_speed_mps,
-        path.max_speed_change_mps,
-        path.final_offset_m
-    );
-    // Dead-node detection polls every 20 ms; the margin is for a loaded CI machine.
-    assert!(detection < Duration::from_millis(500), "{detection:?}");
-    assert!(
-        path.largest_excursion_m > 0.005,
-        "the platform moved before the kill"
-    );
-    assert!(path.max_speed_mps < 0.5, "{} m/s", path.max_speed_mps);
-    assert!(
-        path.max_speed_change_mps < 0.05,
-        "{} m/s",
-        path.max_speed_change_mps
-    );
-    assert!(path.final_offset_m < 0.002, "{} m", path.final_offset_m);
+    eprintln!("parked {:?} after the kill", parked.duration_since(killed));
+    assert_parked_smoothly(&readings, killed, detection);
 
     // The killed controller left its node behind; a new one starts anyway and
     // takes the platform back.
@@ -269,29 +247,7 @@ fn killing_the_input_fades_the_platform_to_neutral() {
     stop.store(true, Ordering::Relaxed);
     sender.join().expect("sender");
     let readings = recorder.join().expect("recorder");
-    let kill_s = seconds_from_nanos(readings.last().expect("readings").time_ns)
-        - Instant::now().duration_since(killed).as_secs_f64();
-    let path = path_after(&readings, kill_s);
-    let detection = noticed.saturating_duration_since(killed);
-    eprintln!(
-        "detected after {detection:?}; excursion {:.4} m, speed {:.3} m/s, speed change {:.4} m/s per 10 ms, final {:.5} m",
-        path.largest_excursion_m,
-        path.max_speed_mps,
-        path.max_speed_change_mps,
-        path.final_offset_m
-    );
-    assert!(detection < Duration::from_millis(500), "{detection:?}");
-    assert!(
-        path.largest_excursion_m > 0.005,
-        "the platform moved before the kill"
-    );
-    assert!(path.max_speed_mps < 0.5, "{} m/s", path.max_speed_mps);
-    assert!(
-        path.max_speed_change_mps < 0.05,
-        "{} m/s",
-        path.max_speed_change_mps
-    );
-    assert!(path.final_offset_m < 0.002, "{} m", path.final_offset_m);
+    assert_parked_smoothly(&readings, killed, noticed.saturating_duration_since(killed));
     // The plant never had to step in: the controller parked it.
     assert!(
         !plant

@@ -3,14 +3,12 @@
 //! inside the envelope, and parks on SIGTERM; an envelope fault makes it park.
 
 use std::io::{BufRead, BufReader};
-use std::net::UdpSocket;
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use ipc::AircraftMotion;
-use ipc::wire::encode_native;
+use crate::support::send_motion;
 
 struct Process {
     child: Child,
@@ -91,31 +89,6 @@ fn address_after(process: &Process, prefix: &str) -> String {
         .to_string()
 }
 
-fn send_motion(address: String, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<()> {
-    std::thread::spawn(move || {
-        let socket = UdpSocket::bind("127.0.0.1:0").expect("bind");
-        let started = Instant::now();
-        while !stop.load(Ordering::Relaxed) {
-            let t = started.elapsed().as_secs_f64();
-            let motion = AircraftMotion {
-                specific_force_body_mps2: [
-                    3.0 * (std::f64::consts::TAU * 0.4 * t).sin(),
-                    2.0 * (std::f64::consts::TAU * 0.3 * t).cos(),
-                    -9.81,
-                ],
-                angular_velocity_body_rad_s: [
-                    0.3 * (std::f64::consts::TAU * 0.5 * t).sin(),
-                    0.0,
-                    0.1,
-                ],
-                ..AircraftMotion::default()
-            };
-            let _ = socket.send_to(&encode_native(&motion).expect("encode"), &address);
-            std::thread::sleep(Duration::from_millis(10));
-        }
-    })
-}
-
 fn instance(name: &str) -> String {
     format!("sb{}-{name}", std::process::id())
 }
@@ -125,7 +98,7 @@ fn largest_steps(lines: &[String]) -> Vec<f64> {
     let line = lines
         .iter()
         .find(|line| line.contains("largest step"))
-        .expect("summary line");
+        .unwrap_or_else(|| panic!("no summary line in {lines:#?}"));
     let list = line.rsplit('[').next().expect("list").trim_end_matches(']');
     list.split(',')
         .map(|v| v.trim().parse().expect("number"))

@@ -65,16 +65,38 @@ fn warm_forward_kinematics(c: &mut Criterion) {
     });
 }
 
+/// One plant step holding the platform at neutral with its static leg forces. Held
+/// open loop, the platform drifts into its end stops after a few seconds, so the
+/// bench restarts from neutral every 500 steps: it measures free motion. With the
+/// default config that is `smooth_substeps` = 2 RK4 sub-steps; the second bench
+/// uses 4 throughout, as the stiff phases (brakes, end stops) do.
 fn plant_step(c: &mut Criterion) {
     let model = reference();
     let hold = model
         .static_leg_forces(&model.legs(&Pose::zeros()))
         .expect("regular");
-    let mut plant =
-        PlantSimulator::new(model, PlantConfig::default(), &Pose::zeros()).expect("plant");
-    c.bench_function("plant/step_1ms_4_substeps", |b| {
-        b.iter(|| black_box(plant.step(black_box(&hold))))
-    });
+    let four = PlantConfig {
+        substeps: 4,
+        smooth_substeps: 4,
+        ..PlantConfig::default()
+    };
+    for (name, config) in [
+        ("plant/step_1ms_default", PlantConfig::default()),
+        ("plant/step_1ms_4_substeps", four),
+    ] {
+        let fresh = PlantSimulator::new(model.clone(), config, &Pose::zeros()).expect("plant");
+        let mut plant = fresh.clone();
+        let mut steps = 0;
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                steps += 1;
+                if steps % 500 == 0 {
+                    plant.clone_from(&fresh);
+                }
+                black_box(plant.step(black_box(&hold)))
+            })
+        });
+    }
 }
 
 /// One FDORTS tick: FK, model, shaper, both observers and the law, on the

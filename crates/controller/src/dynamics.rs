@@ -4,6 +4,7 @@
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
 use crate::kinematics::{KinematicsError, LegKinematics};
+use crate::lu6::Lu6;
 use crate::model::{LegVector, PlatformModel, Twist, skew};
 
 /// Task-space dynamics `M(X) Xddot + H(X, Xdot) = J^T F + D` (eq. 1), with `Xddot`
@@ -29,7 +30,56 @@ pub struct JointSpaceDynamics {
     pub jacobian_dot: Matrix6<f64>,
 }
 
+/// Joint-space dynamics (eq. 4) kept factored: one LU of `J` and the block
+/// structure of `M`, so `M_l x = J^-T M J^-1 x`, `M_l^-1 x = J M^-1 J^T x` and `H_l`
+/// each cost a few triangular solves and matrix-vector products, and no 6x6 inverse
+/// or product is formed. This is what the controller tick uses.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FactoredJointDynamics<'a> {
+    legs: &'a LegKinematics,
+    jacobian_lu: Lu6,
+    mass_kg: f64,
+    terms: MassTerms,
+    inverse_inertia: Matrix3<f64>,
+    /// `H_l = J^-T (H - M J^-1 Jdot Xdot)`.
+    pub(crate) bias: LegVector,
+}
+
+impl FactoredJointDynamics<'_> {
+    /// `M_l x = J^-T M J^-1 x`.
+    pub(crate) fn mass_times(&self, leg_acceleration: &LegVector) -> LegVector {
+        let twist_rate = self.jacobian_lu.solve(leg_acceleration);
+        self.jacobian_lu
+            .solve_transpose(&self.task_mass_times(&twist_rate))
+    }
+
+    /// `M_l^-1 f = J M^-1 J^T f`.
+    pub(crate) fn mass_solve(&self, leg_forces_n: &LegVector) -> LegVector {
+        let wrench = self.legs.wrench_from_leg_forces(leg_forces_n);
+        self.legs.jacobian * self.task_mass_solve(&wrench)
+    }
+
+    fn task_mass_times(&self, twist_rate: &Twist) -> Twist {
+        self.terms.times(self.mass_kg, twist_rate)
+    }
+
+    /// `M^-1 [f; n]`: `I_c,world alpha = n - c_b x f`, `a = f / m + c_b x alpha`.
+    fn task_mass_solve(&self, wrench: &Twist) -> Twist {
+        let force = Vector3::new(wrench[0], wrench[1], wrench[2]);
+        let moment = Vector3::new(wrench[3], wrench[4], wrench[5]);
+        let c = self.terms.centre_of_mass;
+        let rotation = &self.legs.rotation;
+        let angular =
+            rotation * (self.inverse_inertia * rotation.tr_mul(&(moment - c.cross(&force))));
+        let linear = force / self.mass_kg + c.cross(&angular);
+        Twist::new(
+            linear.x, linear.y, linear.z, angular.x, angular.y, angular.z,
+        )
+    }
+}
+
 /// Mass-related quantities at one orientation, shared by `M`, `H` and `M^-1`.
+#[derive(Debug, Clone, Copy)]
 struct MassTerms {
     /// `c_b = R c` (m).
     centre_of_mass: Vector3<f64>,
@@ -39,14 +89,29 @@ struct MassTerms {
     weight: Vector3<f64>,
 }
 
+impl MassTerms {
+    /// `M [a; alpha] = [m (a - c_b x alpha); m c_b x a + I_o alpha]`, without forming `M`.
+    fn times(&self, mass_kg: f64, twist_rate: &Twist) -> Twist {
+        let linear = Vector3::new(twist_rate[0], twist_rate[1], twist_rate[2]);
+        let angular = Vector3::new(twist_rate[3], twist_rate[4], twist_rate[5]);
+        let c = self.centre_of_mass;
+        let force = mass_kg * (linear - c.cross(&angular));
+        let moment = mass_kg * c.cross(&linear) + self.inertia_about_origin * angular;
+        Twist::new(force.x, force.y, force.z, moment.x, moment.y, moment.z)
+    }
+}
+
 impl PlatformModel {
     fn mass_terms(&self, rotation: &Matrix3<f64>) -> MassTerms {
         let centre_of_mass = rotation * self.centre_of_mass_m;
-        let offset = skew(&centre_of_mass);
-        let inertia_world = rotation * self.inertia_kg_m2 * rotation.transpose();
+        let inertia_world = rotation * (self.inertia_kg_m2 * rotation.transpose());
+        // -m [c]x [c]x = m (|c|^2 I - c c^T).
+        let offset = self.mass_kg
+            * (Matrix3::from_diagonal_element(centre_of_mass.norm_squared())
+                - centre_of_mass * centre_of_mass.transpose());
         MassTerms {
             centre_of_mass,
-            inertia_about_origin: inertia_world - self.mass_kg * offset * offset,
+            inertia_about_origin: inertia_world + offset,
             weight: Vector3::new(0.0, 0.0, self.mass_kg * self.gravity_mps2),
         }
     }
@@ -84,17 +149,24 @@ impl PlatformModel {
     }
 
     /// `Xddot = M^-1 (wrench - H)` at orientation `rotation`: the twist rate under an applied `wrench`
-    /// `[force; moment about p]`. Solved through the block structure of `M`:
-    /// `I_c,world omegadot = n - c_b x f`, then `vdot = f / m + c_b x omegadot`.
+    /// `[force; moment about p]`. Solved through the block structure of `M`, which
+    /// reduces to Euler's equation about the centre of mass in moving-frame axes,
+    /// `I_c omegadot_m = R^T (n - c_b x f) - omega_m x I_c omega_m` with
+    /// `omegadot = R omegadot_m`, then `vdot = f / m + g - omega x (omega x c_b) + c_b x omegadot`.
+    /// (The Coriolis terms of `H` about the origin cancel against the offset of the
+    /// centre of mass, by the Jacobi identity.) Only matrix-vector products.
     pub fn twist_rate(&self, rotation: &Matrix3<f64>, twist: &Twist, wrench: &Twist) -> Twist {
-        let terms = self.mass_terms(rotation);
-        let net = wrench - self.bias_wrench(&terms, twist);
-        let force = Vector3::new(net[0], net[1], net[2]);
-        let moment = Vector3::new(net[3], net[4], net[5]);
-        let inverse_inertia_world = rotation * self.inverse_inertia * rotation.transpose();
-        let c = terms.centre_of_mass;
-        let angular = inverse_inertia_world * (moment - c.cross(&force));
-        let linear = force / self.mass_kg + c.cross(&angular);
+        let omega = Vector3::new(twist[3], twist[4], twist[5]);
+        let force = Vector3::new(wrench[0], wrench[1], wrench[2]);
+        let moment = Vector3::new(wrench[3], wrench[4], wrench[5]);
+        let c = rotation * self.centre_of_mass_m;
+        let torque = rotation.tr_mul(&(moment - c.cross(&force)));
+        let omega_moving = rotation.tr_mul(&omega);
+        let spin = omega_moving.cross(&(self.inertia_kg_m2 * omega_moving));
+        let angular = rotation * (self.inverse_inertia * (torque - spin));
+        let linear = force / self.mass_kg - omega.cross(&omega.cross(&c))
+            + Vector3::new(0.0, 0.0, self.gravity_mps2)
+            + c.cross(&angular);
         Twist::new(
             linear.x, linear.y, linear.z, angular.x, angular.y, angular.z,
         )
@@ -120,6 +192,46 @@ impl PlatformModel {
         let inverse_jacobian = inverse_jacobian(legs)?;
         let twist = inverse_jacobian * leg_velocity_mps;
         Ok(self.joint_space_dynamics_with(legs, &twist, inverse_jacobian))
+    }
+
+    /// The leg forces `(J^-T M a, J^-T H)` that an acceleration `a` needs at the pose
+    /// of `legs`, moving with `twist` (eq. 1 mapped to the legs), with one LU of `J`.
+    pub(crate) fn leg_forces_for(
+        &self,
+        legs: &LegKinematics,
+        twist: &Twist,
+        twist_rate: &Twist,
+    ) -> Result<(LegVector, LegVector), KinematicsError> {
+        let jacobian_lu = Lu6::new(&legs.jacobian).ok_or(KinematicsError::Singular)?;
+        let terms = self.mass_terms(&legs.rotation);
+        let dynamic = jacobian_lu.solve_transpose(&terms.times(self.mass_kg, twist_rate));
+        let bias = jacobian_lu.solve_transpose(&self.bias_wrench(&terms, twist));
+        Ok((dynamic, bias))
+    }
+
+    /// `M_l` and `H_l` of eq. 4 at the pose of `legs`, for legs moving at
+    /// `leg_velocity_mps`, in factored form (one LU of `J`).
+    pub(crate) fn factored_joint_dynamics<'a>(
+        &self,
+        legs: &'a LegKinematics,
+        leg_velocity_mps: &LegVector,
+    ) -> Result<FactoredJointDynamics<'a>, KinematicsError> {
+        let jacobian_lu = Lu6::new(&legs.jacobian).ok_or(KinematicsError::Singular)?;
+        let twist = jacobian_lu.solve(leg_velocity_mps);
+        let terms = self.mass_terms(&legs.rotation);
+        let task_bias = self.bias_wrench(&terms, &twist);
+        let mut dynamics = FactoredJointDynamics {
+            legs,
+            jacobian_lu,
+            mass_kg: self.mass_kg,
+            terms,
+            inverse_inertia: self.inverse_inertia,
+            bias: LegVector::zeros(),
+        };
+        let velocity_product = jacobian_lu.solve(&legs.jacobian_dot_twist(&twist));
+        dynamics.bias =
+            jacobian_lu.solve_transpose(&(task_bias - dynamics.task_mass_times(&velocity_product)));
+        Ok(dynamics)
     }
 
     fn joint_space_dynamics_with(

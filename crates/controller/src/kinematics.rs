@@ -113,6 +113,22 @@ impl LegKinematics {
         jacobian_dot
     }
 
+    /// `Jdot twist` for the platform moving with `twist`, the velocity-product leg
+    /// acceleration of eq. 2, without forming `Jdot` (see [`Self::jacobian_dot`]).
+    pub fn jacobian_dot_twist(&self, twist: &Twist) -> LegVector {
+        let velocity = Vector3::new(twist[0], twist[1], twist[2]);
+        let omega = Vector3::new(twist[3], twist[4], twist[5]);
+        LegVector::from_fn(|leg, _| {
+            let direction = self.directions[leg];
+            let arm = self.arms_m[leg];
+            let arm_velocity = omega.cross(&arm);
+            let leg_omega = direction.cross(&(velocity + arm_velocity)) / self.lengths_m[leg];
+            let direction_rate = leg_omega.cross(&direction);
+            let angular_part = arm_velocity.cross(&direction) + arm.cross(&direction_rate);
+            direction_rate.dot(&velocity) + angular_part.dot(&omega)
+        })
+    }
+
     /// Wrench `J^T F` on the platform from leg forces `F` (N, positive extends),
     /// as `[force; moment about p]` in base-frame axes.
     pub fn wrench_from_leg_forces(&self, leg_forces_n: &LegVector) -> Twist {

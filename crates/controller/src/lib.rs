@@ -21,6 +21,7 @@ pub mod control;
 mod dynamics;
 pub mod experiment;
 mod kinematics;
+mod lu6;
 mod model;
 mod plant;
 

@@ -2,8 +2,16 @@
 //!
 //! Each control period the plant takes six force commands, saturates them at the
 //! actuator limit, adds the injected leg disturbances, the stroke end stops and (when
-//! engaged) the leg brakes, and integrates the rigid body (eq. 1) with RK4 over
-//! `substeps` sub-steps. It reports only leg lengths, as encoders would.
+//! engaged) the leg brakes, and integrates the rigid body (eq. 1) with RK4. It
+//! reports only leg lengths, as encoders would.
+//!
+//! The brakes (1e7 N/m, 5e4 N s/m) and end stops are stiff: RK4 needs the full
+//! `substeps` (4) to stay stable with the brakes locked, and diverges with 2. Away
+//! from them the rigid body is smooth, and `smooth_substeps` (2) reproduce a
+//! 64-sub-step integration to about 1e-13 m in closed loop. So a period uses
+//! `substeps` when the brakes are locked or any leg starts it within reach of an
+//! end stop (1 mm plus twice its travel at the current speed), `smooth_substeps`
+//! otherwise.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rand::SeedableRng;
@@ -23,8 +31,12 @@ use crate::model::{LegVector, PlatformModel, Pose, Twist, rotation_from_euler};
 pub struct PlantConfig {
     /// Control period: the time one [`PlantSimulator::step`] advances (s).
     pub control_period_s: f64,
-    /// RK4 sub-steps per control period.
+    /// RK4 sub-steps per control period while the brakes are locked or a leg is
+    /// near an end stop (stiff forces).
     pub substeps: u32,
+    /// RK4 sub-steps per control period otherwise (smooth rigid-body motion); never
+    /// more than `substeps`.
+    pub smooth_substeps: u32,
     /// End-stop spring stiffness beyond the stroke (N/m).
     pub end_stop_stiffness_n_per_m: f64,
     /// End-stop damping while compressed (N s/m).
@@ -43,6 +55,7 @@ impl Default for PlantConfig {
         Self {
             control_period_s: 1e-3,
             substeps: 4,
+            smooth_substeps: 2,
             end_stop_stiffness_n_per_m: 2.0e6,
             end_stop_damping_n_s_per_m: 2.0e4,
             brake_stiffness_n_per_m: 1.0e7,
@@ -280,10 +293,11 @@ impl PlantSimulator {
             }
         }
         let actuator = force_command_n.map(|command| command.clamp(-limit, limit));
-        let dt = self.config.control_period_s / f64::from(self.config.substeps);
+        let substeps = self.substeps_now();
+        let dt = self.config.control_period_s / f64::from(substeps);
         let start_s = self.time_s();
         let mut state = self.state;
-        for substep in 0..self.config.substeps {
+        for substep in 0..substeps {
             state = self.rk4(&state, start_s + f64::from(substep) * dt, dt, &actuator);
         }
         let time_s = (self.steps + 1) as f64 * self.config.control_period_s;
@@ -338,6 +352,29 @@ impl PlantSimulator {
         }
     }
 
+    /// Sub-steps for the coming period: `substeps` if the brakes are locked or a leg
+    /// may reach an end stop within it, else `smooth_substeps`.
+    fn substeps_now(&self) -> u32 {
+        let config = &self.config;
+        let smooth = config.smooth_substeps.min(config.substeps);
+        if self.brake_lengths_m.is_some() || smooth == config.substeps {
+            return config.substeps;
+        }
+        let legs = self.current_legs();
+        let speeds = legs.leg_velocities(&self.state.twist);
+        let [min_m, max_m] = self.model.stroke_m;
+        let near_end_stop = (0..6).any(|leg| {
+            let reach = 1e-3 + 2.0 * speeds[leg].abs() * config.control_period_s;
+            let length = legs.lengths_m[leg];
+            !(length - reach > min_m && length + reach < max_m)
+        });
+        if near_end_stop {
+            config.substeps
+        } else {
+            smooth
+        }
+    }
+
     fn current_rotation(&self) -> nalgebra::Matrix3<f64> {
         UnitQuaternion::new_normalize(self.state.orientation)
             .to_rotation_matrix()
@@ -365,21 +402,80 @@ impl PlantSimulator {
     }
 
     /// The state derivative: `pdot = v`, `qdot = 1/2 omega q`, `Xddot` from eq. 1.
+    ///
+    /// One pass over the legs computes each leg's geometry, speed and force and adds
+    /// its wrench, without building the leg arrays; then the block solve of `M`.
     fn rate(&self, state: &BodyState, time_s: f64, actuator: &LegVector) -> BodyRate {
         let unit = state.orientation.normalize();
         let rotation = UnitQuaternion::new_unchecked(unit)
             .to_rotation_matrix()
             .into_inner();
-        let legs = self.model.leg_geometry_at(&state.position, &rotation);
-        let forces = self.leg_forces(state, &legs, time_s, actuator);
-        let wrench = legs.wrench_from_leg_forces(&forces.total);
+        let disturbance = self.disturbance_at(time_s);
+        let velocity = Vector3::new(state.twist[0], state.twist[1], state.twist[2]);
+        let omega = Vector3::new(state.twist[3], state.twist[4], state.twist[5]);
+        let mut force = Vector3::zeros();
+        let mut moment = Vector3::zeros();
+        for leg in 0..6 {
+            let arm = rotation * self.model.platform_joints_m[leg];
+            let leg_vector = state.position + arm - self.model.base_joints_m[leg];
+            let length = leg_vector.norm();
+            let direction = leg_vector / length;
+            let speed = direction.dot(&(velocity + omega.cross(&arm)));
+            let total = self.leg_force(leg, length, speed, actuator[leg], disturbance[leg]);
+            let along = direction * total;
+            force += along;
+            moment += arm.cross(&along);
+        }
+        let wrench = Twist::new(force.x, force.y, force.z, moment.x, moment.y, moment.z);
         let twist_rate = self.model.twist_rate(&rotation, &state.twist, &wrench);
         let omega = Quaternion::new(0.0, state.twist[3], state.twist[4], state.twist[5]);
         BodyRate {
-            velocity: Vector3::new(state.twist[0], state.twist[1], state.twist[2]),
+            velocity,
             orientation_rate: omega * state.orientation * 0.5,
             twist_rate,
         }
+    }
+
+    /// The injected disturbance on each leg at `time_s` (N).
+    fn disturbance_at(&self, time_s: f64) -> LegVector {
+        let mut disturbance = LegVector::zeros();
+        for entry in &self.config.disturbances {
+            disturbance[usize::from(entry.leg - 1)] += entry.force_at(time_s);
+        }
+        disturbance
+    }
+
+    /// Total force along leg `leg` (0-based) of length `length` extending at `speed`:
+    /// the disturbance, the actuator (or the brake when locked) and the end stops,
+    /// which push back, never pull.
+    fn leg_force(
+        &self,
+        leg: usize,
+        length: f64,
+        speed: f64,
+        actuator: f64,
+        disturbance: f64,
+    ) -> f64 {
+        let config = &self.config;
+        let [min_m, max_m] = self.model.stroke_m;
+        let mut total = disturbance
+            + match &self.brake_lengths_m {
+                Some(locked) => {
+                    -config.brake_stiffness_n_per_m * (length - locked[leg])
+                        - config.brake_damping_n_s_per_m * speed
+                }
+                None => actuator,
+            };
+        if length < min_m {
+            let push = config.end_stop_stiffness_n_per_m * (min_m - length)
+                - config.end_stop_damping_n_s_per_m * speed;
+            total += push.max(0.0);
+        } else if length > max_m {
+            let push = config.end_stop_stiffness_n_per_m * (length - max_m)
+                + config.end_stop_damping_n_s_per_m * speed;
+            total -= push.max(0.0);
+        }
+        total
     }
 
     fn leg_forces(
@@ -390,34 +486,16 @@ impl PlantSimulator {
         actuator: &LegVector,
     ) -> LegForces {
         let velocities = legs.leg_velocities(&state.twist);
-        let [min_m, max_m] = self.model.stroke_m;
-        let config = &self.config;
-        let mut disturbance = LegVector::zeros();
-        for entry in &config.disturbances {
-            disturbance[usize::from(entry.leg - 1)] += entry.force_at(time_s);
-        }
-        let mut total = disturbance;
-        for leg in 0..6 {
-            let length = legs.lengths_m[leg];
-            let speed = velocities[leg];
-            total[leg] += match self.brake_lengths_m {
-                Some(locked) => {
-                    -config.brake_stiffness_n_per_m * (length - locked[leg])
-                        - config.brake_damping_n_s_per_m * speed
-                }
-                None => actuator[leg],
-            };
-            // End stops push back, never pull.
-            if length < min_m {
-                let push = config.end_stop_stiffness_n_per_m * (min_m - length)
-                    - config.end_stop_damping_n_s_per_m * speed;
-                total[leg] += push.max(0.0);
-            } else if length > max_m {
-                let push = config.end_stop_stiffness_n_per_m * (length - max_m)
-                    + config.end_stop_damping_n_s_per_m * speed;
-                total[leg] -= push.max(0.0);
-            }
-        }
+        let disturbance = self.disturbance_at(time_s);
+        let total = LegVector::from_fn(|leg, _| {
+            self.leg_force(
+                leg,
+                legs.lengths_m[leg],
+                velocities[leg],
+                actuator[leg],
+                disturbance[leg],
+            )
+        });
         LegForces { total, disturbance }
     }
 }
@@ -428,6 +506,12 @@ fn validate(config: &PlantConfig) -> Result<(), PlantError> {
     };
     range("control_period_s", config.control_period_s, 1e-5, 0.1)?;
     range("substeps", f64::from(config.substeps), 1.0, 1000.0)?;
+    range(
+        "smooth_substeps",
+        f64::from(config.smooth_substeps),
+        1.0,
+        1000.0,
+    )?;
     range(
         "end_stop_stiffness_n_per_m",
         config.end_stop_stiffness_n_per_m,

@@ -104,7 +104,8 @@ impl MoogDof {
         ]
     }
 
-    fn values(&self) -> [f32; 6] {
+    /// The values in the base's order: roll, pitch, heave, surge, yaw, lateral.
+    pub fn values(&self) -> [f32; 6] {
         [
             self.roll_rad,
             self.pitch_rad,
@@ -539,6 +540,7 @@ impl Driver for MoogUdpDriver {
                 },
                 Ok(_) => self.bad_replies += 1,
                 Err(error) if error.kind() == std::io::ErrorKind::WouldBlock => break,
+                Err(error) if error.kind() == std::io::ErrorKind::Interrupted => continue,
                 // A refused send shows up here on Linux: the base is not listening.
                 Err(error) if error.kind() == std::io::ErrorKind::ConnectionRefused => break,
                 Err(error) => return Err(DriverError::Io(error.to_string())),

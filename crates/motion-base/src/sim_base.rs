@@ -113,15 +113,7 @@ impl SimBase {
                 self.engage_started_s = now_s;
             }
             (word::NEW_POSITION, MachineState::Engaged) => {
-                let values = [
-                    dof.roll_rad,
-                    dof.pitch_rad,
-                    dof.heave_m,
-                    dof.surge_m,
-                    dof.yaw_rad,
-                    dof.lateral_m,
-                ]
-                .map(f64::from);
+                let values = dof.values().map(f64::from);
                 if values
                     .iter()
                     .zip(&self.config.envelope)

@@ -55,11 +55,28 @@ impl ComputedTorque {
         velocity_estimate_mps: &LegVector,
         disturbance_mps2: &LegVector,
     ) -> LegVector {
+        let command = self.acceleration_command(
+            desired,
+            measured_length_m,
+            velocity_estimate_mps,
+            disturbance_mps2,
+        );
+        dynamics.mass * command + dynamics.bias
+    }
+
+    /// The bracket of eq. 13, `xddot_d - K_D (x2^ - xdot_d) - K_P (x1 - x_d) - Omega^`
+    /// (m/s^2): the leg acceleration that `M_l` turns into force.
+    pub fn acceleration_command(
+        &self,
+        desired: &LegTrajectory,
+        measured_length_m: &LegVector,
+        velocity_estimate_mps: &LegVector,
+        disturbance_mps2: &LegVector,
+    ) -> LegVector {
         let ComputedTorqueGains { kp, kd } = self.gains;
-        let command = desired.acceleration_mps2
+        desired.acceleration_mps2
             - kd * (velocity_estimate_mps - desired.velocity_mps)
             - kp * (measured_length_m - desired.position_m)
-            - disturbance_mps2;
-        dynamics.mass * command + dynamics.bias
+            - disturbance_mps2
     }
 }

@@ -120,14 +120,32 @@ impl FuzzyDisturbanceObserver {
         joint_mass: &Matrix6<f64>,
         dt_s: f64,
     ) {
+        let force_error = joint_mass * self.observation_error(velocity_estimate_mps);
+        self.step_with_force_error(
+            velocity_estimate_mps,
+            model_acceleration_mps2,
+            disturbance_mps2,
+            &force_error,
+            dt_s,
+        );
+    }
+
+    /// As [`Self::step`], with `force_error_n = M_l zeta` given, for callers that
+    /// apply `M_l` in factored form.
+    pub fn step_with_force_error(
+        &mut self,
+        velocity_estimate_mps: &LegVector,
+        model_acceleration_mps2: &LegVector,
+        disturbance_mps2: &LegVector,
+        force_error_n: &LegVector,
+        dt_s: f64,
+    ) {
         let config = self.config;
-        let zeta = self.observation_error(velocity_estimate_mps);
-        let force_error = joint_mass * zeta;
         for leg in 0..6 {
             let basis = self.basis.column(leg);
             let gain = config.gamma / basis.norm_squared().max(f64::MIN_POSITIVE);
             let mut weights = self.weights_n.column_mut(leg);
-            let rate = basis * (gain * force_error[leg]) - &weights * config.leakage_per_s;
+            let rate = basis * (gain * force_error_n[leg]) - &weights * config.leakage_per_s;
             weights += rate * dt_s;
             weights.apply(|weight| {
                 *weight = weight.clamp(-config.estimate_limit_n, config.estimate_limit_n)
@@ -141,8 +159,34 @@ impl FuzzyDisturbanceObserver {
     }
 }
 
+/// `exp(-2)`.
+const EXP_MINUS_2: f64 = 0.135_335_283_236_612_7;
+
 /// Normalised basis of the 9 rules at normalised inputs (error / spread).
+///
+/// The memberships `exp(-2 (x - c)^2)`, `c` in `{-1, 0, 1}`, share the factor
+/// `exp(-2 x^2)`, which the normalisation cancels; what is left per input is
+/// `[exp(-2 - 4x), 1, exp(4x - 2)]`: one exponential instead of three. The rule
+/// basis is the outer product of the two normalised input bases. Within 10 spreads
+/// on both inputs, where the direct product cannot underflow (its largest term is at
+/// least `exp(-324)`), this is the same function to rounding; beyond, the direct
+/// formula and its corner fallback are used as they stand.
 fn basis_functions(position: f64, velocity: f64) -> SVector<f64, RULES> {
+    if !(position.abs() <= 10.0 && velocity.abs() <= 10.0) {
+        return basis_functions_direct(position, velocity);
+    }
+    let sets = |input: f64| {
+        let growth = (4.0 * input).exp();
+        let sets = [EXP_MINUS_2 / growth, 1.0, EXP_MINUS_2 * growth];
+        let scale = 1.0 / (sets[0] + sets[1] + sets[2]);
+        sets.map(|set| set * scale)
+    };
+    let (first, second) = (sets(position), sets(velocity));
+    SVector::<f64, RULES>::from_fn(|rule, _| first[rule / 3] * second[rule % 3])
+}
+
+/// [`basis_functions`] straight from its definition.
+fn basis_functions_direct(position: f64, velocity: f64) -> SVector<f64, RULES> {
     let memberships = |input: f64| {
         // Centres -1, 0, +1 with standard deviation 1/2.
         [-1.0, 0.0, 1.0].map(|centre: f64| (-2.0 * (input - centre).powi(2)).exp())
@@ -180,5 +224,26 @@ mod tests {
         }
         // At zero error the zero-zero rule dominates.
         assert!(basis_functions(0.0, 0.0)[4] > 0.5);
+    }
+
+    #[test]
+    fn factored_basis_matches_the_definition() {
+        let mut worst: f64 = 0.0;
+        for i in -100..=100 {
+            for j in -100..=100 {
+                let (position, velocity) = (f64::from(i) * 0.1, f64::from(j) * 0.1 + 0.013);
+                let fast = basis_functions(position, velocity);
+                let direct = basis_functions_direct(position, velocity);
+                for rule in 0..RULES {
+                    let error = (fast[rule] - direct[rule]).abs();
+                    worst = worst.max(error / direct[rule].clamp(1e-300, 1.0));
+                    assert!(
+                        error <= 1e-12 * direct[rule].max(1e-3),
+                        "{position} {velocity}"
+                    );
+                }
+            }
+        }
+        assert!(worst < 1e-9, "worst relative difference {worst}");
     }
 }

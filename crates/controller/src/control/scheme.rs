@@ -325,15 +325,15 @@ impl Controller {
         let dt = self.config.control_period_s;
         let limit = self.model.force_limit_n();
 
-        // 1. Model at the measured pose.
+        // 1. Model at the measured pose: one LU of `J` serves `J^-1 x2^`, `M_l`,
+        //    `M_l^-1` and `H_l` for the whole tick.
         let (measured_pose, legs) = self
             .forward_kinematics
             .solve_with_legs(&self.model, measured_length_m)?;
         let velocity_estimate = *self.velocity_observer.velocity_estimate_mps();
         let dynamics = self
             .model
-            .joint_space_dynamics_at_leg_velocity(&legs, &velocity_estimate)?;
-        let mass_factor = dynamics.mass.cholesky().ok_or(KinematicsError::Singular)?;
+            .factored_joint_dynamics(&legs, &velocity_estimate)?;
 
         // 2. Shaping, with the budget net of the last disturbance estimate.
         let last_estimate = self
@@ -341,23 +341,23 @@ impl Controller {
             .as_ref()
             .map_or_else(LegVector::zeros, FuzzyDisturbanceObserver::current_estimate);
         let budget = last_estimate.map(|estimate| limit - estimate.abs());
-        let shaping = match self.shaper.as_mut() {
-            Some(shaper) => Some(shaper.step(&self.model, reference, &budget, dt)?),
-            None => None,
+        let (shaping, desired_legs) = match self.shaper.as_mut() {
+            Some(shaper) => {
+                let (shaped, legs) = shaper.step_with_legs(&self.model, reference, &budget, dt)?;
+                (Some(shaped), legs)
+            }
+            None => (None, self.model.legs(&reference.pose)),
         };
-        let desired = shaping.map_or(*reference, |shaped| shaped.trajectory);
+        let desired = shaping
+            .as_ref()
+            .map_or(*reference, |shaped| shaped.trajectory);
 
         // 3. Desired leg motion (eq. 2).
-        let desired_legs = match &shaping {
-            Some(shaped) => shaped.legs,
-            None => self.model.legs(&desired.pose),
-        };
-        let desired_jacobian_dot = desired_legs.jacobian_dot(&desired.twist);
         let leg_trajectory = LegTrajectory {
             position_m: desired_legs.lengths_m,
             velocity_mps: desired_legs.jacobian * desired.twist,
             acceleration_mps2: desired_legs.jacobian * desired.twist_rate
-                + desired_jacobian_dot * desired.twist,
+                + desired_legs.jacobian_dot_twist(&desired.twist),
         };
 
         // 4. Disturbance estimate and the control law (eq. 13).
@@ -368,14 +368,14 @@ impl Controller {
             ),
             None => LegVector::zeros(),
         };
-        let disturbance_mps2 = mass_factor.solve(&disturbance_estimate_n);
-        let demanded = self.law.step(
-            &dynamics,
+        let disturbance_mps2 = dynamics.mass_solve(&disturbance_estimate_n);
+        let acceleration_command = self.law.acceleration_command(
             &leg_trajectory,
             measured_length_m,
             &velocity_estimate,
             &disturbance_mps2,
         );
+        let demanded = dynamics.mass_times(&acceleration_command) + dynamics.bias;
 
         // 5. Saturate, then advance the observers.
         let command = demanded.map(|force| force.clamp(-limit, limit));
@@ -390,13 +390,14 @@ impl Controller {
         } else {
             demanded
         };
-        let model_acceleration = mass_factor.solve(&(applied - dynamics.bias));
+        let model_acceleration = dynamics.mass_solve(&(applied - dynamics.bias));
         if let Some(observer) = self.disturbance_observer.as_mut() {
-            observer.step(
+            let force_error = dynamics.mass_times(&observer.observation_error(&velocity_estimate));
+            observer.step_with_force_error(
                 &velocity_estimate,
                 &model_acceleration,
                 &disturbance_mps2,
-                &dynamics.mass,
+                &force_error,
                 dt,
             );
         }

@@ -66,8 +66,6 @@ pub struct TaskTrajectory {
 /// What one shaping step produced.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ShapedReference {
-    /// Inverse kinematics at the shaped pose, which the control law needs too.
-    pub legs: LegKinematics,
     /// The controller's `X_d`: the modified pose, twist and acceleration.
     pub trajectory: TaskTrajectory,
     /// Leg forces the pull-back acceleration would need (N).
@@ -111,18 +109,24 @@ impl TrajectoryShaper {
         budget_n: &LegVector,
         dt_s: f64,
     ) -> Result<ShapedReference, KinematicsError> {
+        self.step_with_legs(model, reference, budget_n, dt_s)
+            .map(|(shaped, _)| shaped)
+    }
+
+    /// As [`Self::step`], with the inverse kinematics at the shaped pose, which the
+    /// control law needs too.
+    pub fn step_with_legs(
+        &mut self,
+        model: &PlatformModel,
+        reference: &TaskTrajectory,
+        budget_n: &LegVector,
+        dt_s: f64,
+    ) -> Result<(ShapedReference, LegKinematics), KinematicsError> {
         let legs = model.legs(&self.pose);
-        let task = model.task_space_dynamics(&legs, &self.twist);
         let wanted = reference.twist_rate
             + self.config.ad * (reference.twist - self.twist)
             + self.config.ap * pose_difference_as_twist(&self.pose, &reference.pose);
-        let transpose = legs.jacobian.transpose().lu();
-        let dynamic_force = transpose
-            .solve(&(task.mass * wanted))
-            .ok_or(KinematicsError::Singular)?;
-        let bias_force = transpose
-            .solve(&task.bias)
-            .ok_or(KinematicsError::Singular)?;
+        let (dynamic_force, bias_force) = model.leg_forces_for(&legs, &self.twist, &wanted)?;
         let required = dynamic_force + bias_force;
         let budget = budget_n.map(|budget| (budget - self.config.reserve_n).max(0.0));
         let within = |force: &LegVector| (0..6).all(|leg| force[leg].abs() <= budget[leg]);
@@ -152,7 +156,6 @@ impl TrajectoryShaper {
         };
 
         let shaped = ShapedReference {
-            legs,
             trajectory: TaskTrajectory {
                 pose: self.pose,
                 twist: self.twist,
@@ -164,7 +167,7 @@ impl TrajectoryShaper {
         };
         self.twist += acceleration * dt_s;
         self.pose = advance_pose(&self.pose, &self.twist, dt_s);
-        Ok(shaped)
+        Ok((shaped, legs))
     }
 }
 
