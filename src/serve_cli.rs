@@ -98,6 +98,14 @@ pub struct StageOptions {
     /// the simulated plant: `serve` then runs input, cueing and driver stages.
     #[arg(long, value_name = "ADDR", value_parser = crate::listen_cli::parse_address)]
     moog: Option<std::net::SocketAddr>,
+    /// Drive a DIY rig: leg-length frames over UDP to ADDR (PORT or HOST:PORT),
+    /// framed and scaled as `--leg-frame-config` says.
+    #[arg(long, value_name = "ADDR", value_parser = crate::listen_cli::parse_address, requires = "leg_frame_config", conflicts_with = "moog")]
+    leg_frame: Option<std::net::SocketAddr>,
+    /// TOML for `--leg-frame`: `stroke_m`, `full_scale` and a `[frame]` table
+    /// (docs/motion-base.md).
+    #[arg(long, value_name = "FILE")]
+    leg_frame_config: Option<PathBuf>,
     /// Let a second Ctrl-C or SIGTERM exit at once instead of finishing the park.
     #[arg(long)]
     force: bool,
@@ -140,7 +148,7 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
         .skip(1)
         .collect();
     let mut children: Vec<(StageName, Child)> = Vec::new();
-    let stages: &[StageName] = if args.options.moog.is_some() {
+    let stages: &[StageName] = if args.options.moog.is_some() || args.options.leg_frame.is_some() {
         &StageName::DRIVEN
     } else {
         &StageName::SIMULATED
@@ -700,8 +708,8 @@ fn run_driver(
 
     let mut references = transport.subscriber::<PlatformReference>()?;
     let mut feedback_out = transport.publisher::<LegFeedback>()?;
-    let (mut driver, period_s): (Box<dyn Driver>, f64) = match options.moog {
-        Some(base) => {
+    let (mut driver, period_s): (Box<dyn Driver>, f64) = match (options.moog, options.leg_frame) {
+        (Some(base), _) => {
             let config = BridgeConfig::default();
             line(out, clock, &format!("driving a Moog-style base at {base}"))?;
             (
@@ -709,7 +717,26 @@ fn run_driver(
                 1.0 / config.rate_hz,
             )
         }
-        None => {
+        (None, Some(rig)) => {
+            let path = options
+                .leg_frame_config
+                .as_ref()
+                .context("--leg-frame needs --leg-frame-config FILE")?;
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            let config: motion_base::leg_frame::LegFrameConfig = toml::from_str(&text)
+                .with_context(|| format!("invalid leg-frame config {}", path.display()))?;
+            line(
+                out,
+                clock,
+                &format!("driving a DIY rig with leg frames to {rig}"),
+            )?;
+            (
+                Box::new(motion_base::leg_frame::LegFrameUdpDriver::new(config, rig)?),
+                0.01,
+            )
+        }
+        (None, None) => {
             line(
                 out,
                 clock,

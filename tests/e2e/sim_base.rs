@@ -3,6 +3,7 @@
 //! inside the envelope, and parks on SIGTERM; an envelope fault makes it park.
 
 use std::io::{BufRead, BufReader};
+use std::net::UdpSocket;
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -269,4 +270,130 @@ fn the_driver_stage_drives_the_simulated_platform_through_the_same_interface() {
     })
     .collect();
     assert!(order.windows(2).all(|pair| pair[0] < pair[1]), "{lines:#?}");
+}
+
+#[test]
+fn a_diy_rig_gets_continuous_leg_frames_from_neutral_and_back() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let config = dir.path().join("rig.toml");
+    std::fs::write(
+        &config,
+        "stroke_m = [1.6, 2.4]\nfull_scale = 4095\n[frame]\nformat = \"binary\"\nheader = [255, 255]\nbig_endian = true\nterminator = [13, 10]\n",
+    )
+    .expect("write");
+    let rig = UdpSocket::bind("127.0.0.1:0").expect("bind");
+    rig.set_read_timeout(Some(Duration::from_millis(100)))
+        .expect("timeout");
+    let rig_address = rig.local_addr().expect("address").to_string();
+    let name = instance("diy");
+    let mut driver = Process::start(&[
+        "stage",
+        "driver",
+        "--instance",
+        &name,
+        "--leg-frame",
+        &rig_address,
+        "--leg-frame-config",
+        config.to_str().expect("utf-8"),
+    ]);
+    let _cueing = Process::start(&["stage", "cueing", "--instance", &name]);
+    let input = Process::start(&["stage", "input", "--instance", &name, "--native", "0"]);
+    let address = address_after(&input, "listening native on ");
+    driver.wait_for("driving a DIY rig", Duration::from_secs(20));
+    let stop = Arc::new(AtomicBool::new(false));
+    let sender = send_motion(address, stop.clone());
+    let mut frames: Vec<[u16; 6]> = Vec::new();
+    let mut buffer = [0u8; 64];
+    let started = Instant::now();
+    let mut terminated = None;
+    while started.elapsed() < Duration::from_secs(20) {
+        match rig.recv(&mut buffer) {
+            Ok(length) => {
+                assert_eq!(length, 16, "header, six u16, terminator");
+                assert_eq!(&buffer[..2], &[0xff, 0xff]);
+                assert_eq!(&buffer[14..16], b"\r\n");
+                frames.push(std::array::from_fn(|leg| {
+                    u16::from_be_bytes([buffer[2 + 2 * leg], buffer[3 + 2 * leg]])
+                }));
+            }
+            Err(_) if terminated.is_some() => break,
+            Err(_) => {}
+        }
+        if frames.len() == 300 && terminated.is_none() {
+            terminated = Some(driver.terminate());
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    sender.join().expect("sender");
+    let (ok, lines) = terminated.expect("the rig received 300 frames");
+    assert!(ok, "{lines:#?}");
+    assert!(
+        lines.iter().any(|line| line.contains(": parked")),
+        "{lines:#?}"
+    );
+    // Neutral legs of the reference hexapod are 1.8763 m: (1.8763 - 1.6) / 0.8 * 4095.
+    let neutral = ((1.876_336_480_242_167_6 - 1.6) / 0.8 * 4095.0_f64).round() as i32;
+    let first = frames.first().expect("frames");
+    let last = frames.last().expect("frames");
+    for leg in 0..6 {
+        assert!((i32::from(first[leg]) - neutral).abs() <= 1, "{first:?}");
+        assert!((i32::from(last[leg]) - neutral).abs() <= 1, "{last:?}");
+    }
+    let moved = frames
+        .iter()
+        .flat_map(|frame| {
+            frame
+                .iter()
+                .map(|count| (i32::from(*count) - neutral).abs())
+        })
+        .max()
+        .expect("counts");
+    assert!(moved > 20, "the rig moved: {moved} counts");
+    // Continuous: 0.5 m/s at most per axis, 100 Hz, so a leg moves well under
+    // 0.02 m (about 100 counts) per frame.
+    for pair in frames.windows(2) {
+        for leg in 0..6 {
+            let step = (i32::from(pair[1][leg]) - i32::from(pair[0][leg])).abs();
+            assert!(step < 100, "leg {} jumped {step} counts", leg + 1);
+        }
+    }
+}
+
+#[test]
+fn a_second_signal_parks_anyway_unless_forced() {
+    for force in [false, true] {
+        let name = instance(if force { "forced" } else { "twice" });
+        let mut args = vec!["stage", "driver", "--instance", &name];
+        if force {
+            args.push("--force");
+        }
+        let mut driver = Process::start(&args);
+        let _cueing = Process::start(&["stage", "cueing", "--instance", &name]);
+        let input = Process::start(&["stage", "input", "--instance", &name, "--native", "0"]);
+        let address = address_after(&input, "listening native on ");
+        let stop = Arc::new(AtomicBool::new(false));
+        let sender = send_motion(address, stop.clone());
+        driver.wait_for("base Engaged", Duration::from_secs(20));
+        std::thread::sleep(Duration::from_secs(1));
+        for _ in 0..2 {
+            // SAFETY: kill(2) on our own child's pid with a valid signal.
+            unsafe {
+                libc::kill(driver.child.id() as libc::pid_t, libc::SIGTERM);
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let (ok, lines) = driver.terminate();
+        stop.store(true, Ordering::Relaxed);
+        sender.join().expect("sender");
+        assert!(ok, "{lines:#?}");
+        let parked = lines.iter().any(|line| line.contains(": parked"));
+        let forced = lines
+            .iter()
+            .any(|line| line.contains("exiting without parking"));
+        assert_eq!(
+            (parked, forced),
+            (!force, force),
+            "force {force}: {lines:#?}"
+        );
+    }
 }

@@ -1,5 +1,10 @@
 //! Actuator-position frames for DIY rigs: leg lengths scaled to counts and
-//! framed as binary (header, six 16-bit values, terminator) or ASCII text.
+//! framed as binary (header, six 16-bit values, terminator) or ASCII text, and
+//! [`LegFrameUdpDriver`], which sends them to a rig over UDP.
+
+use std::io::Write as _;
+
+use crate::{DriveCommand, DriveFeedback, DriveState, Driver, DriverError};
 
 /// How a frame is written.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -20,11 +25,12 @@ pub enum FrameFormat {
     },
 }
 
-/// A DIY rig's frame and scaling.
+/// A DIY rig's frame and scaling. In TOML: `stroke_m`, `full_scale`, and a
+/// `[frame]` table with `format = "binary"` or `"ascii"` and its fields.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LegFrameConfig {
-    #[serde(flatten)]
+    #[serde(rename = "frame")]
     pub format: FrameFormat,
     /// Leg lengths (m) that map to count 0 and to `full_scale`: the stroke.
     pub stroke_m: [f64; 2],
@@ -102,11 +108,76 @@ impl LegFrameConfig {
                     if index > 0 {
                         out.extend_from_slice(separator.as_bytes());
                     }
-                    out.extend_from_slice(count.to_string().as_bytes());
+                    // Writing to a Vec cannot fail; it only grows past its capacity once.
+                    let _ = write!(out, "{count}");
                 }
                 out.extend_from_slice(suffix.as_bytes());
             }
         }
         Ok(())
+    }
+}
+
+/// A DIY rig driven open loop: each period's leg lengths as one frame in one UDP
+/// datagram. The rig has no handshake, so engaging and parking are immediate; the
+/// envelope upstream makes both gradual, and the driver stage only parks at neutral.
+pub struct LegFrameUdpDriver {
+    config: LegFrameConfig,
+    socket: std::net::UdpSocket,
+    rig: std::net::SocketAddr,
+    state: DriveState,
+    frame: Vec<u8>,
+}
+
+impl LegFrameUdpDriver {
+    pub fn new(config: LegFrameConfig, rig: std::net::SocketAddr) -> Result<Self, DriverError> {
+        config
+            .validate()
+            .map_err(|error| DriverError::Fault(error.to_string()))?;
+        let socket = std::net::UdpSocket::bind(("127.0.0.1", 0))
+            .map_err(|error| DriverError::Io(format!("bind: {error}")))?;
+        Ok(Self {
+            config,
+            socket,
+            rig,
+            state: DriveState::Idle,
+            frame: Vec::with_capacity(256),
+        })
+    }
+}
+
+impl Driver for LegFrameUdpDriver {
+    fn engage(&mut self) {
+        self.state = DriveState::Engaged;
+    }
+
+    fn park(&mut self) {
+        if self.state == DriveState::Engaged {
+            self.state = DriveState::Parking;
+        }
+    }
+
+    fn step(&mut self, _now_s: f64, command: &DriveCommand) -> Result<DriveFeedback, DriverError> {
+        if self.state != DriveState::Idle {
+            self.frame.clear();
+            self.config
+                .encode(&command.leg_length_m, &mut self.frame)
+                .map_err(|error| DriverError::Fault(error.to_string()))?;
+            match self.socket.send_to(&self.frame, self.rig) {
+                Ok(_) => {}
+                // Nobody listening yet: a rig that is off. Keep going.
+                Err(error) if error.kind() == std::io::ErrorKind::ConnectionRefused => {}
+                Err(error) => {
+                    return Err(DriverError::Io(format!("send to {}: {error}", self.rig)));
+                }
+            }
+            if self.state == DriveState::Parking {
+                self.state = DriveState::Idle;
+            }
+        }
+        Ok(DriveFeedback {
+            state: self.state,
+            pose: None,
+        })
     }
 }

@@ -69,6 +69,24 @@ fn little_endian_and_ascii_frames() {
 }
 
 #[test]
+fn configs_read_from_toml() {
+    let text = r#"
+        stroke_m = [1.6, 2.4]
+        full_scale = 4095
+        [frame]
+        format = "binary"
+        header = [255, 255]
+        big_endian = true
+        terminator = [13, 10]
+    "#;
+    let config: LegFrameConfig = toml::from_str(text).expect("parses");
+    assert_eq!(config, binary());
+    let misspelt = text.replace("full_scale", "fullscale");
+    let error = toml::from_str::<LegFrameConfig>(&misspelt).unwrap_err();
+    assert!(error.to_string().contains("fullscale"), "{error}");
+}
+
+#[test]
 fn bad_configs_and_lengths_are_errors() {
     let mut config = binary();
     config.stroke_m = [2.4, 1.6];
