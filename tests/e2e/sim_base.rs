@@ -352,8 +352,8 @@ fn a_diy_rig_gets_continuous_leg_frames_from_neutral_and_back() {
     // Continuous: 0.5 m/s at most per axis, 100 Hz, so a leg moves well under
     // 0.02 m (about 100 counts) per frame.
     for pair in frames.windows(2) {
-        for leg in 0..6 {
-            let step = (i32::from(pair[1][leg]) - i32::from(pair[0][leg])).abs();
+        for (leg, (now, before)) in pair[1].iter().zip(&pair[0]).enumerate() {
+            let step = (i32::from(*now) - i32::from(*before)).abs();
             assert!(step < 100, "leg {} jumped {step} counts", leg + 1);
         }
     }
