@@ -96,7 +96,8 @@ impl RunLog {
         self.write(tick_s, &Frame::ActuatorCommand(tick.command))
     }
 
-    fn write(&mut self, tick_s: f64, frame: &Frame) -> anyhow::Result<()> {
+    /// Any message, used at `tick_s`.
+    pub fn write(&mut self, tick_s: f64, frame: &Frame) -> anyhow::Result<()> {
         self.writer
             .write(nanos_from_seconds(tick_s), frame)
             .with_context(|| format!("log {}", self.path.display()))

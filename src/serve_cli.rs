@@ -34,6 +34,8 @@ use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 use crate::config::{ConfigArg, LoadedConfig};
 use crate::listen_cli::{Counters, SourceArgs, describe, start_sources};
 use crate::pipeline::{ControllerStage, CueingStage, PlantStage, array6, nanos_from_seconds};
+use crate::run_log::{RunHeader, RunLog};
+use ipc::recording::Frame;
 
 /// How often each stage lists its peers.
 pub const WATCH_PERIOD: Duration = Duration::from_millis(20);
@@ -106,6 +108,10 @@ pub struct StageOptions {
     /// (docs/motion-base.md).
     #[arg(long, value_name = "FILE")]
     leg_frame_config: Option<PathBuf>,
+    /// Record the controller stage's view of the run (aircraft motion,
+    /// references, feedback, commands, telemetry) to FILE.
+    #[command(flatten)]
+    log: crate::run_log::LogArg,
     /// Let a second Ctrl-C or SIGTERM exit at once instead of finishing the park.
     #[arg(long)]
     force: bool,
@@ -540,6 +546,20 @@ fn run_controller(
         std::thread::sleep(Duration::from_millis(1));
     };
     let mut stage = ControllerStage::new(loaded, options.scheme, &feedback, 0.0)?;
+    let mut log = RunLog::create(
+        &options.log,
+        &RunHeader {
+            command: "serve".into(),
+            source: format!("serve instance {}", options.instance),
+            scheme: options.scheme.name().into(),
+            input_timeout_s: Some(options.input_timeout),
+            config: loaded.text.clone(),
+        },
+    )?;
+    let mut motions = match log {
+        Some(_) => Some(transport.subscriber::<AircraftMotion>()?),
+        None => None,
+    };
     line(out, clock, "controlling")?;
     let mut latest: Option<(PlatformReference, f64)> = None;
     let mut status = ControllerStatus::Idle;
@@ -547,10 +567,12 @@ fn run_controller(
     let mut sequence = 0;
     loop {
         let now_s = clock.wait_for(&mut tick, period_s);
+        let mut arrived = None;
         if let Some(mut reference) = references.latest()? {
             // Extrapolate from when it arrived: the stages' clocks are not shared.
             reference.time_ns = nanos_from_seconds(now_s);
             latest = Some((reference, now_s));
+            arrived = Some(reference);
         }
         if let Some(newest) = feedback_in.latest()? {
             feedback = newest;
@@ -565,13 +587,25 @@ fn run_controller(
         let stopping = clock.stop_requested();
         let (command, control) = stage.tick(now_s, reference, &feedback, stopping)?;
         commands.publish(&command)?;
+        if let Some(log) = log.as_mut() {
+            if let Some(motions) = motions.as_mut() {
+                while let Some(motion) = motions.receive()? {
+                    log.write(now_s, &Frame::AircraftMotion(motion))?;
+                }
+            }
+            if let Some(reference) = arrived {
+                log.write(now_s, &Frame::PlatformReference(reference))?;
+            }
+            log.write(now_s, &Frame::LegFeedback(feedback))?;
+            log.write(now_s, &Frame::ActuatorCommand(command))?;
+        }
         let new_status = ControllerStatus::try_from(command.status).unwrap_or(status);
         if new_status != status {
             line(out, clock, &format!("controller {new_status:?}"))?;
             status = new_status;
         }
         if tick.is_multiple_of(10) {
-            telemetry_out.publish(&Telemetry {
+            let telemetry = Telemetry {
                 sequence,
                 time_ns: command.time_ns,
                 reference_pose: reference.map_or([0.0; 6], |r| r.pose),
@@ -584,7 +618,11 @@ fn run_controller(
                 input_rejected: 0,
                 saturated_mask: command.saturated_mask,
                 status: command.status,
-            })?;
+            };
+            telemetry_out.publish(&telemetry)?;
+            if let Some(log) = log.as_mut() {
+                log.write(now_s, &Frame::Telemetry(telemetry))?;
+            }
             sequence += 1;
         }
         if forced_exit(clock, out)? {
@@ -592,6 +630,9 @@ fn run_controller(
         }
         if stopping && status == ControllerStatus::Idle {
             line(out, clock, "parked")?;
+            if let Some(log) = log {
+                line(out, clock, &format!("logged {}", log.finish()?.display()))?;
+            }
             return Ok(());
         }
     }

@@ -263,8 +263,11 @@ fn killing_the_input_fades_the_platform_to_neutral() {
 #[test]
 fn serve_runs_every_stage_and_parks_on_sigterm() {
     let instance = unique_instance("srv");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let log = dir.path().join("serve.mclog");
     let mut serve = Command::new(env!("CARGO_BIN_EXE_motioncue"))
-        .args(["serve", "--instance", &instance, "--native", "0"])
+        .args(["serve", "--instance", &instance, "--native", "0", "--log"])
+        .arg(&log)
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()
@@ -329,4 +332,34 @@ fn serve_runs_every_stage_and_parks_on_sigterm() {
         position(&format!("{stage_name} stage exited: exit status: 0"));
     }
     assert!(fading.duration_since(terminated) < Duration::from_secs(1));
+
+    // The controller stage logged the run; any log exports.
+    let csv = dir.path().join("csv");
+    let export = Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .arg("export")
+        .arg(&log)
+        .arg("--csv")
+        .arg(&csv)
+        .output()
+        .expect("export runs");
+    assert!(
+        export.status.success(),
+        "{}",
+        String::from_utf8_lossy(&export.stderr)
+    );
+    let rows = |file: &str| {
+        std::fs::read_to_string(csv.join(file))
+            .expect("csv")
+            .lines()
+            .count()
+            - 1
+    };
+    assert!(
+        rows("actuator_command.csv") > 2000,
+        "{}",
+        rows("actuator_command.csv")
+    );
+    assert_eq!(rows("actuator_command.csv"), rows("leg_feedback.csv"));
+    assert!(rows("aircraft_motion.csv") > 100);
+    assert!(rows("platform_reference.csv") > 100);
 }
