@@ -141,6 +141,16 @@ impl Counters {
         (self.accepted.load(Ordering::Relaxed), dropped)
     }
 
+    /// The counts as a message for the other stages.
+    pub fn status(&self, sequence: u64, time_ns: u64) -> ipc::InputStatus {
+        ipc::InputStatus {
+            sequence,
+            time_ns,
+            accepted: self.accepted.load(Ordering::Relaxed),
+            dropped: std::array::from_fn(|reason| self.dropped[reason].load(Ordering::Relaxed)),
+        }
+    }
+
     pub fn snapshot(&self) -> (u64, BTreeMap<String, u64>) {
         let dropped = DropReason::ALL
             .iter()

@@ -418,6 +418,9 @@ fn run_input(
             &format!("input from {}", describe(&running.bound)),
         )?;
         let mut next_report_s = 5.0;
+        let mut status_out = transport.publisher::<ipc::InputStatus>()?;
+        let mut next_status_s = 0.0;
+        let mut status_sequence = 0;
         // This stage has no period: it blocks until a sample arrives and passes it
         // on at once (docs/timing.md).
         while !clock.stop_requested() {
@@ -428,6 +431,12 @@ fn run_input(
                 sequence += 1;
             }
             let now_s = clock.now_s();
+            // The counts, ten times a second, for the controller's telemetry.
+            if now_s >= next_status_s {
+                status_out.publish(&counters.status(status_sequence, nanos_from_seconds(now_s)))?;
+                status_sequence += 1;
+                next_status_s = now_s + 0.1;
+            }
             if now_s >= next_report_s {
                 let (accepted, dropped) = counters.snapshot();
                 line(
@@ -556,6 +565,8 @@ fn run_controller(
             config: loaded.text.clone(),
         },
     )?;
+    let mut input_status = transport.subscriber::<ipc::InputStatus>()?;
+    let mut input_counts = ipc::InputStatus::default();
     let mut motions = match log {
         Some(_) => Some(transport.subscriber::<AircraftMotion>()?),
         None => None,
@@ -576,6 +587,9 @@ fn run_controller(
         }
         if let Some(newest) = feedback_in.latest()? {
             feedback = newest;
+        }
+        if let Some(newest) = input_status.latest()? {
+            input_counts = newest;
         }
         let upstream_lost = watch.lost(StageName::Cueing)
             || watch.lost(StageName::Input)
@@ -614,8 +628,8 @@ fn run_controller(
                 leg_length_m: feedback.leg_length_m,
                 leg_force_n: command.leg_force_n,
                 disturbance_estimate_n: array6(control.disturbance_estimate_n.as_slice()),
-                input_accepted: 0,
-                input_rejected: 0,
+                input_accepted: input_counts.accepted,
+                input_rejected: input_counts.dropped_total(),
                 saturated_mask: command.saturated_mask,
                 status: command.status,
             };

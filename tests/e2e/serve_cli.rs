@@ -362,4 +362,19 @@ fn serve_runs_every_stage_and_parks_on_sigterm() {
     assert_eq!(rows("actuator_command.csv"), rows("leg_feedback.csv"));
     assert!(rows("aircraft_motion.csv") > 100);
     assert!(rows("platform_reference.csv") > 100);
+    // The input stage's counts reach the controller's telemetry.
+    let telemetry = std::fs::read_to_string(csv.join("telemetry.csv")).expect("csv");
+    let header: Vec<&str> = telemetry
+        .lines()
+        .next()
+        .expect("header")
+        .split(',')
+        .collect();
+    let accepted = header
+        .iter()
+        .position(|name| *name == "input_accepted")
+        .expect("input_accepted column");
+    let last: Vec<&str> = telemetry.lines().last().expect("rows").split(',').collect();
+    let count: u64 = last[accepted].parse().expect("count");
+    assert!(count > 100, "{count} accepted in the last telemetry row");
 }

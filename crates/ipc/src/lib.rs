@@ -104,6 +104,25 @@ pub struct LegFeedback {
     pub reserved: u32,
 }
 
+/// What the input stage has taken in: datagrams accepted and dropped, by reason
+/// (indexed by `wire::DropReason as usize`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("motioncue::InputStatus")]
+#[repr(C)]
+pub struct InputStatus {
+    pub sequence: u64,
+    pub time_ns: u64,
+    pub accepted: u64,
+    pub dropped: [u64; 8],
+}
+
+impl InputStatus {
+    /// Datagrams dropped for any reason.
+    pub fn dropped_total(&self) -> u64 {
+        self.dropped.iter().sum()
+    }
+}
+
 /// A snapshot of the pipeline for logs, plots and dashboards, one per control tick
 /// or less often.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
@@ -223,6 +242,7 @@ mod tests {
         assert_eq!(size_of::<ActuatorCommand>(), 16 + 48 + 8 + 8);
         assert_eq!(size_of::<LegFeedback>(), 16 + 48 + 8);
         assert_eq!(size_of::<Telemetry>(), 16 + 6 * 48 + 16 + 8);
+        assert_eq!(size_of::<InputStatus>(), 16 + 8 + 64);
         for (size, align) in [
             (size_of::<AircraftMotion>(), align_of::<AircraftMotion>()),
             (

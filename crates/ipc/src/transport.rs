@@ -16,7 +16,9 @@ use std::sync::{Arc, Mutex};
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::{ActuatorCommand, AircraftMotion, LegFeedback, PlatformReference, Telemetry};
+use crate::{
+    ActuatorCommand, AircraftMotion, InputStatus, LegFeedback, PlatformReference, Telemetry,
+};
 
 /// Samples a subscriber keeps before the oldest are overwritten.
 pub const SUBSCRIBER_BUFFER: usize = 64;
@@ -54,6 +56,9 @@ impl Message for LegFeedback {
 }
 impl Message for Telemetry {
     const TOPIC: &'static str = "Telemetry";
+}
+impl Message for InputStatus {
+    const TOPIC: &'static str = "InputStatus";
 }
 
 pub trait Publish<M: Message> {
