@@ -104,8 +104,15 @@ pub struct StageOptions {
     /// framed and scaled as `--leg-frame-config` says.
     #[arg(long, value_name = "ADDR", value_parser = crate::listen_cli::parse_address, requires = "leg_frame_config", conflicts_with = "moog")]
     leg_frame: Option<std::net::SocketAddr>,
-    /// TOML for `--leg-frame`: `stroke_m`, `full_scale` and a `[frame]` table
-    /// (docs/motion-base.md).
+    /// Drive a DIY rig: leg-length frames to the serial port PATH (8N1 at
+    /// `--baud`), framed and scaled as `--leg-frame-config` says.
+    #[arg(long, value_name = "PATH", requires = "leg_frame_config", conflicts_with_all = ["moog", "leg_frame"])]
+    leg_frame_serial: Option<String>,
+    /// Baud rate for `--leg-frame-serial`.
+    #[arg(long, default_value_t = 115_200)]
+    baud: u32,
+    /// TOML for `--leg-frame` and `--leg-frame-serial`: `stroke_m`, `full_scale`
+    /// and a `[frame]` table (docs/motion-base.md).
     #[arg(long, value_name = "FILE")]
     leg_frame_config: Option<PathBuf>,
     /// Record the controller stage's view of the run (aircraft motion,
@@ -154,11 +161,14 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
         .skip(1)
         .collect();
     let mut children: Vec<(StageName, Child)> = Vec::new();
-    let stages: &[StageName] = if args.options.moog.is_some() || args.options.leg_frame.is_some() {
-        &StageName::DRIVEN
-    } else {
-        &StageName::SIMULATED
-    };
+    let driven = &args.options;
+    let stages: &[StageName] =
+        if driven.moog.is_some() || driven.leg_frame.is_some() || driven.leg_frame_serial.is_some()
+        {
+            &StageName::DRIVEN
+        } else {
+            &StageName::SIMULATED
+        };
     for &stage in stages {
         let child = Command::new(&executable)
             .arg("stage")
@@ -758,12 +768,21 @@ fn run_driver(
     out: &mut impl Write,
 ) -> anyhow::Result<()> {
     use motion_base::envelope::{Envelope, EnvelopeLimiter};
+    use motion_base::leg_frame::{FrameLink, LegFrameDriver};
     use motion_base::moog::{BridgeConfig, MoogUdpDriver};
     use motion_base::{DriveCommand, DriveState, Driver};
 
     let mut references = transport.subscriber::<PlatformReference>()?;
     let mut feedback_out = transport.publisher::<LegFeedback>()?;
-    let (mut driver, period_s): (Box<dyn Driver>, f64) = match (options.moog, options.leg_frame) {
+    let diy_link = match (options.leg_frame, &options.leg_frame_serial) {
+        (Some(rig), _) => Some((FrameLink::udp(rig)?, rig.to_string())),
+        (None, Some(port)) => Some((
+            FrameLink::serial(port, options.baud)?,
+            format!("{port} at {} baud", options.baud),
+        )),
+        (None, None) => None,
+    };
+    let (mut driver, period_s): (Box<dyn Driver>, f64) = match (options.moog, diy_link) {
         (Some(base), _) => {
             let config = BridgeConfig::default();
             line(out, clock, &format!("driving a Moog-style base at {base}"))?;
@@ -772,11 +791,11 @@ fn run_driver(
                 1.0 / config.rate_hz,
             )
         }
-        (None, Some(rig)) => {
+        (None, Some((link, target))) => {
             let path = options
                 .leg_frame_config
                 .as_ref()
-                .context("--leg-frame needs --leg-frame-config FILE")?;
+                .context("a DIY rig needs --leg-frame-config FILE")?;
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("cannot read {}", path.display()))?;
             let config: motion_base::leg_frame::LegFrameConfig = toml::from_str(&text)
@@ -784,12 +803,9 @@ fn run_driver(
             line(
                 out,
                 clock,
-                &format!("driving a DIY rig with leg frames to {rig}"),
+                &format!("driving a DIY rig with leg frames to {target}"),
             )?;
-            (
-                Box::new(motion_base::leg_frame::LegFrameUdpDriver::new(config, rig)?),
-                0.01,
-            )
+            (Box::new(LegFrameDriver::new(config, link)?), 0.01)
         }
         (None, None) => {
             line(

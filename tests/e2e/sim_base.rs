@@ -397,3 +397,110 @@ fn a_second_signal_parks_anyway_unless_forced() {
         );
     }
 }
+
+#[test]
+fn a_diy_rig_on_a_serial_port_gets_the_same_frames() {
+    use std::io::Read;
+    use std::os::fd::FromRawFd;
+
+    // A pseudo-terminal stands in for the rig's USB serial adapter.
+    let (mut master, mut slave) = (0, 0);
+    // SAFETY: openpty writes two descriptors through valid pointers; the name,
+    // termios and window-size arguments may be null.
+    let opened = unsafe {
+        libc::openpty(
+            &mut master,
+            &mut slave,
+            std::ptr::null_mut(),
+            std::ptr::null(),
+            std::ptr::null(),
+        )
+    };
+    assert_eq!(opened, 0, "openpty");
+    // SAFETY: ptsname returns a NUL-terminated name for a valid master descriptor.
+    let port = unsafe { std::ffi::CStr::from_ptr(libc::ptsname(master)) }
+        .to_str()
+        .expect("utf-8")
+        .to_string();
+    // SAFETY: the test owns both descriptors; each is wrapped once.
+    let (mut master, _slave) = unsafe {
+        (
+            std::fs::File::from_raw_fd(master),
+            std::fs::File::from_raw_fd(slave),
+        )
+    };
+    let bytes = Arc::new(Mutex::new(Vec::new()));
+    let sink = bytes.clone();
+    std::thread::spawn(move || {
+        let mut buffer = [0u8; 4096];
+        while let Ok(read) = master.read(&mut buffer) {
+            if read == 0 {
+                break;
+            }
+            sink.lock()
+                .expect("bytes")
+                .extend_from_slice(&buffer[..read]);
+        }
+    });
+    let dir = tempfile::tempdir().expect("temp dir");
+    let config = dir.path().join("rig.toml");
+    std::fs::write(
+        &config,
+        "stroke_m = [1.6, 2.4]\nfull_scale = 1000\n[frame]\nformat = \"ascii\"\nprefix = \"<\"\nseparator = \",\"\nsuffix = \">\\n\"\n",
+    )
+    .expect("write");
+    let name = instance("serial");
+    let mut driver = Process::start(&[
+        "stage",
+        "driver",
+        "--instance",
+        &name,
+        "--leg-frame-serial",
+        &port,
+        "--baud",
+        "115200",
+        "--leg-frame-config",
+        config.to_str().expect("utf-8"),
+    ]);
+    let _cueing = Process::start(&["stage", "cueing", "--instance", &name]);
+    let input = Process::start(&["stage", "input", "--instance", &name, "--native", "0"]);
+    let address = address_after(&input, "listening native on ");
+    driver.wait_for(
+        "driving a DIY rig with leg frames to /dev/pts/",
+        Duration::from_secs(20),
+    );
+    let stop = Arc::new(AtomicBool::new(false));
+    let sender = send_motion(address, stop.clone());
+    driver.wait_for("base Engaged", Duration::from_secs(20));
+    std::thread::sleep(Duration::from_secs(2));
+    let (ok, lines) = driver.terminate();
+    stop.store(true, Ordering::Relaxed);
+    sender.join().expect("sender");
+    std::thread::sleep(Duration::from_millis(100));
+    assert!(ok, "{lines:#?}");
+    let text = String::from_utf8(bytes.lock().expect("bytes").clone()).expect("ASCII frames");
+    let frames: Vec<Vec<i32>> = text
+        .lines()
+        .map(|line| {
+            line.strip_prefix('<')
+                .and_then(|line| line.strip_suffix('>'))
+                .unwrap_or_else(|| panic!("frame {line:?}"))
+                .split(',')
+                .map(|count| count.parse().expect("count"))
+                .collect()
+        })
+        .collect();
+    assert!(frames.len() > 150, "{} frames", frames.len());
+    // Neutral legs are 1.8763 m: (1.8763 - 1.6) / 0.8 * 1000 = 345.
+    for frame in [frames.first(), frames.last()].into_iter().flatten() {
+        assert_eq!(frame.len(), 6);
+        assert!(
+            frame.iter().all(|count| (count - 345).abs() <= 1),
+            "{frame:?}"
+        );
+    }
+    assert!(
+        frames.iter().flatten().any(|count| (count - 345).abs() > 5),
+        "the rig moved"
+    );
+}

@@ -118,35 +118,74 @@ impl LegFrameConfig {
     }
 }
 
-/// A DIY rig driven open loop: each period's leg lengths as one frame in one UDP
-/// datagram. The rig has no handshake, so engaging and parking are immediate; the
-/// envelope upstream makes both gradual, and the driver stage only parks at neutral.
-pub struct LegFrameUdpDriver {
+/// Where a DIY rig's frames go.
+pub enum FrameLink {
+    /// One frame per datagram to `rig`.
+    Udp {
+        socket: std::net::UdpSocket,
+        rig: std::net::SocketAddr,
+    },
+    /// A serial port (USB adapters, Arduino-style boards).
+    Serial(Box<dyn serialport::SerialPort>),
+}
+
+impl FrameLink {
+    /// A UDP link from 127.0.0.1 to `rig`.
+    pub fn udp(rig: std::net::SocketAddr) -> Result<Self, DriverError> {
+        let socket = std::net::UdpSocket::bind(("127.0.0.1", 0))
+            .map_err(|error| DriverError::Io(format!("bind: {error}")))?;
+        Ok(Self::Udp { socket, rig })
+    }
+
+    /// The serial port at `path`, 8N1 at `baud`.
+    pub fn serial(path: &str, baud: u32) -> Result<Self, DriverError> {
+        let port = serialport::new(path, baud)
+            .timeout(std::time::Duration::from_millis(20))
+            .open()
+            .map_err(|error| DriverError::Io(format!("cannot open serial port {path}: {error}")))?;
+        Ok(Self::Serial(port))
+    }
+
+    fn send(&mut self, frame: &[u8]) -> Result<(), DriverError> {
+        match self {
+            FrameLink::Udp { socket, rig } => match socket.send_to(frame, *rig) {
+                Ok(_) => Ok(()),
+                // Nobody listening yet: a rig that is off. Keep going.
+                Err(error) if error.kind() == std::io::ErrorKind::ConnectionRefused => Ok(()),
+                Err(error) => Err(DriverError::Io(format!("send to {rig}: {error}"))),
+            },
+            FrameLink::Serial(port) => port
+                .write_all(frame)
+                .map_err(|error| DriverError::Io(format!("serial write: {error}"))),
+        }
+    }
+}
+
+/// A DIY rig driven open loop: each period's leg lengths as one frame. The rig
+/// has no handshake, so engaging and parking are immediate; the envelope upstream
+/// makes both gradual, and the driver stage only parks at neutral.
+pub struct LegFrameDriver {
     config: LegFrameConfig,
-    socket: std::net::UdpSocket,
-    rig: std::net::SocketAddr,
+    link: FrameLink,
     state: DriveState,
     frame: Vec<u8>,
 }
 
-impl LegFrameUdpDriver {
-    pub fn new(config: LegFrameConfig, rig: std::net::SocketAddr) -> Result<Self, DriverError> {
+impl LegFrameDriver {
+    pub fn new(config: LegFrameConfig, link: FrameLink) -> Result<Self, DriverError> {
         config
             .validate()
             .map_err(|error| DriverError::Fault(error.to_string()))?;
-        let socket = std::net::UdpSocket::bind(("127.0.0.1", 0))
-            .map_err(|error| DriverError::Io(format!("bind: {error}")))?;
         Ok(Self {
             config,
-            socket,
-            rig,
+            link,
             state: DriveState::Idle,
             frame: Vec::with_capacity(256),
         })
     }
 }
 
-impl Driver for LegFrameUdpDriver {
+impl Driver for LegFrameDriver {
     fn engage(&mut self) {
         self.state = DriveState::Engaged;
     }
@@ -163,14 +202,7 @@ impl Driver for LegFrameUdpDriver {
             self.config
                 .encode(&command.leg_length_m, &mut self.frame)
                 .map_err(|error| DriverError::Fault(error.to_string()))?;
-            match self.socket.send_to(&self.frame, self.rig) {
-                Ok(_) => {}
-                // Nobody listening yet: a rig that is off. Keep going.
-                Err(error) if error.kind() == std::io::ErrorKind::ConnectionRefused => {}
-                Err(error) => {
-                    return Err(DriverError::Io(format!("send to {}: {error}", self.rig)));
-                }
-            }
+            self.link.send(&self.frame)?;
             if self.state == DriveState::Parking {
                 self.state = DriveState::Idle;
             }
