@@ -1,6 +1,6 @@
 //! Actuator-position frames for DIY rigs: leg lengths scaled to counts and
 //! framed as binary (header, six 16-bit values, terminator) or ASCII text, and
-//! [`LegFrameUdpDriver`], which sends them to a rig over UDP.
+//! [`LegFrameDriver`], which sends them to a rig over UDP or a serial port.
 
 use std::io::Write as _;
 
