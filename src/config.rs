@@ -12,6 +12,10 @@ pub struct LoadedConfig {
     pub platform: PlatformConfig,
     pub model: PlatformModel,
     pub washout: WashoutConfig,
+    /// Limits on every command to a motion base (`[envelope]`).
+    pub envelope: motion_base::envelope::Envelope,
+    /// The Moog-style bridge (`[moog]`).
+    pub moog: motion_base::moog::BridgeConfig,
     /// The TOML it was read from, as written: what a run log records.
     pub text: String,
 }
@@ -49,20 +53,42 @@ pub fn load_text(text: &str, source: &str) -> anyhow::Result<LoadedConfig> {
     let model = platform
         .validate()
         .with_context(|| format!("invalid config {source}"))?;
-    let washout = match &platform.washout {
-        Some(table) => table
-            .clone()
-            .try_into::<WashoutConfig>()
-            .map_err(|error| anyhow::anyhow!("invalid [washout] table in {source}: {error}"))?,
-        None => WashoutConfig::default(),
-    };
+    let washout: WashoutConfig = table_or_default(&platform.washout, "washout", source)?;
     washout
         .validate()
+        .with_context(|| format!("invalid config {source}"))?;
+    let envelope: motion_base::envelope::Envelope =
+        table_or_default(&platform.envelope, "envelope", source)?;
+    envelope
+        .validate()
+        .with_context(|| format!("invalid config {source}"))?;
+    // Every pose the envelope allows must be one the legs can reach.
+    cueing::workspace::check_pose_box(&model, &envelope.pose, 0.0, "envelope.pose")
+        .with_context(|| format!("invalid config {source}"))?;
+    let moog: motion_base::moog::BridgeConfig = table_or_default(&platform.moog, "moog", source)?;
+    moog.validate()
         .with_context(|| format!("invalid config {source}"))?;
     Ok(LoadedConfig {
         platform,
         model,
         washout,
+        envelope,
+        moog,
         text: text.to_string(),
     })
+}
+
+/// An optional table as `T`, or `T`'s defaults when absent.
+fn table_or_default<T: serde::de::DeserializeOwned + Default>(
+    table: &Option<toml::Table>,
+    name: &str,
+    source: &str,
+) -> anyhow::Result<T> {
+    match table {
+        Some(table) => table
+            .clone()
+            .try_into::<T>()
+            .map_err(|error| anyhow::anyhow!("invalid [{name}] table in {source}: {error}")),
+        None => Ok(T::default()),
+    }
 }

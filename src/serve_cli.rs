@@ -584,6 +584,7 @@ fn run_controller(
     line(out, clock, "controlling")?;
     let mut latest: Option<(PlatformReference, f64)> = None;
     let mut status = ControllerStatus::Idle;
+    let mut ready = false;
     let mut tick = (clock.now_s() / period_s).ceil() as u64;
     let mut sequence = 0;
     loop {
@@ -608,8 +609,14 @@ fn run_controller(
             .as_ref()
             .filter(|_| !upstream_lost)
             .map(|(reference, _)| reference);
+        // Engage only once live input has given a reference at neutral.
+        ready = !upstream_lost
+            && (ready
+                || reference.is_some_and(|reference| {
+                    reference.engaged != 0 && reference.pose.iter().all(|v| v.abs() < 1e-3)
+                }));
         let stopping = clock.stop_requested();
-        let (command, control) = stage.tick(now_s, reference, &feedback, stopping)?;
+        let (command, control) = stage.tick(now_s, reference, &feedback, stopping || !ready)?;
         commands.publish(&command)?;
         if let Some(log) = log.as_mut() {
             if let Some(motions) = motions.as_mut() {
@@ -767,9 +774,9 @@ fn run_driver(
     watch: &PeerWatch,
     out: &mut impl Write,
 ) -> anyhow::Result<()> {
-    use motion_base::envelope::{Envelope, EnvelopeLimiter};
+    use motion_base::envelope::EnvelopeLimiter;
     use motion_base::leg_frame::{FrameLink, LegFrameDriver};
-    use motion_base::moog::{BridgeConfig, MoogUdpDriver};
+    use motion_base::moog::MoogUdpDriver;
     use motion_base::{DriveCommand, DriveState, Driver};
 
     let mut references = transport.subscriber::<PlatformReference>()?;
@@ -784,7 +791,7 @@ fn run_driver(
     };
     let (mut driver, period_s): (Box<dyn Driver>, f64) = match (options.moog, diy_link) {
         (Some(base), _) => {
-            let config = BridgeConfig::default();
+            let config = loaded.moog;
             line(out, clock, &format!("driving a Moog-style base at {base}"))?;
             (
                 Box::new(MoogUdpDriver::new(config, base, None)?),
@@ -819,7 +826,7 @@ fn run_driver(
             )
         }
     };
-    let mut limiter = EnvelopeLimiter::new(Envelope::default())?;
+    let mut limiter = EnvelopeLimiter::new(loaded.envelope)?;
     let mut latest: Option<(PlatformReference, f64)> = None;
     let mut state = DriveState::Idle;
     let mut reported_fault = false;

@@ -147,3 +147,38 @@ fn bad_config_and_bad_arguments_fail_without_a_panic() {
         assert!(!String::from_utf8_lossy(&output.stderr).contains("panicked"));
     }
 }
+
+#[test]
+fn envelope_and_moog_tables_are_validated() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let reference = std::fs::read_to_string(REFERENCE).expect("reference");
+    for (from, to, expected) in [
+        (
+            "pose = [0.2, 0.2, 0.05, 0.14, 0.14, 0.14]",
+            "pose = [0.6, 0.6, 0.3, 0.14, 0.14, 0.14]",
+            "envelope.pose",
+        ),
+        (
+            "velocity = [0.5, 0.5, 0.4, 0.6, 0.6, 0.8]",
+            "velocity = [0.5, 0.5, -0.4, 0.6, 0.6, 0.8]",
+            "envelope `velocity[2]` = -0.4",
+        ),
+        ("rate_hz = 60.0", "rate_hz = 0.0", "`moog.rate_hz` = 0"),
+        (
+            "heave_offset_m = 0.0",
+            "heave_ofset_m = 0.0",
+            "heave_ofset_m",
+        ),
+    ] {
+        assert!(reference.contains(from), "{from}");
+        let path = dir.path().join("bad.toml");
+        std::fs::write(&path, reference.replace(from, to)).expect("write");
+        let stderr = stderr_of(&motioncue(&[
+            "platform",
+            "describe",
+            "--config",
+            path.to_str().expect("utf-8"),
+        ]));
+        assert!(stderr.contains(expected), "{expected}: {stderr}");
+    }
+}

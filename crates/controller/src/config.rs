@@ -53,6 +53,13 @@ pub struct PlatformConfig {
     /// (which builds on this one).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub washout: Option<toml::Table>,
+    /// The `[envelope]` table (pose, velocity and acceleration limits of commands
+    /// to a motion base), validated by the binary with the motion-base crate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub envelope: Option<toml::Table>,
+    /// The `[moog]` table (the Moog-style bridge's rate and timeouts), likewise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub moog: Option<toml::Table>,
 }
 
 /// Joint positions, either generated from a circular layout or listed explicitly.

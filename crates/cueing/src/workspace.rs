@@ -77,7 +77,12 @@ impl WorkspaceLimiter {
             config.rotation_limit_rad[1],
             config.rotation_limit_rad[2],
         ];
-        check_box(model, &half_widths, config.stroke_margin_m)?;
+        check_pose_box(
+            model,
+            &half_widths,
+            config.stroke_margin_m,
+            "washout.workspace",
+        )?;
         Ok(Self {
             axes: half_widths.map(|limit| SoftLimit::new(limit, config.knee)),
         })
@@ -91,11 +96,14 @@ impl WorkspaceLimiter {
 
 const POSE_AXES: [&str; 6] = ["x", "y", "z", "roll", "pitch", "yaw"];
 
-/// Every pose of a 5^6 grid over the box must keep all legs `margin_m` inside the stroke.
-fn check_box(
+/// Every pose of a 5^6 grid over the box `[-half_widths, half_widths]` (x, y, z,
+/// roll, pitch, yaw) must keep all legs `margin_m` inside the stroke; `key` names
+/// the config table in the error.
+pub fn check_pose_box(
     model: &PlatformModel,
     half_widths: &[f64; 6],
     margin_m: f64,
+    key: &str,
 ) -> Result<(), ConfigError> {
     let [min_m, max_m] = model.stroke_m();
     let steps = [-1.0, -0.5, 0.0, 0.5, 1.0];
@@ -124,9 +132,9 @@ fn check_box(
                 .map(|(name, value)| format!("{name} {value:.3}"))
                 .collect();
             Err(ConfigError::Inconsistent {
-                key: "washout.workspace".into(),
+                key: key.into(),
                 reason: format!(
-                    "at the pose [{}] leg {} is {length:.4} m, {spare:.4} m from its stroke end [{min_m}, {max_m}] m, less than the {margin_m} m margin; shrink washout.workspace",
+                    "at the pose [{}] leg {} is {length:.4} m, {spare:.4} m from its stroke end [{min_m}, {max_m}] m, less than the {margin_m} m margin; shrink {key}",
                     described.join(", "),
                     leg + 1
                 ),

@@ -9,7 +9,7 @@
 
 /// Limits per axis (m, rad; m/s, rad/s; m/s^2, rad/s^2).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Envelope {
     pub pose: [f64; 6],
     pub velocity: [f64; 6],
@@ -19,7 +19,8 @@ pub struct Envelope {
 impl Default for Envelope {
     fn default() -> Self {
         Self {
-            pose: [0.25, 0.25, 0.18, 0.3, 0.3, 0.4],
+            // The reference hexapod's washout box: every corner reachable at once.
+            pose: [0.2, 0.2, 0.05, 0.14, 0.14, 0.14],
             velocity: [0.5, 0.5, 0.4, 0.6, 0.6, 0.8],
             acceleration: [5.0, 5.0, 5.0, 6.0, 6.0, 6.0],
         }

@@ -245,6 +245,54 @@ pub struct BridgeConfig {
     pub heave_offset_m: f64,
 }
 
+/// A bridge setting out of range: the key, its value and what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("`moog.{key}` = {value}: expected {expected}")]
+pub struct BridgeConfigError {
+    pub key: &'static str,
+    pub value: f64,
+    pub expected: &'static str,
+}
+
+impl BridgeConfig {
+    pub fn validate(&self) -> Result<(), BridgeConfigError> {
+        let checks = [
+            ("rate_hz", self.rate_hz, 1.0, 1000.0, "1 to 1000 Hz"),
+            (
+                "status_timeout_s",
+                self.status_timeout_s,
+                0.01,
+                10.0,
+                "0.01 to 10 s",
+            ),
+            (
+                "engage_timeout_s",
+                self.engage_timeout_s,
+                0.1,
+                600.0,
+                "0.1 to 600 s",
+            ),
+            (
+                "heave_offset_m",
+                self.heave_offset_m,
+                -5.0,
+                5.0,
+                "-5 to 5 m",
+            ),
+        ];
+        for (key, value, min, max, expected) in checks {
+            if !(value.is_finite() && (min..=max).contains(&value)) {
+                return Err(BridgeConfigError {
+                    key,
+                    value,
+                    expected,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for BridgeConfig {
     fn default() -> Self {
         Self {
