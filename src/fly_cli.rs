@@ -2,12 +2,14 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, sync_channel};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Args;
 use controller::Scheme;
 use cueing::CueInput;
+use ipc::AircraftMotion;
 use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 
 use crate::config::ConfigArg;
@@ -66,34 +68,17 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
 
-    let root = data_root();
-    let mut fdm = Fdm::new(&root)?;
     // JSBSim resolves relative paths against its data root: give it an absolute one.
     let out_dir = std::fs::canonicalize(&args.out)
         .with_context(|| format!("cannot resolve {}", args.out.display()))?;
-    fdm.set_output_path(&out_dir)?;
-    let source = match (&args.script, &args.aircraft, &args.ic) {
-        (Some(script), _, _) => {
-            fdm.load_script(script)?;
-            format!("script {}", script.display())
-        }
-        (None, Some(aircraft), ic) => {
-            fdm.load_model(aircraft)?;
-            let ic = ic
-                .clone()
-                .unwrap_or_else(|| PathBuf::from(format!("aircraft/{aircraft}/reset00.xml")));
-            fdm.load_ic(&ic)?;
-            format!("aircraft {aircraft}, initial conditions {}", ic.display())
-        }
-        (None, None, Some(_)) => anyhow::bail!("--ic needs --aircraft"),
-        (None, None, None) => {
-            fdm.load_script(Path::new("scripts/c1723.xml"))?;
-            "script scripts/c1723.xml (c172x take-off)".to_string()
-        }
+    let flight = FlightSpec {
+        script: args.script.clone(),
+        aircraft: args.aircraft.clone(),
+        ic: args.ic.clone(),
+        output_dir: out_dir,
+        fdm_dt_s: 1.0 / args.fdm_rate,
     };
-    fdm.disable_output()?;
-    fdm.set_dt(1.0 / args.fdm_rate)?;
-    fdm.run_ic()?;
+    let (source, mut motion, samples) = start_flight(flight)?;
     let duration_s = args
         .duration
         .unwrap_or(if args.script.is_some() || args.aircraft.is_none() {
@@ -113,14 +98,12 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
             config: loaded.text.clone(),
         },
     )?;
-    let pilot = PilotMotion::new(&fdm)?;
     let fdm_dt = 1.0 / args.fdm_rate;
     let progress = progress_bar(duration_s);
     let started = Instant::now();
 
     let mut recorder = Recorder::new();
     let mut fdm_steps: u64 = 0;
-    let mut motion = pilot.read(&fdm);
     let mut script_running = true;
     recorder.aircraft(&motion);
     if let Some(log) = log.as_mut() {
@@ -133,12 +116,15 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         }
         // Step the FDM to the control clock.
         if time_s + 1e-12 >= (fdm_steps + 1) as f64 * fdm_dt {
-            if !fdm.step()? {
-                script_running = false;
+            match samples.recv() {
+                Ok(FlightSample::Motion { motion: next, last }) => {
+                    motion = next;
+                    script_running = !last;
+                }
+                Ok(FlightSample::Failed(message)) => anyhow::bail!("{message}"),
+                Err(_) => anyhow::bail!("the JSBSim thread stopped unexpectedly"),
             }
             fdm_steps += 1;
-            motion = pilot.read(&fdm);
-            motion.sequence = fdm_steps;
             recorder.aircraft(&motion);
             if let Some(log) = log.as_mut() {
                 log.aircraft(time_s, &motion)?;
@@ -185,6 +171,104 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         writeln!(out, "logged {}", log.finish()?.display())?;
     }
     Ok(())
+}
+
+/// What to fly.
+struct FlightSpec {
+    script: Option<PathBuf>,
+    aircraft: Option<String>,
+    ic: Option<PathBuf>,
+    output_dir: PathBuf,
+    fdm_dt_s: f64,
+}
+
+/// One FDM step's pilot motion; `last` when the script ended on it.
+enum FlightSample {
+    Motion { motion: AircraftMotion, last: bool },
+    Failed(String),
+}
+
+/// Steps JSBSim on its own thread, ahead of the control loop, through a bounded
+/// channel. The aircraft does not feel the platform, so its motion sequence is
+/// the same however the two threads are scheduled: the run stays deterministic,
+/// and on two cores JSBSim no longer adds to the control loop's time. Returns
+/// the source's description, the initial motion and the stream of steps.
+fn start_flight(
+    spec: FlightSpec,
+) -> anyhow::Result<(String, AircraftMotion, Receiver<FlightSample>)> {
+    let (ready_tx, ready_rx) = sync_channel::<anyhow::Result<(String, AircraftMotion)>>(1);
+    let (samples_tx, samples_rx) = sync_channel::<FlightSample>(4096);
+    std::thread::Builder::new()
+        .name("jsbsim".into())
+        .spawn(move || {
+            let setup = || -> anyhow::Result<(Fdm, String)> {
+                let mut fdm = Fdm::new(&data_root())?;
+                fdm.set_output_path(&spec.output_dir)?;
+                let source = match (&spec.script, &spec.aircraft, &spec.ic) {
+                    (Some(script), _, _) => {
+                        fdm.load_script(script)?;
+                        format!("script {}", script.display())
+                    }
+                    (None, Some(aircraft), ic) => {
+                        fdm.load_model(aircraft)?;
+                        let ic = ic.clone().unwrap_or_else(|| {
+                            PathBuf::from(format!("aircraft/{aircraft}/reset00.xml"))
+                        });
+                        fdm.load_ic(&ic)?;
+                        format!("aircraft {aircraft}, initial conditions {}", ic.display())
+                    }
+                    (None, None, Some(_)) => anyhow::bail!("--ic needs --aircraft"),
+                    (None, None, None) => {
+                        fdm.load_script(Path::new("scripts/c1723.xml"))?;
+                        "script scripts/c1723.xml (c172x take-off)".to_string()
+                    }
+                };
+                fdm.disable_output()?;
+                fdm.set_dt(spec.fdm_dt_s)?;
+                fdm.run_ic()?;
+                Ok((fdm, source))
+            };
+            let (fdm, source) = match setup() {
+                Ok(ready) => ready,
+                Err(error) => {
+                    let _ = ready_tx.send(Err(error));
+                    return;
+                }
+            };
+            let pilot = match PilotMotion::new(&fdm) {
+                Ok(pilot) => pilot,
+                Err(error) => {
+                    let _ = ready_tx.send(Err(error.into()));
+                    return;
+                }
+            };
+            if ready_tx.send(Ok((source, pilot.read(&fdm)))).is_err() {
+                return;
+            }
+            for step in 1u64.. {
+                let sample = match fdm.step() {
+                    Ok(running) => {
+                        let mut motion = pilot.read(&fdm);
+                        motion.sequence = step;
+                        FlightSample::Motion {
+                            motion,
+                            last: !running,
+                        }
+                    }
+                    Err(error) => FlightSample::Failed(format!("{error:#}")),
+                };
+                let end = !matches!(sample, FlightSample::Motion { last: false, .. });
+                // The control loop hangs up when its run is over.
+                if samples_tx.send(sample).is_err() || end {
+                    return;
+                }
+            }
+        })
+        .context("cannot start the JSBSim thread")?;
+    let (source, initial) = ready_rx
+        .recv()
+        .context("the JSBSim thread stopped before the flight started")??;
+    Ok((source, initial, samples_rx))
 }
 
 fn progress_bar(duration_s: f64) -> indicatif::ProgressBar {

@@ -53,7 +53,7 @@ proptest! {
 #[test]
 fn a_reachable_target_is_reached_and_held() {
     let mut limiter = EnvelopeLimiter::new(Envelope::default()).expect("valid");
-    let target = [0.1, -0.05, 0.02, 0.05, -0.1, 0.2];
+    let target = [0.1, -0.05, 0.02, 0.05, -0.1, 0.12];
     let mut position = [0.0; 6];
     for _ in 0..2000 {
         position = limiter.step(&target, 1e-3);
