@@ -52,51 +52,113 @@ pub struct RunInfo<'a> {
     pub fdm_rate_hz: f64,
 }
 
-/// Accumulates a run's rows and records.
+/// One CSV row's numbers, formatted off the control thread.
+enum Row {
+    Aircraft([f64; 7]),
+    Platform([f64; PLATFORM_VALUES], u32),
+}
+
+/// Values in a platform.csv row before its saturation mask.
+const PLATFORM_VALUES: usize = 1 + 5 * 6;
+
+/// Accumulates a run's rows and records. Formatting numbers as text is a large
+/// part of a fast run, so a thread of its own does it; the control loop only
+/// sends the numbers (no allocation, a bounded channel).
 pub struct Recorder {
-    aircraft_csv: String,
-    platform_csv: String,
+    rows: Option<std::sync::mpsc::SyncSender<Row>>,
+    writer: Option<std::thread::JoinHandle<(String, String)>>,
     records: Vec<CueRecord>,
 }
 
 impl Recorder {
     pub fn new() -> Self {
-        let mut platform_csv = String::from(PLATFORM_HEADER);
-        platform_csv.push('\n');
+        let (rows, received) = std::sync::mpsc::sync_channel::<Row>(8192);
+        let writer = std::thread::Builder::new()
+            .name("csv".into())
+            .spawn(move || {
+                let mut aircraft_csv = String::from("t,fx,fy,fz,p,q,r\n");
+                let mut platform_csv = String::from(PLATFORM_HEADER);
+                platform_csv.push('\n');
+                for row in received {
+                    match row {
+                        Row::Aircraft(values) => write_row(&mut aircraft_csv, &values, None),
+                        Row::Platform(values, mask) => {
+                            write_row(&mut platform_csv, &values, Some(mask))
+                        }
+                    }
+                }
+                (aircraft_csv, platform_csv)
+            })
+            .ok();
         Self {
-            aircraft_csv: String::from("t,fx,fy,fz,p,q,r\n"),
-            platform_csv,
+            rows: Some(rows),
+            writer,
             records: Vec::new(),
+        }
+    }
+
+    fn send(&mut self, row: Row) {
+        if let Some(rows) = &self.rows
+            && rows.send(row).is_err()
+        {
+            // The writer thread is gone; finish() reports it.
+            self.rows = None;
         }
     }
 
     /// One aircraft-motion row, at the motion's own time.
     pub fn aircraft(&mut self, motion: &ipc::AircraftMotion) {
-        write_motion_row(
-            &mut self.aircraft_csv,
+        let [fx, fy, fz] = motion.specific_force_body_mps2;
+        let [p, q, r] = motion.angular_velocity_body_rad_s;
+        self.send(Row::Aircraft([
             ipc::seconds_from_nanos(motion.time_ns),
-            motion,
-        );
+            fx,
+            fy,
+            fz,
+            p,
+            q,
+            r,
+        ]));
     }
 
     /// One washout step's platform row.
     pub fn platform(&mut self, record: CueRecord) {
-        write_platform_row(&mut self.platform_csv, &record);
+        let mut values = [0.0; PLATFORM_VALUES];
+        values[0] = record.time_s;
+        for (index, vector) in [
+            record.cue.reference.pose.as_slice(),
+            record.control.desired.pose.as_slice(),
+            record.truth.pose.as_slice(),
+            record.truth.leg_lengths_m.as_slice(),
+            record.control.force_command_n.as_slice(),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            values[1 + 6 * index..7 + 6 * index].copy_from_slice(vector);
+        }
+        self.send(Row::Platform(values, record.control.saturated_mask));
         self.records.push(record);
     }
 
     /// Writes every file into `dir` and returns the summary.
     pub fn finish(
-        self,
+        mut self,
         dir: &Path,
         pipeline: &Pipeline,
         run: &RunInfo<'_>,
         loaded: &LoadedConfig,
         input: Option<InputCounts>,
     ) -> anyhow::Result<FlySummary> {
-        std::fs::write(dir.join("aircraft_motion.csv"), &self.aircraft_csv)
+        drop(self.rows.take());
+        let (aircraft_csv, platform_csv) = self
+            .writer
+            .take()
+            .and_then(|writer| writer.join().ok())
+            .context("the CSV writer thread failed")?;
+        std::fs::write(dir.join("aircraft_motion.csv"), &aircraft_csv)
             .context("aircraft_motion.csv")?;
-        std::fs::write(dir.join("platform.csv"), &self.platform_csv).context("platform.csv")?;
+        std::fs::write(dir.join("platform.csv"), &platform_csv).context("platform.csv")?;
         let mut summary = summarise(&self.records, pipeline, run, loaded)?;
         summary.input = input;
         std::fs::write(
@@ -155,31 +217,22 @@ pub fn print_summary(out: &mut impl Write, summary: &FlySummary, dir: &Path) -> 
     Ok(())
 }
 
-fn write_motion_row(text: &mut String, time_s: f64, motion: &ipc::AircraftMotion) {
+/// `values` joined by commas, then the mask if any, then a newline.
+fn write_row(text: &mut String, values: &[f64], mask: Option<u32>) {
     use std::fmt::Write as _;
-    let [fx, fy, fz] = motion.specific_force_body_mps2;
-    let [p, q, r] = motion.angular_velocity_body_rad_s;
-    let _ = writeln!(text, "{time_s},{fx},{fy},{fz},{p},{q},{r}");
+    for (index, value) in values.iter().enumerate() {
+        if index > 0 {
+            text.push(',');
+        }
+        let _ = write!(text, "{value}");
+    }
+    if let Some(mask) = mask {
+        let _ = write!(text, ",{mask}");
+    }
+    text.push('\n');
 }
 
 const PLATFORM_HEADER: &str = "t,ref_x,ref_y,ref_z,ref_roll,ref_pitch,ref_yaw,shaped_x,shaped_y,shaped_z,shaped_roll,shaped_pitch,shaped_yaw,actual_x,actual_y,actual_z,actual_roll,actual_pitch,actual_yaw,leg_m_1,leg_m_2,leg_m_3,leg_m_4,leg_m_5,leg_m_6,force_n_1,force_n_2,force_n_3,force_n_4,force_n_5,force_n_6,saturated_mask";
-
-fn write_platform_row(text: &mut String, record: &CueRecord) {
-    use std::fmt::Write as _;
-    let _ = write!(text, "{}", record.time_s);
-    for vector in [
-        record.cue.reference.pose.as_slice(),
-        record.control.desired.pose.as_slice(),
-        record.truth.pose.as_slice(),
-        record.truth.leg_lengths_m.as_slice(),
-        record.control.force_command_n.as_slice(),
-    ] {
-        for value in vector {
-            let _ = write!(text, ",{value}");
-        }
-    }
-    let _ = writeln!(text, ",{}", record.control.saturated_mask);
-}
 
 fn summarise(
     records: &[CueRecord],
