@@ -8,13 +8,12 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use clap::Args;
 use controller::Scheme;
-use cueing::CueInput;
 use ipc::AircraftMotion;
 use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 
 use crate::config::ConfigArg;
 use crate::flight_output::{Recorder, RunInfo, print_summary};
-use crate::pipeline::Pipeline;
+use crate::pipeline::{Pipeline, cue_input};
 use crate::run_log::{LogArg, RunHeader, RunLog};
 
 #[derive(Debug, Args)]
@@ -142,10 +141,7 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         if !script_running {
             break;
         }
-        let input = CueInput {
-            specific_force_mps2: motion.specific_force_body_mps2,
-            angular_velocity_rad_s: motion.angular_velocity_body_rad_s,
-        };
+        let input = cue_input(&motion);
         let tick = pipeline.tick(&input, true)?;
         if let Some(log) = log.as_mut() {
             log.tick(time_s, &tick, [fdm_steps + 1, 0])?;

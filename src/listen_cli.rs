@@ -27,7 +27,7 @@ use ipc::wire::{
 
 use crate::config::ConfigArg;
 use crate::flight_output::{InputCounts, Recorder, RunInfo, print_summary};
-use crate::pipeline::{Pipeline, nanos_from_seconds};
+use crate::pipeline::{Pipeline, cue_input, nanos_from_seconds};
 use crate::run_log::{LogArg, RunHeader, RunLog};
 
 /// The UDP sources, one socket each.
@@ -326,13 +326,9 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
             latest = Some((motion, time_s));
         }
         let (input, live) = match latest {
-            Some((motion, at_s)) if time_s - at_s <= args.input_timeout => (
-                CueInput {
-                    specific_force_mps2: motion.specific_force_body_mps2,
-                    angular_velocity_rad_s: motion.angular_velocity_body_rad_s,
-                },
-                true,
-            ),
+            Some((motion, at_s)) if time_s - at_s <= args.input_timeout => {
+                (cue_input(&motion), true)
+            }
             _ => {
                 stale_ticks += 1;
                 (CueInput::AT_REST, false)

@@ -14,7 +14,7 @@ use serde::Serialize;
 
 use crate::config::{LoadedConfig, load_text};
 use crate::flight_output::{Recorder, RunInfo, print_summary};
-use crate::pipeline::{Pipeline, nanos_from_seconds};
+use crate::pipeline::{Pipeline, cue_input, nanos_from_seconds};
 use crate::plots::{self, Panel, Series};
 use crate::run_log::{LoadedLog, LogArg, RunHeader, RunLog};
 
@@ -56,13 +56,6 @@ fn same_bits(a: &ActuatorCommand, b: &ActuatorCommand) -> bool {
             .iter()
             .zip(&b.leg_force_n)
             .all(|(x, y)| x.to_bits() == y.to_bits())
-}
-
-fn cue_input(motion: &AircraftMotion) -> CueInput {
-    CueInput {
-        specific_force_mps2: motion.specific_force_body_mps2,
-        angular_velocity_rad_s: motion.angular_velocity_body_rad_s,
-    }
 }
 
 /// Re-runs cueing, controller and plant on the log's aircraft motion, each

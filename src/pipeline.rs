@@ -30,6 +30,14 @@ pub fn nanos_from_seconds(time_s: f64) -> u64 {
     (time_s * 1e9).round() as u64
 }
 
+/// What the washout takes from an aircraft-motion message.
+pub fn cue_input(motion: &ipc::AircraftMotion) -> CueInput {
+    CueInput {
+        specific_force_mps2: motion.specific_force_body_mps2,
+        angular_velocity_rad_s: motion.angular_velocity_body_rad_s,
+    }
+}
+
 /// The washout as a stage: aircraft motion in, platform references out.
 pub struct CueingStage {
     washout: Washout,

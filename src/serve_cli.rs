@@ -33,7 +33,9 @@ use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 
 use crate::config::{ConfigArg, LoadedConfig};
 use crate::listen_cli::{Counters, SourceArgs, describe, start_sources};
-use crate::pipeline::{ControllerStage, CueingStage, PlantStage, array6, nanos_from_seconds};
+use crate::pipeline::{
+    ControllerStage, CueingStage, PlantStage, array6, cue_input, nanos_from_seconds,
+};
 use crate::run_log::{RunHeader, RunLog};
 use ipc::recording::Frame;
 
@@ -513,14 +515,7 @@ fn run_cueing(
             Some((motion, at_s))
                 if now_s - at_s <= options.input_timeout && !watch.lost(StageName::Input) =>
             {
-                (
-                    CueInput {
-                        specific_force_mps2: motion.specific_force_body_mps2,
-                        angular_velocity_rad_s: motion.angular_velocity_body_rad_s,
-                    },
-                    true,
-                    motion.origin_ns,
-                )
+                (cue_input(&motion), true, motion.origin_ns)
             }
             _ => (CueInput::AT_REST, false, 0),
         };
