@@ -27,8 +27,9 @@ use ipc::wire::{
 
 use crate::config::ConfigArg;
 use crate::flight_output::{InputCounts, Recorder, RunInfo, print_summary};
-use crate::pipeline::{Pipeline, cue_input, nanos_from_seconds};
+use crate::pipeline::{Pipeline, cue_input};
 use crate::run_log::{LogArg, RunHeader, RunLog};
+use ipc::nanos_from_seconds;
 
 /// The UDP sources, one socket each.
 #[derive(Debug, Clone, Args)]
@@ -131,16 +132,6 @@ pub struct Counters {
 }
 
 impl Counters {
-    /// Accepted and dropped totals, without allocating.
-    pub fn totals(&self) -> (u64, u64) {
-        let dropped = self
-            .dropped
-            .iter()
-            .map(|count| count.load(Ordering::Relaxed))
-            .sum();
-        (self.accepted.load(Ordering::Relaxed), dropped)
-    }
-
     /// The counts as a message for the other stages.
     pub fn status(&self, sequence: u64, time_ns: u64) -> ipc::InputStatus {
         ipc::InputStatus {
@@ -336,8 +327,8 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
         };
         let tick = pipeline.tick(&input, live)?;
         if let Some(log) = log.as_mut() {
-            let (accepted, rejected) = counters.totals();
-            log.tick(time_s, &tick, [accepted, rejected])?;
+            let status = counters.status(0, 0);
+            log.tick(time_s, &tick, [status.accepted, status.dropped_total()])?;
         }
         if let Some((_, record)) = tick.stepped {
             recorder.platform(record);

@@ -14,9 +14,10 @@ use serde::Serialize;
 
 use crate::config::{LoadedConfig, load_text};
 use crate::flight_output::{Recorder, RunInfo, print_summary};
-use crate::pipeline::{Pipeline, cue_input, nanos_from_seconds};
+use crate::pipeline::{Pipeline, cue_input};
 use crate::plots::{self, Panel, Series};
 use crate::run_log::{LoadedLog, LogArg, RunHeader, RunLog};
+use ipc::nanos_from_seconds;
 
 #[derive(Debug, Args)]
 pub struct ReplayArgs {

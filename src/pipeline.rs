@@ -18,17 +18,15 @@ use controller::{
 };
 use cueing::perception::MotionSample;
 use cueing::{CueInput, CueOutput, Washout, head_motion};
-use ipc::{ActuatorCommand, ControllerStatus, LegFeedback, PlatformReference, seconds_from_nanos};
+use ipc::{
+    ActuatorCommand, ControllerStatus, LegFeedback, PlatformReference, Telemetry,
+    nanos_from_seconds, seconds_from_nanos,
+};
 
 use crate::config::LoadedConfig;
 
 /// Time over which the platform fades out or in (s).
 pub const FADE_S: f64 = 2.0;
-
-/// Nanoseconds from seconds, for message time stamps.
-pub fn nanos_from_seconds(time_s: f64) -> u64 {
-    (time_s * 1e9).round() as u64
-}
 
 /// What the washout takes from an aircraft-motion message.
 pub fn cue_input(motion: &ipc::AircraftMotion) -> CueInput {
@@ -291,6 +289,32 @@ impl PlantStage {
     }
 }
 
+/// A telemetry snapshot of one controller tick: what it followed (`reference_pose`),
+/// read, computed and commanded, with the input counts `[accepted, dropped]`.
+pub fn telemetry(
+    sequence: u64,
+    reference_pose: [f64; 6],
+    control: &ControlOutput,
+    feedback: &LegFeedback,
+    command: &ActuatorCommand,
+    input: [u64; 2],
+) -> Telemetry {
+    Telemetry {
+        sequence,
+        time_ns: command.time_ns,
+        reference_pose,
+        shaped_pose: array6(control.desired.pose.as_slice()),
+        measured_pose: array6(control.measured_pose.as_slice()),
+        leg_length_m: feedback.leg_length_m,
+        leg_force_n: command.leg_force_n,
+        disturbance_estimate_n: array6(control.disturbance_estimate_n.as_slice()),
+        input_accepted: input[0],
+        input_rejected: input[1],
+        saturated_mask: command.saturated_mask,
+        status: command.status,
+    }
+}
+
 /// One washout step's record, for CSV, plots and the summary.
 pub struct CueRecord {
     pub time_s: f64,
@@ -425,7 +449,8 @@ pub struct SimulatedBase {
     ticks: u64,
     state: motion_base::DriveState,
     target: PlatformReference,
-    forward_kinematics: controller::ForwardKinematics,
+    /// The controller's forward kinematics of the legs at its last tick.
+    measured_pose: [f64; 6],
 }
 
 impl SimulatedBase {
@@ -439,7 +464,7 @@ impl SimulatedBase {
             ticks: 0,
             state: motion_base::DriveState::Idle,
             target: PlatformReference::default(),
-            forward_kinematics: controller::ForwardKinematics::new(),
+            measured_pose: [0.0; 6],
         })
     }
 }
@@ -472,10 +497,11 @@ impl motion_base::Driver for SimulatedBase {
             let time_s = self.ticks as f64 * self.control_dt_s;
             self.target.time_ns = nanos_from_seconds(time_s);
             let feedback = *self.plant.feedback();
-            let (actuator, _) = self
+            let (actuator, control) = self
                 .controller
                 .tick(time_s, Some(&self.target), &feedback, false)
                 .map_err(|error| motion_base::DriverError::Fault(format!("{error:#}")))?;
+            self.measured_pose = array6(control.measured_pose.as_slice());
             self.plant
                 .step(&actuator)
                 .map_err(|error| motion_base::DriverError::Fault(format!("{error:#}")))?;
@@ -486,14 +512,9 @@ impl motion_base::Driver for SimulatedBase {
             };
             self.ticks += 1;
         }
-        let legs = LegVector::from(self.plant.feedback().leg_length_m);
-        let pose = self
-            .forward_kinematics
-            .solve(self.plant.model(), &legs)
-            .map_err(|error| motion_base::DriverError::Fault(error.to_string()))?;
         Ok(motion_base::DriveFeedback {
             state: self.state,
-            pose: Some(array6(pose.as_slice())),
+            pose: Some(self.measured_pose),
         })
     }
 }

@@ -8,11 +8,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use controller::Scheme;
+use ipc::AircraftMotion;
 use ipc::recording::{Frame, RecordingReader, RecordingWriter};
-use ipc::{AircraftMotion, Telemetry};
 use serde::{Deserialize, Serialize};
 
-use crate::pipeline::{CueRecord, Tick, array6, nanos_from_seconds};
+use crate::pipeline::{Tick, telemetry};
+use ipc::nanos_from_seconds;
 
 /// The run a log came from, and everything needed to run it again.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -88,7 +89,14 @@ impl RunLog {
     pub fn tick(&mut self, tick_s: f64, tick: &Tick, input: [u64; 2]) -> anyhow::Result<()> {
         if let Some((reference, record)) = &tick.stepped {
             self.write(tick_s, &Frame::PlatformReference(*reference))?;
-            let telemetry = telemetry(self.telemetry_sequence, record, input, tick);
+            let telemetry = telemetry(
+                self.telemetry_sequence,
+                reference.pose,
+                &record.control,
+                &tick.feedback,
+                &tick.command,
+                input,
+            );
             self.telemetry_sequence += 1;
             self.write(tick_s, &Frame::Telemetry(telemetry))?;
         }
@@ -109,23 +117,6 @@ impl RunLog {
             .finish()
             .with_context(|| format!("log {}", self.path.display()))?;
         Ok(self.path)
-    }
-}
-
-fn telemetry(sequence: u64, record: &CueRecord, input: [u64; 2], tick: &Tick) -> Telemetry {
-    Telemetry {
-        sequence,
-        time_ns: nanos_from_seconds(record.time_s),
-        reference_pose: array6(record.cue.reference.pose.as_slice()),
-        shaped_pose: array6(record.control.desired.pose.as_slice()),
-        measured_pose: array6(record.control.measured_pose.as_slice()),
-        leg_length_m: tick.feedback.leg_length_m,
-        leg_force_n: tick.command.leg_force_n,
-        disturbance_estimate_n: array6(record.control.disturbance_estimate_n.as_slice()),
-        input_accepted: input[0],
-        input_rejected: input[1],
-        saturated_mask: tick.command.saturated_mask,
-        status: tick.command.status,
     }
 }
 

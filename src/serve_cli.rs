@@ -33,10 +33,9 @@ use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 
 use crate::config::{ConfigArg, LoadedConfig};
 use crate::listen_cli::{Counters, SourceArgs, describe, start_sources};
-use crate::pipeline::{
-    ControllerStage, CueingStage, PlantStage, array6, cue_input, nanos_from_seconds,
-};
+use crate::pipeline::{ControllerStage, CueingStage, PlantStage, array6, cue_input, telemetry};
 use crate::run_log::{RunHeader, RunLog};
+use ipc::nanos_from_seconds;
 use ipc::recording::Frame;
 
 /// How often each stage lists its peers.
@@ -631,20 +630,14 @@ fn run_controller(
             status = new_status;
         }
         if tick.is_multiple_of(10) {
-            let telemetry = Telemetry {
+            let telemetry = telemetry(
                 sequence,
-                time_ns: command.time_ns,
-                reference_pose: reference.map_or([0.0; 6], |r| r.pose),
-                shaped_pose: array6(control.desired.pose.as_slice()),
-                measured_pose: array6(control.measured_pose.as_slice()),
-                leg_length_m: feedback.leg_length_m,
-                leg_force_n: command.leg_force_n,
-                disturbance_estimate_n: array6(control.disturbance_estimate_n.as_slice()),
-                input_accepted: input_counts.accepted,
-                input_rejected: input_counts.dropped_total(),
-                saturated_mask: command.saturated_mask,
-                status: command.status,
-            };
+                reference.map_or([0.0; 6], |r| r.pose),
+                &control,
+                &feedback,
+                &command,
+                [input_counts.accepted, input_counts.dropped_total()],
+            );
             telemetry_out.publish(&telemetry)?;
             if let Some(log) = log.as_mut() {
                 log.write(now_s, &Frame::Telemetry(telemetry))?;

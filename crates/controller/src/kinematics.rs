@@ -85,6 +85,14 @@ pub struct LegKinematics {
     pub jacobian: Matrix6<f64>,
 }
 
+/// `[v; omega]` as its two halves.
+fn split_twist(twist: &Twist) -> (Vector3<f64>, Vector3<f64>) {
+    (
+        Vector3::new(twist[0], twist[1], twist[2]),
+        Vector3::new(twist[3], twist[4], twist[5]),
+    )
+}
+
 impl LegKinematics {
     /// Leg speeds `Ldot = J twist` (m/s).
     pub fn leg_velocities(&self, twist: &Twist) -> LegVector {
@@ -95,16 +103,10 @@ impl LegKinematics {
     /// velocity `w_i = s_i x (v + omega x q_i) / L_i`, row i is
     /// `[(w_i x s_i)^T, ((omega x q_i) x s_i + q_i x (w_i x s_i))^T]`.
     pub fn jacobian_dot(&self, twist: &Twist) -> Matrix6<f64> {
-        let velocity = twist.fixed_rows::<3>(0).into_owned();
-        let omega = twist.fixed_rows::<3>(3).into_owned();
+        let (velocity, omega) = split_twist(twist);
         let mut jacobian_dot = Matrix6::zeros();
         for leg in 0..6 {
-            let direction = self.directions[leg];
-            let arm = self.arms_m[leg];
-            let arm_velocity = omega.cross(&arm);
-            let leg_omega = direction.cross(&(velocity + arm_velocity)) / self.lengths_m[leg];
-            let direction_rate = leg_omega.cross(&direction);
-            let angular_part = arm_velocity.cross(&direction) + arm.cross(&direction_rate);
+            let (direction_rate, angular_part) = self.jacobian_dot_row(leg, &velocity, &omega);
             for axis in 0..3 {
                 jacobian_dot[(leg, axis)] = direction_rate[axis];
                 jacobian_dot[(leg, axis + 3)] = angular_part[axis];
@@ -116,17 +118,27 @@ impl LegKinematics {
     /// `Jdot twist` for the platform moving with `twist`, the velocity-product leg
     /// acceleration of eq. 2, without forming `Jdot` (see [`Self::jacobian_dot`]).
     pub fn jacobian_dot_twist(&self, twist: &Twist) -> LegVector {
-        let velocity = Vector3::new(twist[0], twist[1], twist[2]);
-        let omega = Vector3::new(twist[3], twist[4], twist[5]);
+        let (velocity, omega) = split_twist(twist);
         LegVector::from_fn(|leg, _| {
-            let direction = self.directions[leg];
-            let arm = self.arms_m[leg];
-            let arm_velocity = omega.cross(&arm);
-            let leg_omega = direction.cross(&(velocity + arm_velocity)) / self.lengths_m[leg];
-            let direction_rate = leg_omega.cross(&direction);
-            let angular_part = arm_velocity.cross(&direction) + arm.cross(&direction_rate);
+            let (direction_rate, angular_part) = self.jacobian_dot_row(leg, &velocity, &omega);
             direction_rate.dot(&velocity) + angular_part.dot(&omega)
         })
+    }
+
+    /// Row `leg` of `Jdot` (eq. 3) as its translational and angular halves.
+    fn jacobian_dot_row(
+        &self,
+        leg: usize,
+        velocity: &Vector3<f64>,
+        omega: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let direction = self.directions[leg];
+        let arm = self.arms_m[leg];
+        let arm_velocity = omega.cross(&arm);
+        let leg_omega = direction.cross(&(velocity + arm_velocity)) / self.lengths_m[leg];
+        let direction_rate = leg_omega.cross(&direction);
+        let angular_part = arm_velocity.cross(&direction) + arm.cross(&direction_rate);
+        (direction_rate, angular_part)
     }
 
     /// Wrench `J^T F` on the platform from leg forces `F` (N, positive extends),

@@ -224,6 +224,11 @@ pub fn monotonic_ns() -> u64 {
     (now.tv_sec as u64) * NANOS_PER_SECOND + now.tv_nsec as u64
 }
 
+/// Converts seconds to a `time_ns` stamp, to the nearest nanosecond.
+pub fn nanos_from_seconds(time_s: f64) -> u64 {
+    (time_s * NANOS_PER_SECOND as f64).round() as u64
+}
+
 /// Converts a `time_ns` stamp to seconds.
 pub fn seconds_from_nanos(time_ns: u64) -> f64 {
     time_ns as f64 / NANOS_PER_SECOND as f64

@@ -363,7 +363,7 @@ impl JsbsimCsv {
         validated(AircraftMotion {
             sequence: 0,
             origin_ns: 0,
-            time_ns: (values[0] * 1e9).round() as u64,
+            time_ns: crate::nanos_from_seconds(values[0]),
             specific_force_body_mps2: [values[1], values[2], values[3]].map(|a| a * FEET_TO_METRES),
             angular_velocity_body_rad_s: [values[4], values[5], values[6]],
             angular_acceleration_body_rad_s2: [0.0; 3],

@@ -355,7 +355,7 @@ impl<'fdm> PilotMotion<'fdm> {
         AircraftMotion {
             sequence: 0,
             origin_ns: 0,
-            time_ns: (time_s * 1e9).round() as u64,
+            time_ns: ipc::nanos_from_seconds(time_s),
             specific_force_body_mps2: self.acceleration_ft_s2.map(|p| p.get() * FEET_TO_METRES),
             angular_velocity_body_rad_s: self.rate_rad_s.map(|p| p.get()),
             angular_acceleration_body_rad_s2: self.rate_dot_rad_s2.map(|p| p.get()),
