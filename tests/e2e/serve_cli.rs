@@ -2,31 +2,15 @@
 //! iceoryx2. A stage is killed with SIGKILL mid-flight; its peers must notice and
 //! park the platform smoothly at neutral.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use ipc::transport::{Iceoryx, Subscribe, Transport};
 use ipc::{LegFeedback, seconds_from_nanos};
 
-use crate::support::send_motion;
-
-/// Lines a stage printed, with when the test read them.
-type Lines = Arc<Mutex<Vec<(Instant, String)>>>;
-
-struct Stage {
-    child: Child,
-    lines: Lines,
-}
-
-impl Drop for Stage {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
+use crate::support::{Process, send_motion};
 
 fn unique_instance(test: &str) -> String {
     static COUNT: AtomicU32 = AtomicU32::new(0);
@@ -38,53 +22,22 @@ fn unique_instance(test: &str) -> String {
     )
 }
 
-fn start_stage(name: &str, instance: &str, extra: &[&str]) -> Stage {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_motioncue"))
-        .args([
-            "stage",
-            name,
-            "--instance",
-            instance,
-            "--input-timeout",
-            "0.3",
-        ])
-        .args(extra)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("stage starts");
-    let lines: Lines = Arc::default();
-    let stdout = child.stdout.take().expect("stdout");
-    let sink = lines.clone();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines() {
-            let Ok(line) = line else { return };
-            sink.lock().expect("lines").push((Instant::now(), line));
-        }
-    });
-    Stage { child, lines }
+fn start_stage(name: &str, instance: &str, extra: &[&str]) -> Process {
+    let mut args = vec![
+        "stage",
+        name,
+        "--instance",
+        instance,
+        "--input-timeout",
+        "0.3",
+    ];
+    args.extend_from_slice(extra);
+    Process::start(&args)
 }
 
 /// Waits up to `timeout` for a line containing `text`; returns when it was read.
-fn wait_for_line(stage: &Stage, text: &str, timeout: Duration) -> Instant {
-    let deadline = Instant::now() + timeout;
-    loop {
-        if let Some((at, _)) = stage
-            .lines
-            .lock()
-            .expect("lines")
-            .iter()
-            .find(|(_, line)| line.contains(text))
-        {
-            return *at;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "no line with {text:?} within {timeout:?}; got {:?}",
-            stage.lines.lock().expect("lines")
-        );
-        std::thread::sleep(Duration::from_millis(2));
-    }
+fn wait_for_line(stage: &Process, text: &str, timeout: Duration) -> Instant {
+    stage.wait_for(text, timeout).0
 }
 
 /// Records every leg reading the plant publishes until `stop`.
@@ -177,22 +130,12 @@ fn assert_parked_smoothly(readings: &[LegFeedback], killed: Instant, detection: 
 }
 
 /// Starts the four stages with native UDP input; returns them and the input address.
-fn start_pipeline(instance: &str) -> (Stage, Stage, Stage, Stage, String) {
+fn start_pipeline(instance: &str) -> (Process, Process, Process, Process, String) {
     let plant = start_stage("plant", instance, &[]);
     let controller = start_stage("controller", instance, &[]);
     let cueing = start_stage("cueing", instance, &[]);
     let input = start_stage("input", instance, &["--native", "0"]);
-    wait_for_line(&input, "listening native on", Duration::from_secs(20));
-    let address = input
-        .lines
-        .lock()
-        .expect("lines")
-        .iter()
-        .find_map(|(_, line)| {
-            line.strip_prefix("listening native on ")
-                .map(str::to_string)
-        })
-        .expect("address");
+    let address = input.address_after("listening native on ");
     assert!(address.starts_with("127.0.0.1:"), "{address}");
     wait_for_line(&controller, "controlling", Duration::from_secs(20));
     (plant, controller, cueing, input, address)
@@ -251,11 +194,9 @@ fn killing_the_input_fades_the_platform_to_neutral() {
     // The plant never had to step in: the controller parked it.
     assert!(
         !plant
-            .lines
-            .lock()
-            .expect("lines")
+            .lines()
             .iter()
-            .any(|(_, line)| line.contains("controller lost")),
+            .any(|line| line.contains("controller lost")),
         "the controller stayed in charge"
     );
 }
@@ -265,60 +206,27 @@ fn serve_runs_every_stage_and_parks_on_sigterm() {
     let instance = unique_instance("srv");
     let dir = tempfile::tempdir().expect("temp dir");
     let log = dir.path().join("serve.mclog");
-    let mut serve = Command::new(env!("CARGO_BIN_EXE_motioncue"))
-        .args(["serve", "--instance", &instance, "--native", "0", "--log"])
-        .arg(&log)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("serve starts");
-    let lines: Lines = Arc::default();
-    let stdout = serve.stdout.take().expect("stdout");
-    let sink = lines.clone();
-    let reader = std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines() {
-            let Ok(line) = line else { return };
-            sink.lock().expect("lines").push((Instant::now(), line));
-        }
-    });
-    let stage = Stage {
-        child: serve,
-        lines,
-    };
-    wait_for_line(&stage, "listening native on", Duration::from_secs(20));
-    let address = stage
-        .lines
-        .lock()
-        .expect("lines")
-        .iter()
-        .find_map(|(_, line)| {
-            line.strip_prefix("listening native on ")
-                .map(str::to_string)
-        })
-        .expect("address");
+    let mut serve = Process::start(&[
+        "serve",
+        "--instance",
+        &instance,
+        "--native",
+        "0",
+        "--log",
+        log.to_str().expect("utf-8 path"),
+    ]);
+    let address = serve.address_after("listening native on ");
     let stop = Arc::new(AtomicBool::new(false));
     let sender = send_motion(address, stop.clone());
-    wait_for_line(&stage, "controller Active", Duration::from_secs(20));
-    // SAFETY: kill(2) on our own child's pid with a valid signal.
-    unsafe {
-        libc::kill(stage.child.id() as libc::pid_t, libc::SIGTERM);
-    }
+    wait_for_line(&serve, "controller Active", Duration::from_secs(20));
+    serve.sigterm();
     let terminated = Instant::now();
-    let fading = wait_for_line(&stage, "controller FadingToNeutral", Duration::from_secs(5));
-    wait_for_line(&stage, "plant stage exited", Duration::from_secs(20));
+    let fading = wait_for_line(&serve, "controller FadingToNeutral", Duration::from_secs(5));
+    wait_for_line(&serve, "plant stage exited", Duration::from_secs(20));
     stop.store(true, Ordering::Relaxed);
     sender.join().expect("sender");
-    let mut stage = stage;
-    let status = stage.child.wait().expect("serve exits");
-    reader.join().expect("reader");
-    let lines: Vec<String> = stage
-        .lines
-        .lock()
-        .expect("lines")
-        .iter()
-        .map(|(_, line)| line.clone())
-        .collect();
-    assert!(status.success(), "{status}: {lines:#?}");
+    let (succeeded, lines) = serve.wait();
+    assert!(succeeded, "{lines:#?}");
     let position = |text: &str| {
         lines
             .iter()

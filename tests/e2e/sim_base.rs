@@ -2,93 +2,12 @@
 //! and driver stages) drives `motioncue sim-base`, engages on live input, streams
 //! inside the envelope, and parks on SIGTERM; an envelope fault makes it park.
 
-use std::io::{BufRead, BufReader};
 use std::net::UdpSocket;
-use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use crate::support::send_motion;
-
-struct Process {
-    child: Child,
-    lines: Arc<Mutex<Vec<String>>>,
-    reader: Option<std::thread::JoinHandle<()>>,
-}
-
-impl Process {
-    fn start(args: &[&str]) -> Self {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_motioncue"))
-            .args(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("motioncue starts");
-        let stdout = child.stdout.take().expect("stdout");
-        let lines: Arc<Mutex<Vec<String>>> = Arc::default();
-        let sink = lines.clone();
-        let reader = std::thread::spawn(move || {
-            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-                sink.lock().expect("lines").push(line);
-            }
-        });
-        Self {
-            child,
-            lines,
-            reader: Some(reader),
-        }
-    }
-
-    fn wait_for(&self, text: &str, timeout: Duration) -> String {
-        let deadline = Instant::now() + timeout;
-        loop {
-            if let Some(line) = self
-                .lines
-                .lock()
-                .expect("lines")
-                .iter()
-                .find(|line| line.contains(text))
-            {
-                return line.clone();
-            }
-            assert!(
-                Instant::now() < deadline,
-                "no {text:?} within {timeout:?}: {:#?}",
-                self.lines.lock().expect("lines")
-            );
-            std::thread::sleep(Duration::from_millis(5));
-        }
-    }
-
-    fn terminate(&mut self) -> (bool, Vec<String>) {
-        // SAFETY: kill(2) on our own child's pid with a valid signal.
-        unsafe {
-            libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM);
-        }
-        let status = self.child.wait().expect("exits");
-        if let Some(reader) = self.reader.take() {
-            reader.join().expect("reader");
-        }
-        (status.success(), self.lines.lock().expect("lines").clone())
-    }
-}
-
-impl Drop for Process {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn address_after(process: &Process, prefix: &str) -> String {
-    let line = process.wait_for(prefix, Duration::from_secs(20));
-    line.split(prefix)
-        .nth(1)
-        .expect("address")
-        .trim()
-        .to_string()
-}
+use crate::support::{Process, send_motion};
 
 fn instance(name: &str) -> String {
     format!("sb{}-{name}", std::process::id())
@@ -109,7 +28,7 @@ fn largest_steps(lines: &[String]) -> Vec<f64> {
 #[test]
 fn serve_engages_a_moog_style_base_streams_inside_the_envelope_and_parks_on_sigterm() {
     let mut base = Process::start(&["sim-base", "--port", "0"]);
-    let base_address = address_after(&base, "sim-base listening on ");
+    let base_address = base.address_after("sim-base listening on ");
     let mut serve = Process::start(&[
         "serve",
         "--instance",
@@ -119,16 +38,11 @@ fn serve_engages_a_moog_style_base_streams_inside_the_envelope_and_parks_on_sigt
         "--native",
         "0",
     ]);
-    let input = address_after(&serve, "listening native on ");
+    let input = serve.address_after("listening native on ");
     // Nothing is sent to the base before input is live.
     std::thread::sleep(Duration::from_millis(500));
     assert!(
-        !base
-            .lines
-            .lock()
-            .expect("lines")
-            .iter()
-            .any(|l| l.contains("Standby")),
+        !base.lines().iter().any(|l| l.contains("Standby")),
         "engaged before input was live"
     );
     let stop = Arc::new(AtomicBool::new(false));
@@ -198,7 +112,7 @@ fn an_envelope_fault_on_the_base_makes_the_driver_park_and_report_it() {
         "--envelope",
         "0.01,0.01,0.01,0.01,0.01,0.01",
     ]);
-    let base_address = address_after(&base, "sim-base listening on ");
+    let base_address = base.address_after("sim-base listening on ");
     let mut serve = Process::start(&[
         "serve",
         "--instance",
@@ -208,10 +122,10 @@ fn an_envelope_fault_on_the_base_makes_the_driver_park_and_report_it() {
         "--native",
         "0",
     ]);
-    let input = address_after(&serve, "listening native on ");
+    let input = serve.address_after("listening native on ");
     let stop = Arc::new(AtomicBool::new(false));
     let sender = send_motion(input, stop.clone());
-    let fault = serve.wait_for("base fault", Duration::from_secs(20));
+    let (_, fault) = serve.wait_for("base fault", Duration::from_secs(20));
     assert!(fault.contains("fault bits 0x00000001"), "{fault}");
     serve.wait_for("base Idle", Duration::from_secs(5));
     stop.store(true, Ordering::Relaxed);
@@ -244,7 +158,7 @@ fn the_driver_stage_drives_the_simulated_platform_through_the_same_interface() {
     let mut driver = Process::start(&["stage", "driver", "--instance", &name]);
     let _cueing = Process::start(&["stage", "cueing", "--instance", &name]);
     let input = Process::start(&["stage", "input", "--instance", &name, "--native", "0"]);
-    let address = address_after(&input, "listening native on ");
+    let address = input.address_after("listening native on ");
     driver.wait_for("driving the simulated base", Duration::from_secs(20));
     let stop = Arc::new(AtomicBool::new(false));
     let sender = send_motion(address, stop.clone());
@@ -298,7 +212,7 @@ fn a_diy_rig_gets_continuous_leg_frames_from_neutral_and_back() {
     ]);
     let _cueing = Process::start(&["stage", "cueing", "--instance", &name]);
     let input = Process::start(&["stage", "input", "--instance", &name, "--native", "0"]);
-    let address = address_after(&input, "listening native on ");
+    let address = input.address_after("listening native on ");
     driver.wait_for("driving a DIY rig", Duration::from_secs(20));
     let stop = Arc::new(AtomicBool::new(false));
     let sender = send_motion(address, stop.clone());
@@ -370,16 +284,13 @@ fn a_second_signal_parks_anyway_unless_forced() {
         let mut driver = Process::start(&args);
         let _cueing = Process::start(&["stage", "cueing", "--instance", &name]);
         let input = Process::start(&["stage", "input", "--instance", &name, "--native", "0"]);
-        let address = address_after(&input, "listening native on ");
+        let address = input.address_after("listening native on ");
         let stop = Arc::new(AtomicBool::new(false));
         let sender = send_motion(address, stop.clone());
         driver.wait_for("base Engaged", Duration::from_secs(20));
         std::thread::sleep(Duration::from_secs(1));
         for _ in 0..2 {
-            // SAFETY: kill(2) on our own child's pid with a valid signal.
-            unsafe {
-                libc::kill(driver.child.id() as libc::pid_t, libc::SIGTERM);
-            }
+            driver.sigterm();
             std::thread::sleep(Duration::from_millis(50));
         }
         let (ok, lines) = driver.terminate();
@@ -464,7 +375,7 @@ fn a_diy_rig_on_a_serial_port_gets_the_same_frames() {
     ]);
     let _cueing = Process::start(&["stage", "cueing", "--instance", &name]);
     let input = Process::start(&["stage", "input", "--instance", &name, "--native", "0"]);
-    let address = address_after(&input, "listening native on ");
+    let address = input.address_after("listening native on ");
     driver.wait_for(
         "driving a DIY rig with leg frames to /dev/pts/",
         Duration::from_secs(20),
