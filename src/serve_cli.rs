@@ -253,13 +253,30 @@ pub fn stage(args: StageArgs, out: &mut impl Write) -> anyhow::Result<()> {
     };
     let watch = PeerWatch::start(&options.instance, args.name, watched)?;
     let clock = StageClock::new(args.name, options.duration, signals, options.force);
+    let context = StageContext {
+        transport: &transport,
+        loaded: &loaded,
+        options,
+        clock: &clock,
+        watch: &watch,
+    };
     match args.name {
-        StageName::Input => run_input(&transport, options, &clock, out),
-        StageName::Cueing => run_cueing(&transport, &loaded, options, &clock, &watch, out),
-        StageName::Controller => run_controller(&transport, &loaded, options, &clock, &watch, out),
-        StageName::Plant => run_plant(&transport, &loaded, &clock, &watch, out),
-        StageName::Driver => run_driver(&transport, &loaded, options, &clock, &watch, out),
+        StageName::Input => run_input(&context, out),
+        StageName::Cueing => run_cueing(&context, out),
+        StageName::Controller => run_controller(&context, out),
+        StageName::Plant => run_plant(&context, out),
+        StageName::Driver => run_driver(&context, out),
     }
+}
+
+/// What every stage runs with.
+#[derive(Clone, Copy)]
+struct StageContext<'a> {
+    transport: &'a Iceoryx,
+    loaded: &'a LoadedConfig,
+    options: &'a StageOptions,
+    clock: &'a StageClock,
+    watch: &'a PeerWatch,
 }
 
 /// When a stage should stop, and sleeping to the next tick of its period.
@@ -410,12 +427,13 @@ fn forced_exit(clock: &StageClock, out: &mut impl Write) -> anyhow::Result<bool>
 }
 
 /// UDP sources, or a JSBSim script flown in real time.
-fn run_input(
-    transport: &Iceoryx,
-    options: &StageOptions,
-    clock: &StageClock,
-    out: &mut impl Write,
-) -> anyhow::Result<()> {
+fn run_input(stage: &StageContext<'_>, out: &mut impl Write) -> anyhow::Result<()> {
+    let StageContext {
+        transport,
+        options,
+        clock,
+        ..
+    } = *stage;
     let mut publisher = transport.publisher::<AircraftMotion>()?;
     let sources = options.sources.list();
     let mut sequence = 0;
@@ -490,14 +508,14 @@ fn run_input(
 }
 
 /// The washout on the newest aircraft motion, at its own rate.
-fn run_cueing(
-    transport: &Iceoryx,
-    loaded: &LoadedConfig,
-    options: &StageOptions,
-    clock: &StageClock,
-    watch: &PeerWatch,
-    out: &mut impl Write,
-) -> anyhow::Result<()> {
+fn run_cueing(stage: &StageContext<'_>, out: &mut impl Write) -> anyhow::Result<()> {
+    let StageContext {
+        transport,
+        loaded,
+        options,
+        clock,
+        watch,
+    } = *stage;
     let mut motions = transport.subscriber::<AircraftMotion>()?;
     let mut references = transport.publisher::<PlatformReference>()?;
     let mut cueing = CueingStage::new(loaded)?;
@@ -535,14 +553,14 @@ fn run_cueing(
 }
 
 /// The 1 kHz controller: newest reference and feedback in, a command out.
-fn run_controller(
-    transport: &Iceoryx,
-    loaded: &LoadedConfig,
-    options: &StageOptions,
-    clock: &StageClock,
-    watch: &PeerWatch,
-    out: &mut impl Write,
-) -> anyhow::Result<()> {
+fn run_controller(stage: &StageContext<'_>, out: &mut impl Write) -> anyhow::Result<()> {
+    let StageContext {
+        transport,
+        loaded,
+        options,
+        clock,
+        watch,
+    } = *stage;
     let mut references = transport.subscriber::<PlatformReference>()?;
     let mut feedback_in = transport.subscriber::<LegFeedback>()?;
     let mut commands = transport.publisher::<ActuatorCommand>()?;
@@ -659,13 +677,14 @@ fn run_controller(
 
 /// The simulated motion base. It holds still on its brakes until commands
 /// arrive, and parks itself if the controller is lost.
-fn run_plant(
-    transport: &Iceoryx,
-    loaded: &LoadedConfig,
-    clock: &StageClock,
-    watch: &PeerWatch,
-    out: &mut impl Write,
-) -> anyhow::Result<()> {
+fn run_plant(stage: &StageContext<'_>, out: &mut impl Write) -> anyhow::Result<()> {
+    let StageContext {
+        transport,
+        loaded,
+        clock,
+        watch,
+        ..
+    } = *stage;
     let mut commands = transport.subscriber::<ActuatorCommand>()?;
     let mut feedback_out = transport.publisher::<LegFeedback>()?;
     let mut plant = PlantStage::new(loaded)?;
@@ -754,14 +773,14 @@ fn run_plant(
 /// driver's rate. It engages only once input is live and the first reference is
 /// at neutral, ramps in along the envelope, and on Ctrl-C, SIGTERM, input loss or
 /// a dead upstream stage fades to neutral and parks.
-fn run_driver(
-    transport: &Iceoryx,
-    loaded: &LoadedConfig,
-    options: &StageOptions,
-    clock: &StageClock,
-    watch: &PeerWatch,
-    out: &mut impl Write,
-) -> anyhow::Result<()> {
+fn run_driver(stage: &StageContext<'_>, out: &mut impl Write) -> anyhow::Result<()> {
+    let StageContext {
+        transport,
+        loaded,
+        options,
+        clock,
+        watch,
+    } = *stage;
     use motion_base::envelope::EnvelopeLimiter;
     use motion_base::leg_frame::{FrameLink, LegFrameDriver};
     use motion_base::moog::MoogUdpDriver;
