@@ -5,10 +5,11 @@ use std::io::Write;
 use std::path::Path;
 
 use anyhow::Context;
-use controller::Scheme;
+use controller::{LegVector, Scheme};
 use cueing::perception::{MotionSample, fidelity};
 use serde::Serialize;
 
+use crate::batch_channel::{BatchSender, batch_channel};
 use crate::config::LoadedConfig;
 use crate::pipeline::{CueRecord, Pipeline};
 use crate::plots::{self, Panel, Series};
@@ -63,16 +64,31 @@ const PLATFORM_VALUES: usize = 1 + 5 * 6;
 
 /// Accumulates a run's rows and records. Formatting numbers as text is a large
 /// part of a fast run, so a thread of its own does it; the control loop only
-/// sends the numbers (no allocation, a bounded channel).
+/// sends the numbers, in batches (no allocation once running, a bounded channel).
 pub struct Recorder {
-    rows: Option<std::sync::mpsc::SyncSender<Row>>,
+    rows: Option<BatchSender<Row>>,
     writer: Option<std::thread::JoinHandle<(String, String)>>,
-    records: Vec<CueRecord>,
+    steps: Vec<StepSample>,
+}
+
+/// What the summary and the plots take from one washout step.
+struct StepSample {
+    time_s: f64,
+    aircraft: MotionSample,
+    /// What the pilot feels on the platform.
+    achieved: MotionSample,
+    /// The washout's roll and pitch tilt (rad).
+    tilt_rad: [f64; 2],
+    /// The platform's true roll and pitch (rad).
+    roll_pitch_rad: [f64; 2],
+    leg_lengths_m: LegVector,
+    force_command_n: LegVector,
+    saturated: bool,
 }
 
 impl Recorder {
     pub fn new() -> Self {
-        let (rows, received) = std::sync::mpsc::sync_channel::<Row>(8192);
+        let (rows, received) = batch_channel::<Row>(256, 32);
         let writer = std::thread::Builder::new()
             .name("csv".into())
             .spawn(move || {
@@ -93,12 +109,12 @@ impl Recorder {
         Self {
             rows: Some(rows),
             writer,
-            records: Vec::new(),
+            steps: Vec::new(),
         }
     }
 
     fn send(&mut self, row: Row) {
-        if let Some(rows) = &self.rows
+        if let Some(rows) = &mut self.rows
             && rows.send(row).is_err()
         {
             // The writer thread is gone; finish() reports it.
@@ -122,7 +138,7 @@ impl Recorder {
     }
 
     /// One washout step's platform row.
-    pub fn platform(&mut self, record: CueRecord) {
+    pub fn platform(&mut self, record: &CueRecord) {
         let mut values = [0.0; PLATFORM_VALUES];
         values[0] = record.time_s;
         for (index, vector) in [
@@ -138,7 +154,19 @@ impl Recorder {
             values[1 + 6 * index..7 + 6 * index].copy_from_slice(vector);
         }
         self.send(Row::Platform(values, record.control.saturated_mask));
-        self.records.push(record);
+        self.steps.push(StepSample {
+            time_s: record.time_s,
+            aircraft: MotionSample {
+                specific_force_mps2: record.aircraft.specific_force_mps2,
+                angular_velocity_rad_s: record.aircraft.angular_velocity_rad_s,
+            },
+            achieved: record.achieved,
+            tilt_rad: record.cue.tilt_rad,
+            roll_pitch_rad: [record.truth.pose[3], record.truth.pose[4]],
+            leg_lengths_m: record.truth.leg_lengths_m,
+            force_command_n: record.control.force_command_n,
+            saturated: record.control.saturated_mask != 0,
+        });
     }
 
     /// Writes every file into `dir` and returns the summary.
@@ -159,14 +187,14 @@ impl Recorder {
         std::fs::write(dir.join("aircraft_motion.csv"), &aircraft_csv)
             .context("aircraft_motion.csv")?;
         std::fs::write(dir.join("platform.csv"), &platform_csv).context("platform.csv")?;
-        let mut summary = summarise(&self.records, pipeline, run, loaded)?;
+        let mut summary = summarise(&self.steps, pipeline, run, loaded)?;
         summary.input = input;
         std::fs::write(
             dir.join("summary.json"),
             serde_json::to_string_pretty(&summary)? + "\n",
         )
         .context("summary.json")?;
-        draw_plots(dir, &self.records, pipeline)?;
+        draw_plots(dir, &self.steps, pipeline)?;
         Ok(summary)
     }
 }
@@ -235,39 +263,30 @@ fn write_row(text: &mut String, values: &[f64], mask: Option<u32>) {
 const PLATFORM_HEADER: &str = "t,ref_x,ref_y,ref_z,ref_roll,ref_pitch,ref_yaw,shaped_x,shaped_y,shaped_z,shaped_roll,shaped_pitch,shaped_yaw,actual_x,actual_y,actual_z,actual_roll,actual_pitch,actual_yaw,leg_m_1,leg_m_2,leg_m_3,leg_m_4,leg_m_5,leg_m_6,force_n_1,force_n_2,force_n_3,force_n_4,force_n_5,force_n_6,saturated_mask";
 
 fn summarise(
-    records: &[CueRecord],
+    steps: &[StepSample],
     pipeline: &Pipeline,
     run: &RunInfo<'_>,
     loaded: &LoadedConfig,
 ) -> anyhow::Result<FlySummary> {
     anyhow::ensure!(
-        !records.is_empty(),
+        !steps.is_empty(),
         "the flight ended before the first reference"
     );
-    let aircraft: Vec<MotionSample> = records
-        .iter()
-        .map(|r| MotionSample {
-            specific_force_mps2: r.aircraft.specific_force_mps2,
-            angular_velocity_rad_s: r.aircraft.angular_velocity_rad_s,
-        })
-        .collect();
-    let achieved: Vec<MotionSample> = records.iter().map(|r| r.achieved).collect();
+    let aircraft: Vec<MotionSample> = steps.iter().map(|step| step.aircraft).collect();
+    let achieved: Vec<MotionSample> = steps.iter().map(|step| step.achieved).collect();
     let fidelity = fidelity(1.0 / loaded.washout.rate_hz, &aircraft, &achieved)?;
-    let saturated = records
+    let saturated = steps.iter().filter(|step| step.saturated).count();
+    let max_force = steps
         .iter()
-        .filter(|r| r.control.saturated_mask != 0)
-        .count();
-    let max_force = records
-        .iter()
-        .map(|r| r.control.force_command_n.amax())
+        .map(|step| step.force_command_n.amax())
         .fold(0.0, f64::max);
-    let shortest = records
+    let shortest = steps
         .iter()
-        .map(|r| r.truth.leg_lengths_m.min())
+        .map(|step| step.leg_lengths_m.min())
         .fold(f64::INFINITY, f64::min);
-    let longest = records
+    let longest = steps
         .iter()
-        .map(|r| r.truth.leg_lengths_m.max())
+        .map(|step| step.leg_lengths_m.max())
         .fold(f64::NEG_INFINITY, f64::max);
     let model = pipeline.model();
     Ok(FlySummary {
@@ -278,7 +297,7 @@ fn summarise(
         real_time_factor: run.simulated_s / run.wall_clock_s.max(1e-9),
         fdm_rate_hz: run.fdm_rate_hz,
         control_rate_hz: 1.0 / loaded.platform.controller.control_period_s,
-        saturated_fraction: saturated as f64 / records.len() as f64,
+        saturated_fraction: saturated as f64 / steps.len() as f64,
         max_abs_leg_force_n: max_force,
         force_limit_n: model.force_limit_n(),
         leg_length_range_m: [shortest, longest],
@@ -289,10 +308,10 @@ fn summarise(
     })
 }
 
-fn draw_plots(dir: &Path, records: &[CueRecord], pipeline: &Pipeline) -> anyhow::Result<()> {
-    let series = |name: &str, value: &dyn Fn(&CueRecord) -> f64| Series {
+fn draw_plots(dir: &Path, steps: &[StepSample], pipeline: &Pipeline) -> anyhow::Result<()> {
+    let series = |name: &str, value: &dyn Fn(&StepSample) -> f64| Series {
         name: name.to_string(),
-        points: records.iter().map(|r| (r.time_s, value(r))).collect(),
+        points: steps.iter().map(|r| (r.time_s, value(r))).collect(),
         dashed: false,
     };
     let axes = ["x", "y", "z"];
@@ -319,10 +338,10 @@ fn draw_plots(dir: &Path, records: &[CueRecord], pipeline: &Pipeline) -> anyhow:
         title: "tilt coordination".into(),
         y_label: "rad".into(),
         series: vec![
-            series("roll tilt", &|r| r.cue.tilt_rad[0]),
-            series("pitch tilt", &|r| r.cue.tilt_rad[1]),
-            series("platform roll", &|r| r.truth.pose[3]),
-            series("platform pitch", &|r| r.truth.pose[4]),
+            series("roll tilt", &|r| r.tilt_rad[0]),
+            series("pitch tilt", &|r| r.tilt_rad[1]),
+            series("platform roll", &|r| r.roll_pitch_rad[0]),
+            series("platform pitch", &|r| r.roll_pitch_rad[1]),
         ],
         limits: Vec::new(),
     };
@@ -333,7 +352,7 @@ fn draw_plots(dir: &Path, records: &[CueRecord], pipeline: &Pipeline) -> anyhow:
         title: "leg lengths".into(),
         y_label: "m".into(),
         series: (0..6)
-            .map(|leg| series(&format!("leg {}", leg + 1), &|r| r.truth.leg_lengths_m[leg]))
+            .map(|leg| series(&format!("leg {}", leg + 1), &|r| r.leg_lengths_m[leg]))
             .collect(),
         limits: vec![
             (min_m, format!("stroke min {min_m} m")),
@@ -351,11 +370,7 @@ fn draw_plots(dir: &Path, records: &[CueRecord], pipeline: &Pipeline) -> anyhow:
         title: "leg forces".into(),
         y_label: "N".into(),
         series: (0..6)
-            .map(|leg| {
-                series(&format!("leg {}", leg + 1), &|r| {
-                    r.control.force_command_n[leg]
-                })
-            })
+            .map(|leg| series(&format!("leg {}", leg + 1), &|r| r.force_command_n[leg]))
             .collect(),
         limits: vec![
             (limit, format!("+{limit} N limit")),

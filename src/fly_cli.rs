@@ -2,7 +2,7 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{Receiver, sync_channel};
+use std::sync::mpsc::sync_channel;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -11,6 +11,7 @@ use controller::Scheme;
 use ipc::AircraftMotion;
 use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 
+use crate::batch_channel::{BatchReceiver, batch_channel};
 use crate::config::ConfigArg;
 use crate::flight_output::{Recorder, RunInfo, print_summary};
 use crate::pipeline::{Pipeline, cue_input};
@@ -77,7 +78,7 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         output_dir: out_dir,
         fdm_dt_s: 1.0 / args.fdm_rate,
     };
-    let (source, mut motion, samples) = start_flight(flight)?;
+    let (source, mut motion, mut samples) = start_flight(flight)?;
     let duration_s = args
         .duration
         .unwrap_or(if args.script.is_some() || args.aircraft.is_none() {
@@ -116,12 +117,12 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         // Step the FDM to the control clock.
         if time_s + 1e-12 >= (fdm_steps + 1) as f64 * fdm_dt {
             match samples.recv() {
-                Ok(FlightSample::Motion { motion: next, last }) => {
+                Some(FlightSample::Motion { motion: next, last }) => {
                     motion = next;
                     script_running = !last;
                 }
-                Ok(FlightSample::Failed(message)) => anyhow::bail!("{message}"),
-                Err(_) => anyhow::bail!("the JSBSim thread stopped unexpectedly"),
+                Some(FlightSample::Failed(message)) => anyhow::bail!("{message}"),
+                None => anyhow::bail!("the JSBSim thread stopped unexpectedly"),
             }
             fdm_steps += 1;
             recorder.aircraft(&motion);
@@ -185,15 +186,15 @@ enum FlightSample {
 }
 
 /// Steps JSBSim on its own thread, ahead of the control loop, through a bounded
-/// channel. The aircraft does not feel the platform, so its motion sequence is
+/// channel that carries about a second of steps at a time. The aircraft does not feel the platform, so its motion sequence is
 /// the same however the two threads are scheduled: the run stays deterministic,
 /// and on two cores JSBSim no longer adds to the control loop's time. Returns
 /// the source's description, the initial motion and the stream of steps.
 fn start_flight(
     spec: FlightSpec,
-) -> anyhow::Result<(String, AircraftMotion, Receiver<FlightSample>)> {
+) -> anyhow::Result<(String, AircraftMotion, BatchReceiver<FlightSample>)> {
     let (ready_tx, ready_rx) = sync_channel::<anyhow::Result<(String, AircraftMotion)>>(1);
-    let (samples_tx, samples_rx) = sync_channel::<FlightSample>(4096);
+    let (mut samples_tx, samples_rx) = batch_channel::<FlightSample>(128, 32);
     std::thread::Builder::new()
         .name("jsbsim".into())
         .spawn(move || {

@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod batch_channel;
 mod config;
 mod cue_cli;
 mod flight_output;

@@ -327,12 +327,12 @@ pub struct CueRecord {
 }
 
 /// What one tick of the one-process pipeline produced.
-pub struct Tick {
+pub struct Tick<'a> {
     /// The feedback the controller used on this tick.
     pub feedback: LegFeedback,
     pub command: ActuatorCommand,
     /// The reference and record when the washout stepped on this tick.
-    pub stepped: Option<(PlatformReference, CueRecord)>,
+    pub stepped: Option<(&'a PlatformReference, &'a CueRecord)>,
 }
 
 /// Cueing, controller and plant in one process on the controller's clock.
@@ -344,6 +344,8 @@ pub struct Pipeline {
     head_position_m: [f64; 3],
     tick: u64,
     latest_reference: Option<PlatformReference>,
+    /// The last washout step's record, lent out by [`Pipeline::tick`].
+    latest_record: Option<CueRecord>,
 }
 
 impl Pipeline {
@@ -358,6 +360,7 @@ impl Pipeline {
             head_position_m: config.washout.head_position_m,
             tick: 0,
             latest_reference: None,
+            latest_record: None,
         })
     }
 
@@ -377,7 +380,7 @@ impl Pipeline {
     /// One control tick with `aircraft` the latest aircraft motion. With `engaged`
     /// false the platform fades to neutral over about [`FADE_S`], and comes back
     /// as smoothly when it is true again.
-    pub fn tick(&mut self, aircraft: &CueInput, engaged: bool) -> anyhow::Result<Tick> {
+    pub fn tick(&mut self, aircraft: &CueInput, engaged: bool) -> anyhow::Result<Tick<'_>> {
         let time_s = self.time_s();
         let due = match &self.latest_reference {
             Some(reference) => {
@@ -385,19 +388,18 @@ impl Pipeline {
             }
             None => true,
         };
-        let cue = due.then(|| self.cueing.step(aircraft, engaged, 0));
-        if let Some((reference, _)) = cue {
+        let cue = due.then(|| {
+            let (reference, cue) = self.cueing.step(aircraft, engaged, 0);
             self.latest_reference = Some(reference);
-        }
+            cue
+        });
         let feedback = *self.plant.feedback();
         let (command, control) =
             self.controller
                 .tick(time_s, self.latest_reference.as_ref(), &feedback, false)?;
         // The true state is only recorded with a washout step; it costs a rate evaluation.
-        let truth = cue.map(|_| self.plant.truth());
-        self.plant.step(&command)?;
-        self.tick += 1;
-        let stepped = cue.zip(truth).map(|((reference, cue), truth)| {
+        if let Some(cue) = cue {
+            let truth = self.plant.truth();
             let achieved = head_motion(
                 &TaskTrajectory {
                     pose: truth.pose,
@@ -406,20 +408,27 @@ impl Pipeline {
                 },
                 &self.head_position_m,
             );
-            let record = CueRecord {
+            self.latest_record = Some(CueRecord {
                 time_s,
                 aircraft: *aircraft,
                 cue,
                 control,
                 truth,
                 achieved,
-            };
-            (reference, record)
-        });
+            });
+        }
+        self.plant.step(&command)?;
+        self.tick += 1;
         Ok(Tick {
             feedback,
             command,
-            stepped,
+            stepped: if due {
+                self.latest_reference
+                    .as_ref()
+                    .zip(self.latest_record.as_ref())
+            } else {
+                None
+            },
         })
     }
 }

@@ -86,8 +86,8 @@ impl RunLog {
 
     /// Everything one tick produced: the feedback it read, its command, and at
     /// washout steps the reference and a telemetry snapshot.
-    pub fn tick(&mut self, tick_s: f64, tick: &Tick, input: [u64; 2]) -> anyhow::Result<()> {
-        if let Some((reference, record)) = &tick.stepped {
+    pub fn tick(&mut self, tick_s: f64, tick: &Tick<'_>, input: [u64; 2]) -> anyhow::Result<()> {
+        if let Some((reference, record)) = tick.stepped {
             self.write(tick_s, &Frame::PlatformReference(*reference))?;
             let telemetry = telemetry(
                 self.telemetry_sequence,
