@@ -7,11 +7,13 @@
 //!
 //! The brakes (1e7 N/m, 5e4 N s/m) and end stops are stiff: RK4 needs the full
 //! `substeps` (4) to stay stable with the brakes locked, and diverges with 2. Away
-//! from them the rigid body is smooth, and `smooth_substeps` (2) reproduce a
-//! 64-sub-step integration to about 1e-13 m in closed loop. So a period uses
-//! `substeps` when the brakes are locked or any leg starts it within reach of an
-//! end stop (1 mm plus twice its travel at the current speed), `smooth_substeps`
-//! otherwise.
+//! from them the rigid body is smooth, and one RK4 step per period
+//! (`smooth_substeps`) reproduces a 64-sub-step integration to about 1e-11 m in
+//! closed loop. So a period uses `substeps` when the brakes are locked or any leg
+//! starts it within reach of an end stop (1 mm plus twice its travel at the
+//! current speed), `smooth_substeps` otherwise. Disturbances are piecewise
+//! constant: a period is split where one starts or ends, so RK4 never integrates
+//! across the jump.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rand::SeedableRng;
@@ -55,7 +57,7 @@ impl Default for PlantConfig {
         Self {
             control_period_s: 1e-3,
             substeps: 4,
-            smooth_substeps: 2,
+            smooth_substeps: 1,
             end_stop_stiffness_n_per_m: 2.0e6,
             end_stop_damping_n_s_per_m: 2.0e4,
             brake_stiffness_n_per_m: 1.0e7,
@@ -115,6 +117,11 @@ pub struct LegDisturbance {
 }
 
 impl LegDisturbance {
+    /// Where the force switches on or off.
+    fn edges_s(&self) -> [Option<f64>; 2] {
+        [Some(self.start_s), self.end_s]
+    }
+
     fn force_at(&self, time_s: f64) -> f64 {
         let after_start = time_s >= self.start_s;
         let before_end = self.end_s.is_none_or(|end| time_s < end);
@@ -205,6 +212,8 @@ pub struct PlantSimulator {
     saturated_mask: u32,
     brake_lengths_m: Option<LegVector>,
     noise: Option<(Pcg64Mcg, Normal<f64>)>,
+    /// The legs at the current state, computed once per step.
+    legs: LegGeometry,
 }
 
 impl PlantSimulator {
@@ -232,19 +241,22 @@ impl PlantSimulator {
         } else {
             None
         };
+        let state = BodyState {
+            position,
+            orientation,
+            twist: Twist::zeros(),
+        };
+        let legs = legs_at(&model, &state);
         Ok(Self {
             model,
             config,
-            state: BodyState {
-                position,
-                orientation,
-                twist: Twist::zeros(),
-            },
+            state,
             steps: 0,
             actuator_forces_n: LegVector::zeros(),
             saturated_mask: 0,
             brake_lengths_m: None,
             noise,
+            legs,
         })
     }
 
@@ -271,8 +283,7 @@ impl PlantSimulator {
     /// Engages the leg brakes at the current leg lengths. While locked, actuator
     /// commands are ignored; disturbances still act.
     pub fn lock_legs(&mut self) {
-        let legs = self.current_legs();
-        self.brake_lengths_m = Some(legs.lengths_m);
+        self.brake_lengths_m = Some(self.legs.lengths_m);
     }
 
     /// Releases the leg brakes.
@@ -294,20 +305,31 @@ impl PlantSimulator {
         }
         let actuator = force_command_n.map(|command| command.clamp(-limit, limit));
         let substeps = self.substeps_now();
-        let dt = self.config.control_period_s / f64::from(substeps);
-        let start_s = self.time_s();
+        let period_s = self.config.control_period_s;
+        let end_s = (self.steps + 1) as f64 * period_s;
         let mut state = self.state;
-        for substep in 0..substeps {
-            state = self.rk4(&state, start_s + f64::from(substep) * dt, dt, &actuator);
+        let mut piece_start_s = self.time_s();
+        while piece_start_s < end_s {
+            let piece_end_s = self.next_disturbance_edge_s(piece_start_s, end_s);
+            let disturbance = self.disturbance_at(0.5 * (piece_start_s + piece_end_s));
+            // A share of the sub-steps in proportion to the piece's length (the
+            // margin keeps rounding in the times from adding one).
+            let share = f64::from(substeps) * (piece_end_s - piece_start_s) / period_s;
+            let pieces = (share - 1e-6).ceil().max(1.0);
+            let dt = (piece_end_s - piece_start_s) / pieces;
+            for _ in 0..pieces as u32 {
+                state = self.rk4(&state, dt, &actuator, &disturbance);
+            }
+            piece_start_s = piece_end_s;
         }
-        let time_s = (self.steps + 1) as f64 * self.config.control_period_s;
         let finite = state.position.iter().all(|v| v.is_finite())
             && state.orientation.coords.iter().all(|v| v.is_finite())
             && state.twist.iter().all(|v| v.is_finite());
         if !finite {
-            return Err(PlantError::Diverged { time_s });
+            return Err(PlantError::Diverged { time_s: end_s });
         }
         self.state = state;
+        self.legs = legs_at(&self.model, &state);
         self.steps += 1;
         self.actuator_forces_n = actuator;
         self.saturated_mask = saturated_mask;
@@ -316,7 +338,7 @@ impl PlantSimulator {
 
     /// Encoder readings of the current leg lengths: quantised and noisy as configured.
     pub fn measured_lengths(&mut self) -> LegVector {
-        let mut lengths = self.current_legs().lengths_m;
+        let mut lengths = self.legs.lengths_m;
         let resolution = self.config.encoder.resolution_m;
         for length in lengths.iter_mut() {
             if let Some((rng, normal)) = self.noise.as_mut() {
@@ -331,9 +353,9 @@ impl PlantSimulator {
 
     /// The true state, which the controller must not use.
     pub fn truth(&self) -> PlantTruth {
-        let rotation = self.current_rotation();
-        let legs = self.model.leg_geometry_at(&self.state.position, &rotation);
-        let forces = self.leg_forces(&self.state, &legs, self.time_s(), &self.actuator_forces_n);
+        let rotation = rotation_of(&self.state);
+        let legs = &self.legs;
+        let forces = self.leg_forces(&self.state, legs, self.time_s(), &self.actuator_forces_n);
         let wrench = legs.wrench_from_leg_forces(&forces.total);
         let twist_rate = self.model.twist_rate(&rotation, &self.state.twist, &wrench);
         PlantTruth {
@@ -360,7 +382,7 @@ impl PlantSimulator {
         if self.brake_lengths_m.is_some() || smooth == config.substeps {
             return config.substeps;
         }
-        let legs = self.current_legs();
+        let legs = &self.legs;
         let speeds = legs.leg_velocities(&self.state.twist);
         let [min_m, max_m] = self.model.stroke_m;
         let near_end_stop = (0..6).any(|leg| {
@@ -375,22 +397,30 @@ impl PlantSimulator {
         }
     }
 
-    fn current_rotation(&self) -> nalgebra::Matrix3<f64> {
-        UnitQuaternion::new_normalize(self.state.orientation)
-            .to_rotation_matrix()
-            .into_inner()
+    /// The first time a disturbance starts or ends in `(from_s, to_s)`, or `to_s`.
+    /// Edges within a nanosecond of either end count as on it.
+    fn next_disturbance_edge_s(&self, from_s: f64, to_s: f64) -> f64 {
+        let margin_s = 1e-9;
+        self.config
+            .disturbances
+            .iter()
+            .flat_map(LegDisturbance::edges_s)
+            .flatten()
+            .filter(|edge_s| *edge_s > from_s + margin_s && *edge_s < to_s - margin_s)
+            .fold(to_s, f64::min)
     }
 
-    fn current_legs(&self) -> LegGeometry {
-        self.model
-            .leg_geometry_at(&self.state.position, &self.current_rotation())
-    }
-
-    fn rk4(&self, state: &BodyState, time_s: f64, dt: f64, actuator: &LegVector) -> BodyState {
-        let k1 = self.rate(state, time_s, actuator);
-        let k2 = self.rate(&state.advanced(&k1, dt / 2.0), time_s + dt / 2.0, actuator);
-        let k3 = self.rate(&state.advanced(&k2, dt / 2.0), time_s + dt / 2.0, actuator);
-        let k4 = self.rate(&state.advanced(&k3, dt), time_s + dt, actuator);
+    fn rk4(
+        &self,
+        state: &BodyState,
+        dt: f64,
+        actuator: &LegVector,
+        disturbance: &LegVector,
+    ) -> BodyState {
+        let k1 = self.rate(state, actuator, disturbance);
+        let k2 = self.rate(&state.advanced(&k1, dt / 2.0), actuator, disturbance);
+        let k3 = self.rate(&state.advanced(&k2, dt / 2.0), actuator, disturbance);
+        let k4 = self.rate(&state.advanced(&k3, dt), actuator, disturbance);
         // The RK4 weighted mean, applied as four linear updates.
         let mut next = state
             .advanced(&k1, dt / 6.0)
@@ -405,12 +435,8 @@ impl PlantSimulator {
     ///
     /// One pass over the legs computes each leg's geometry, speed and force and adds
     /// its wrench, without building the leg arrays; then the block solve of `M`.
-    fn rate(&self, state: &BodyState, time_s: f64, actuator: &LegVector) -> BodyRate {
-        let unit = state.orientation.normalize();
-        let rotation = UnitQuaternion::new_unchecked(unit)
-            .to_rotation_matrix()
-            .into_inner();
-        let disturbance = self.disturbance_at(time_s);
+    fn rate(&self, state: &BodyState, actuator: &LegVector, disturbance: &LegVector) -> BodyRate {
+        let rotation = rotation_of(state);
         let velocity = Vector3::new(state.twist[0], state.twist[1], state.twist[2]);
         let omega = Vector3::new(state.twist[3], state.twist[4], state.twist[5]);
         let mut force = Vector3::zeros();
@@ -498,6 +524,17 @@ impl PlantSimulator {
         });
         LegForces { total, disturbance }
     }
+}
+
+/// The rotation matrix of the state's (normalised) orientation.
+fn rotation_of(state: &BodyState) -> nalgebra::Matrix3<f64> {
+    UnitQuaternion::new_unchecked(state.orientation.normalize())
+        .to_rotation_matrix()
+        .into_inner()
+}
+
+fn legs_at(model: &PlatformModel, state: &BodyState) -> LegGeometry {
+    model.leg_geometry_at(&state.position, &rotation_of(state))
 }
 
 fn validate(config: &PlantConfig) -> Result<(), PlantError> {

@@ -4,6 +4,7 @@
 mod config;
 mod control_config;
 mod dynamics;
+mod integration_accuracy;
 mod kinematics;
 mod observers;
 mod plant;
