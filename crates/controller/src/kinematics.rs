@@ -3,6 +3,7 @@
 
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
+use crate::lu6::Lu6;
 use crate::model::{
     LegVector, PlatformModel, Pose, Twist, euler_from_rotation, euler_rate_matrix,
     rotation_from_euler,
@@ -378,10 +379,9 @@ impl ForwardKinematics {
             let euler_rates = euler_rate_matrix(pose[4], pose[5]);
             let angular = legs.jacobian.fixed_columns::<3>(3) * euler_rates;
             pose_jacobian.fixed_columns_mut::<3>(3).copy_from(&angular);
-            let step = pose_jacobian
-                .lu()
-                .solve(&residual)
-                .ok_or(KinematicsError::Singular)?;
+            let step = Lu6::new(&pose_jacobian)
+                .ok_or(KinematicsError::Singular)?
+                .solve(&residual);
             pose += step;
             // A pitch of +-90 degrees is an Euler singularity no platform reaches;
             // an iterate there has diverged.

@@ -11,50 +11,65 @@ pub(crate) struct Lu6 {
     factors: [[f64; 6]; 6],
     /// Row `i` of `P A` is row `permutation[i]` of `A`.
     permutation: [usize; 6],
+    /// `1 / U_ii`, so solves multiply rather than divide.
+    inverse_pivots: [f64; 6],
 }
 
 impl Lu6 {
     /// Factorises `matrix`; `None` when a pivot is exactly zero (singular), as
     /// nalgebra's LU reports it.
-    #[allow(clippy::needless_range_loop)]
     pub(crate) fn new(matrix: &Matrix6<f64>) -> Option<Self> {
-        let mut a = [[0.0; 6]; 6];
-        for row in 0..6 {
-            for column in 0..6 {
-                a[row][column] = matrix[(row, column)];
+        // nalgebra stores columns; the rows are what elimination works on.
+        let mut lu = Self {
+            factors: [[0.0; 6]; 6],
+            permutation: [0, 1, 2, 3, 4, 5],
+            inverse_pivots: [0.0; 6],
+        };
+        for (column, values) in matrix.column_iter().enumerate() {
+            for (row, value) in values.iter().enumerate() {
+                lu.factors[row][column] = *value;
             }
         }
-        let mut permutation = [0, 1, 2, 3, 4, 5];
-        for k in 0..6 {
-            let mut pivot_row = k;
-            let mut pivot_size = a[k][k].abs();
-            for row in k + 1..6 {
-                let size = a[row][k].abs();
-                if size > pivot_size {
-                    pivot_size = size;
-                    pivot_row = row;
-                }
-            }
-            if pivot_size == 0.0 {
-                return None;
-            }
-            if pivot_row != k {
-                a.swap(pivot_row, k);
-                permutation.swap(pivot_row, k);
-            }
-            let inverse_pivot = 1.0 / a[k][k];
-            for row in k + 1..6 {
-                let factor = a[row][k] * inverse_pivot;
-                a[row][k] = factor;
-                for column in k + 1..6 {
-                    a[row][column] -= factor * a[k][column];
-                }
+        // One call per column, so every loop has a fixed length and unrolls.
+        let eliminated = lu.eliminate::<0>()
+            && lu.eliminate::<1>()
+            && lu.eliminate::<2>()
+            && lu.eliminate::<3>()
+            && lu.eliminate::<4>()
+            && lu.eliminate::<5>();
+        eliminated.then_some(lu)
+    }
+
+    /// Column `K`: picks the largest pivot at or below the diagonal, swaps it up
+    /// and eliminates below it. False when the pivot is zero.
+    fn eliminate<const K: usize>(&mut self) -> bool {
+        let a = &mut self.factors;
+        let mut pivot_row = K;
+        let mut pivot_size = a[K][K].abs();
+        for (row, values) in a.iter().enumerate().skip(K + 1) {
+            let size = values[K].abs();
+            if size > pivot_size {
+                pivot_size = size;
+                pivot_row = row;
             }
         }
-        Some(Self {
-            factors: a,
-            permutation,
-        })
+        if pivot_size == 0.0 {
+            return false;
+        }
+        a.swap(pivot_row, K);
+        self.permutation.swap(pivot_row, K);
+        let (done, below) = a.split_at_mut(K + 1);
+        let pivot = &done[K];
+        let inverse_pivot = 1.0 / pivot[K];
+        self.inverse_pivots[K] = inverse_pivot;
+        for row in below {
+            let factor = row[K] * inverse_pivot;
+            row[K] = factor;
+            for (value, pivot_value) in row[K + 1..].iter_mut().zip(&pivot[K + 1..]) {
+                *value -= factor * pivot_value;
+            }
+        }
+        true
     }
 
     /// `x` with `A x = b`.
@@ -73,7 +88,7 @@ impl Lu6 {
             for column in row + 1..6 {
                 sum -= a[row][column] * x[column];
             }
-            x[row] = sum / a[row][row];
+            x[row] = sum * self.inverse_pivots[row];
         }
         Vector6::from(x)
     }
@@ -87,7 +102,7 @@ impl Lu6 {
             for column in 0..row {
                 sum -= a[column][row] * y[column];
             }
-            y[row] = sum / a[row][row];
+            y[row] = sum * self.inverse_pivots[row];
         }
         for row in (0..6).rev() {
             let mut sum = y[row];
