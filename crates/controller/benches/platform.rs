@@ -68,7 +68,7 @@ fn warm_forward_kinematics(c: &mut Criterion) {
 /// One plant step holding the platform at neutral with its static leg forces. Held
 /// open loop, the platform drifts into its end stops after a few seconds, so the
 /// bench restarts from neutral every 500 steps: it measures free motion. With the
-/// default config that is `smooth_substeps` = 2 RK4 sub-steps; the second bench
+/// default config that is `smooth_substeps` = 1 RK4 step; the second bench
 /// uses 4 throughout, as the stiff phases (brakes, end stops) do.
 fn plant_step(c: &mut Criterion) {
     let model = reference();

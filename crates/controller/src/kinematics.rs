@@ -4,10 +4,7 @@
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
 use crate::lu6::Lu6;
-use crate::model::{
-    LegVector, PlatformModel, Pose, Twist, euler_from_rotation, euler_rate_matrix,
-    rotation_from_euler,
-};
+use crate::model::{EulerSines, LegVector, PlatformModel, Pose, Twist, euler_from_rotation};
 
 /// A kinematics failure. Every variant names the offending quantity.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -154,9 +151,13 @@ impl PlatformModel {
     /// known to be sane (inside the plant and controller); use
     /// [`Self::inverse_kinematics`] for input from outside.
     pub fn legs(&self, pose: &Pose) -> LegKinematics {
-        let rotation = rotation_from_euler(pose[3], pose[4], pose[5]);
+        self.legs_with(pose, &EulerSines::of_pose(pose))
+    }
+
+    /// [`Self::legs`] with the sines of the pose's angles already at hand.
+    pub fn legs_with(&self, pose: &Pose, sines: &EulerSines) -> LegKinematics {
         let position = self.neutral_position_m() + Vector3::new(pose[0], pose[1], pose[2]);
-        self.legs_at(&position, &rotation)
+        self.legs_at(&position, &sines.rotation())
     }
 
     /// Inverse kinematics for the moving frame at `position_m` (base frame, not
@@ -369,14 +370,15 @@ impl ForwardKinematics {
         let mut pose = start;
         let mut residual_m = f64::INFINITY;
         for _ in 0..self.max_iterations {
-            let legs = model.legs(&pose);
+            let sines = EulerSines::of_pose(&pose);
+            let legs = model.legs_with(&pose, &sines);
             let residual = lengths_m - legs.lengths_m;
             residual_m = residual.amax();
             if residual_m <= self.tolerance_m {
                 return Ok((pose, legs));
             }
             let mut pose_jacobian = legs.jacobian;
-            let euler_rates = euler_rate_matrix(pose[4], pose[5]);
+            let euler_rates = sines.rate_matrix();
             let angular = legs.jacobian.fixed_columns::<3>(3) * euler_rates;
             pose_jacobian.fixed_columns_mut::<3>(3).copy_from(&angular);
             let step = Lu6::new(&pose_jacobian)

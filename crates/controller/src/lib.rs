@@ -44,9 +44,9 @@ pub use kinematics::{
     ForwardKinematics, KinematicsError, LegGeometry, LegKinematics, pose_from_frame,
 };
 pub use model::{
-    GRAVITY_MPS2, LegVector, PlatformModel, Pose, Twist, advance_pose, euler_from_rotation,
-    euler_rate_matrix, euler_rates_from_angular_velocity, pose_difference_as_twist,
-    rotation_from_euler, twist_from_pose_rate,
+    EulerSines, GRAVITY_MPS2, LegVector, PlatformModel, Pose, Twist, advance_pose,
+    advance_pose_with, euler_from_rotation, euler_rate_matrix, euler_rates_from_angular_velocity,
+    pose_difference_as_twist, rotation_from_euler, twist_from_pose_rate,
 };
 pub use plant::{
     EncoderConfig, LegDisturbance, PlantConfig, PlantError, PlantSimulator, PlantTruth,

@@ -151,22 +151,69 @@ impl PlatformModel {
     }
 }
 
+/// Sines and cosines of ZYX Euler angles, computed once for everything a pose needs:
+/// its rotation, `E` and `E^-1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EulerSines {
+    /// `(sin, cos)` of roll, pitch and yaw.
+    roll: (f64, f64),
+    pitch: (f64, f64),
+    yaw: (f64, f64),
+}
+
+impl EulerSines {
+    pub fn new(roll: f64, pitch: f64, yaw: f64) -> Self {
+        Self {
+            roll: roll.sin_cos(),
+            pitch: pitch.sin_cos(),
+            yaw: yaw.sin_cos(),
+        }
+    }
+
+    /// Of the angles of `pose`.
+    pub fn of_pose(pose: &Pose) -> Self {
+        Self::new(pose[3], pose[4], pose[5])
+    }
+
+    /// `R = Rz(yaw) Ry(pitch) Rx(roll)`.
+    pub fn rotation(&self) -> Matrix3<f64> {
+        let ((sr, cr), (sp, cp), (sy, cy)) = (self.roll, self.pitch, self.yaw);
+        Matrix3::new(
+            cy * cp,
+            cy * sp * sr - sy * cr,
+            cy * sp * cr + sy * sr,
+            sy * cp,
+            sy * sp * sr + cy * cr,
+            sy * sp * cr - cy * sr,
+            -sp,
+            cp * sr,
+            cp * cr,
+        )
+    }
+
+    /// `E`, with `omega = E [roll_rate, pitch_rate, yaw_rate]`, omega in base-frame
+    /// axes. Roll does not enter it.
+    pub fn rate_matrix(&self) -> Matrix3<f64> {
+        let ((sp, cp), (sy, cy)) = (self.pitch, self.yaw);
+        Matrix3::new(cy * cp, -sy, 0.0, sy * cp, cy, 0.0, -sp, 0.0, 1.0)
+    }
+
+    /// `E^-1 omega`: the Euler-angle rates. Singular at pitch = +-90 degrees, which
+    /// no platform reaches.
+    pub fn rates_from_angular_velocity(&self, omega: &Vector3<f64>) -> Vector3<f64> {
+        let ((sp, cp), (sy, cy)) = (self.pitch, self.yaw);
+        let roll_rate = (cy * omega.x + sy * omega.y) / cp;
+        Vector3::new(
+            roll_rate,
+            -sy * omega.x + cy * omega.y,
+            omega.z + sp * roll_rate,
+        )
+    }
+}
+
 /// Rotation matrix of ZYX Euler angles: `R = Rz(yaw) Ry(pitch) Rx(roll)`.
 pub fn rotation_from_euler(roll: f64, pitch: f64, yaw: f64) -> Matrix3<f64> {
-    let (sr, cr) = roll.sin_cos();
-    let (sp, cp) = pitch.sin_cos();
-    let (sy, cy) = yaw.sin_cos();
-    Matrix3::new(
-        cy * cp,
-        cy * sp * sr - sy * cr,
-        cy * sp * cr + sy * sr,
-        sy * cp,
-        sy * sp * sr + cy * cr,
-        sy * sp * cr - cy * sr,
-        -sp,
-        cp * sr,
-        cp * cr,
-    )
+    EulerSines::new(roll, pitch, yaw).rotation()
 }
 
 /// ZYX Euler angles `[roll, pitch, yaw]` of a rotation matrix.
@@ -178,29 +225,18 @@ pub fn euler_from_rotation(rotation: &Matrix3<f64>) -> Vector3<f64> {
 }
 
 /// The matrix `E` with `omega = E [roll_rate, pitch_rate, yaw_rate]` for ZYX Euler
-/// angles, omega in base-frame axes.
-/// Roll does not enter `E`.
+/// angles, omega in base-frame axes ([`EulerSines::rate_matrix`]).
 pub fn euler_rate_matrix(pitch: f64, yaw: f64) -> Matrix3<f64> {
-    let (sp, cp) = pitch.sin_cos();
-    let (sy, cy) = yaw.sin_cos();
-    Matrix3::new(cy * cp, -sy, 0.0, sy * cp, cy, 0.0, -sp, 0.0, 1.0)
+    EulerSines::new(0.0, pitch, yaw).rate_matrix()
 }
 
 /// The inverse of [`euler_rate_matrix`]: `[roll_rate, pitch_rate, yaw_rate] = E^-1 omega`.
-/// Singular at pitch = +-90 degrees, which no platform reaches.
 pub fn euler_rates_from_angular_velocity(
     pitch: f64,
     yaw: f64,
     omega: &Vector3<f64>,
 ) -> Vector3<f64> {
-    let (sp, cp) = pitch.sin_cos();
-    let (sy, cy) = yaw.sin_cos();
-    let roll_rate = (cy * omega.x + sy * omega.y) / cp;
-    Vector3::new(
-        roll_rate,
-        -sy * omega.x + cy * omega.y,
-        omega.z + sp * roll_rate,
-    )
+    EulerSines::new(0.0, pitch, yaw).rates_from_angular_velocity(omega)
 }
 
 /// Converts a pose rate `[xdot, ydot, zdot, roll_rate, pitch_rate, yaw_rate]` at
@@ -221,8 +257,13 @@ pub fn twist_from_pose_rate(pose: &Pose, pose_rate: &Vector6<f64>) -> Twist {
 /// The pose a small time `dt` later when moving with `twist` (explicit Euler in
 /// the pose coordinates).
 pub fn advance_pose(pose: &Pose, twist: &Twist, dt: f64) -> Pose {
+    advance_pose_with(&EulerSines::of_pose(pose), pose, twist, dt)
+}
+
+/// [`advance_pose`] with the sines of `pose` already at hand.
+pub fn advance_pose_with(sines: &EulerSines, pose: &Pose, twist: &Twist, dt: f64) -> Pose {
     let omega = Vector3::new(twist[3], twist[4], twist[5]);
-    let euler_rates = euler_rates_from_angular_velocity(pose[4], pose[5], &omega);
+    let euler_rates = sines.rates_from_angular_velocity(&omega);
     pose + Pose::new(
         twist[0],
         twist[1],
@@ -234,11 +275,11 @@ pub fn advance_pose(pose: &Pose, twist: &Twist, dt: f64) -> Pose {
 }
 
 /// The twist-space image of a small pose difference `to - from`: the position part
-/// as it is, the Euler-angle part mapped through `E` at `from`.
-pub fn pose_difference_as_twist(from: &Pose, to: &Pose) -> Twist {
+/// as it is, the Euler-angle part mapped through `E` at `from` (`from_sines`).
+pub fn pose_difference_as_twist(from_sines: &EulerSines, from: &Pose, to: &Pose) -> Twist {
     let difference = to - from;
     let euler = Vector3::new(difference[3], difference[4], difference[5]);
-    let angular = euler_rate_matrix(from[4], from[5]) * euler;
+    let angular = from_sines.rate_matrix() * euler;
     Twist::new(
         difference[0],
         difference[1],

@@ -22,7 +22,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::kinematics::{KinematicsError, LegKinematics};
-use crate::model::{LegVector, PlatformModel, Pose, Twist, advance_pose, pose_difference_as_twist};
+use crate::model::{
+    EulerSines, LegVector, PlatformModel, Pose, Twist, advance_pose_with, pose_difference_as_twist,
+};
 
 /// How an over-budget acceleration is brought back.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -122,10 +124,11 @@ impl TrajectoryShaper {
         budget_n: &LegVector,
         dt_s: f64,
     ) -> Result<(ShapedReference, LegKinematics), KinematicsError> {
-        let legs = model.legs(&self.pose);
+        let sines = EulerSines::of_pose(&self.pose);
+        let legs = model.legs_with(&self.pose, &sines);
         let wanted = reference.twist_rate
             + self.config.ad * (reference.twist - self.twist)
-            + self.config.ap * pose_difference_as_twist(&self.pose, &reference.pose);
+            + self.config.ap * pose_difference_as_twist(&sines, &self.pose, &reference.pose);
         let (dynamic_force, bias_force) = model.leg_forces_for(&legs, &self.twist, &wanted)?;
         let required = dynamic_force + bias_force;
         let budget = budget_n.map(|budget| (budget - self.config.reserve_n).max(0.0));
@@ -166,7 +169,7 @@ impl TrajectoryShaper {
             limited,
         };
         self.twist += acceleration * dt_s;
-        self.pose = advance_pose(&self.pose, &self.twist, dt_s);
+        self.pose = advance_pose_with(&sines, &self.pose, &self.twist, dt_s);
         Ok((shaped, legs))
     }
 }
