@@ -31,9 +31,10 @@ pub struct JointSpaceDynamics {
 }
 
 /// Joint-space dynamics (eq. 4) kept factored: one LU of `J` and the block
-/// structure of `M`, so `M_l x = J^-T M J^-1 x`, `M_l^-1 x = J M^-1 J^T x` and `H_l`
-/// each cost a few triangular solves and matrix-vector products, and no 6x6 inverse
-/// or product is formed. This is what the controller tick uses.
+/// structure of `M`, so `M_l x = J^-T M J^-1 x`, `M_l^-1 x = J M^-1 J^T x` and the
+/// forces and accelerations of eq. 4 each cost at most two triangular solves and a
+/// few matrix-vector products; no 6x6 inverse or product is formed, nor `H_l`
+/// itself. This is what the controller tick uses.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct FactoredJointDynamics<'a> {
     legs: &'a LegKinematics,
@@ -41,8 +42,10 @@ pub(crate) struct FactoredJointDynamics<'a> {
     mass_kg: f64,
     terms: MassTerms,
     inverse_inertia: Matrix3<f64>,
-    /// `H_l = J^-T (H - M J^-1 Jdot Xdot)`.
-    pub(crate) bias: LegVector,
+    /// `H(X, Xdot)` of eq. 1.
+    task_bias: Twist,
+    /// `Jdot Xdot`: the leg accelerations the motion alone makes (eq. 2).
+    jacobian_dot_twist: LegVector,
 }
 
 impl FactoredJointDynamics<'_> {
@@ -57,6 +60,23 @@ impl FactoredJointDynamics<'_> {
     pub(crate) fn mass_solve(&self, leg_forces_n: &LegVector) -> LegVector {
         let wrench = self.legs.wrench_from_leg_forces(leg_forces_n);
         self.legs.jacobian * self.task_mass_solve(&wrench)
+    }
+
+    /// The leg forces `M_l Lddot + H_l` of eq. 4 for leg accelerations `Lddot`. With
+    /// `H_l = J^-T H - M_l Jdot Xdot` that is `J^-T (M J^-1 (Lddot - Jdot Xdot) + H)`.
+    pub(crate) fn forces_for(&self, leg_acceleration: &LegVector) -> LegVector {
+        let twist_rate = self
+            .jacobian_lu
+            .solve(&(leg_acceleration - self.jacobian_dot_twist));
+        self.jacobian_lu
+            .solve_transpose(&(self.task_mass_times(&twist_rate) + self.task_bias))
+    }
+
+    /// The leg accelerations `M_l^-1 (F - H_l)` under leg forces `F` (eq. 4), as
+    /// `J M^-1 (J^T F - H) + Jdot Xdot`.
+    pub(crate) fn acceleration_under(&self, leg_forces_n: &LegVector) -> LegVector {
+        let wrench = self.legs.wrench_from_leg_forces(leg_forces_n) - self.task_bias;
+        self.legs.jacobian * self.task_mass_solve(&wrench) + self.jacobian_dot_twist
     }
 
     fn task_mass_times(&self, twist_rate: &Twist) -> Twist {
@@ -219,19 +239,15 @@ impl PlatformModel {
         let jacobian_lu = Lu6::new(&legs.jacobian).ok_or(KinematicsError::Singular)?;
         let twist = jacobian_lu.solve(leg_velocity_mps);
         let terms = self.mass_terms(&legs.rotation);
-        let task_bias = self.bias_wrench(&terms, &twist);
-        let mut dynamics = FactoredJointDynamics {
+        Ok(FactoredJointDynamics {
             legs,
             jacobian_lu,
             mass_kg: self.mass_kg,
+            task_bias: self.bias_wrench(&terms, &twist),
             terms,
             inverse_inertia: self.inverse_inertia,
-            bias: LegVector::zeros(),
-        };
-        let velocity_product = jacobian_lu.solve(&legs.jacobian_dot_twist(&twist));
-        dynamics.bias =
-            jacobian_lu.solve_transpose(&(task_bias - dynamics.task_mass_times(&velocity_product)));
-        Ok(dynamics)
+            jacobian_dot_twist: legs.jacobian_dot_twist(&twist),
+        })
     }
 
     fn joint_space_dynamics_with(
@@ -268,4 +284,56 @@ impl PlatformModel {
 
 fn inverse_jacobian(legs: &LegKinematics) -> Result<Matrix6<f64>, KinematicsError> {
     legs.jacobian.try_inverse().ok_or(KinematicsError::Singular)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::PlatformConfig;
+    use crate::model::Pose;
+
+    #[test]
+    fn factored_dynamics_match_the_formed_matrices() {
+        let model = PlatformConfig::reference_hexapod()
+            .validate()
+            .expect("reference hexapod");
+        for step in 0..20 {
+            let t = f64::from(step) * 0.37;
+            let pose = Pose::new(
+                0.3 * t.sin(),
+                -0.2 * t.cos(),
+                0.05 * (2.0 * t).sin(),
+                0.1 * t.cos(),
+                -0.08 * t.sin(),
+                0.12 * (1.5 * t).sin(),
+            );
+            let legs = model.legs(&pose);
+            let leg_velocity = LegVector::from_fn(|leg, _| 0.3 * (t + leg as f64).sin());
+            let formed = model
+                .joint_space_dynamics_at_leg_velocity(&legs, &leg_velocity)
+                .expect("regular");
+            let factored = model
+                .factored_joint_dynamics(&legs, &leg_velocity)
+                .expect("regular");
+            let acceleration = LegVector::from_fn(|leg, _| 2.0 * (t * 0.7 + leg as f64).cos());
+            let forces = LegVector::from_fn(|leg, _| 500.0 + 300.0 * (t + 2.0 * leg as f64).sin());
+            let close = |a: &LegVector, b: &LegVector| (a - b).amax() <= 1e-9 * b.amax();
+            let expected_forces = formed.mass * acceleration + formed.bias;
+            assert!(close(&factored.forces_for(&acceleration), &expected_forces));
+            assert!(close(
+                &factored.mass_times(&acceleration),
+                &(formed.mass * acceleration)
+            ));
+            let inverse_mass = formed.mass.try_inverse().expect("regular");
+            let expected_acceleration = inverse_mass * (forces - formed.bias);
+            assert!(close(
+                &factored.acceleration_under(&forces),
+                &expected_acceleration
+            ));
+            assert!(close(
+                &factored.mass_solve(&forces),
+                &(inverse_mass * forces)
+            ));
+        }
+    }
 }

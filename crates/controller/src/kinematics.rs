@@ -133,7 +133,7 @@ impl LegKinematics {
         let direction = self.directions[leg];
         let arm = self.arms_m[leg];
         let arm_velocity = omega.cross(&arm);
-        let leg_omega = direction.cross(&(velocity + arm_velocity)) / self.lengths_m[leg];
+        let leg_omega = direction.cross(&(velocity + arm_velocity)) * self.lengths_m[leg].recip();
         let direction_rate = leg_omega.cross(&direction);
         let angular_part = arm_velocity.cross(&direction) + arm.cross(&direction_rate);
         (direction_rate, angular_part)
@@ -198,7 +198,7 @@ impl PlatformModel {
             let leg_vector = position_m + arm - self.base_joints_m[leg];
             let length = leg_vector.norm();
             arms_m[leg] = arm;
-            directions[leg] = leg_vector / length;
+            directions[leg] = leg_vector * length.recip();
             lengths_m[leg] = length;
         }
         LegGeometry {
@@ -265,7 +265,7 @@ pub(crate) fn check_finite(
 /// between ticks), then from the last solution, then from neutral.
 ///
 /// Each iteration solves `(J T(X)) dX = L_measured - L(X)`, where `T` maps pose
-/// rates to twists (identity for position, [`euler_rate_matrix`] for the angles).
+/// rates to twists (identity for position, [`EulerSines::rate_matrix`] for the angles).
 #[derive(Debug, Clone)]
 pub struct ForwardKinematics {
     last_pose: Pose,

@@ -445,7 +445,7 @@ impl PlantSimulator {
             let arm = rotation * self.model.platform_joints_m[leg];
             let leg_vector = state.position + arm - self.model.base_joints_m[leg];
             let length = leg_vector.norm();
-            let direction = leg_vector / length;
+            let direction = leg_vector * length.recip();
             let speed = direction.dot(&(velocity + omega.cross(&arm)));
             let total = self.leg_force(leg, length, speed, actuator[leg], disturbance[leg]);
             let along = direction * total;

@@ -375,7 +375,7 @@ impl Controller {
             &velocity_estimate,
             &disturbance_mps2,
         );
-        let demanded = dynamics.mass_times(&acceleration_command) + dynamics.bias;
+        let demanded = dynamics.forces_for(&acceleration_command);
 
         // 5. Saturate, then advance the observers.
         let command = demanded.map(|force| force.clamp(-limit, limit));
@@ -390,7 +390,7 @@ impl Controller {
         } else {
             demanded
         };
-        let model_acceleration = dynamics.mass_solve(&(applied - dynamics.bias));
+        let model_acceleration = dynamics.acceleration_under(&applied);
         if let Some(observer) = self.disturbance_observer.as_mut() {
             let force_error = dynamics.mass_times(&observer.observation_error(&velocity_estimate));
             observer.step_with_force_error(
