@@ -257,7 +257,8 @@ pub fn twist_from_pose_rate(pose: &Pose, pose_rate: &Vector6<f64>) -> Twist {
 /// The pose a small time `dt` later when moving with `twist` (explicit Euler in
 /// the pose coordinates).
 pub fn advance_pose(pose: &Pose, twist: &Twist, dt: f64) -> Pose {
-    advance_pose_with(&EulerSines::of_pose(pose), pose, twist, dt)
+    // Roll does not enter `E^-1`.
+    advance_pose_with(&EulerSines::new(0.0, pose[4], pose[5]), pose, twist, dt)
 }
 
 /// [`advance_pose`] with the sines of `pose` already at hand.
