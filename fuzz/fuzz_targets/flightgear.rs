@@ -6,17 +6,6 @@ use libfuzzer_sys::fuzz_target;
 fuzz_target!(|bytes: &[u8]| {
     if let Ok(motion) = ipc::wire::parse_flightgear(bytes, 0) {
         assert_eq!(bytes.len(), 408);
-        assert!(
-            motion
-                .specific_force_body_mps2
-                .iter()
-                .all(|v| v.is_finite())
-        );
-        assert!(
-            motion
-                .angular_velocity_body_rad_s
-                .iter()
-                .all(|v| v.is_finite())
-        );
+        motioncue_fuzz::assert_finite(&motion);
     }
 });

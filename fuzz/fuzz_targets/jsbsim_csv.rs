@@ -8,18 +8,7 @@ fuzz_target!(|bytes: &[u8]| {
     let mut parser = ipc::wire::JsbsimCsv::new();
     for datagram in bytes.split(|byte| *byte == 0xff) {
         if let Ok(Some(motion)) = parser.parse(datagram) {
-            assert!(
-                motion
-                    .specific_force_body_mps2
-                    .iter()
-                    .all(|v| v.is_finite())
-            );
-            assert!(
-                motion
-                    .angular_velocity_body_rad_s
-                    .iter()
-                    .all(|v| v.is_finite())
-            );
+            motioncue_fuzz::assert_finite(&motion);
         }
     }
 });

@@ -6,12 +6,7 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|bytes: &[u8]| {
     if let Ok(motion) = ipc::wire::parse_native(bytes) {
-        assert!(
-            motion
-                .specific_force_body_mps2
-                .iter()
-                .all(|v| v.is_finite())
-        );
+        motioncue_fuzz::assert_finite(&motion);
         let encoded = ipc::wire::encode_native(&motion).expect("accepted motion encodes");
         assert_eq!(encoded.as_slice(), bytes);
     }
