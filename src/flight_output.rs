@@ -347,40 +347,18 @@ fn draw_plots(dir: &Path, steps: &[StepSample], pipeline: &Pipeline) -> anyhow::
     };
     plots::draw(&dir.join("tilt.png"), "Tilt", "t (s)", &[tilt])?;
     let model = pipeline.model();
-    let [min_m, max_m] = model.stroke_m();
-    let legs = Panel {
-        title: "leg lengths".into(),
-        y_label: "m".into(),
-        series: (0..6)
+    plots::draw_legs(
+        dir,
+        (0..6)
             .map(|leg| series(&format!("leg {}", leg + 1), &|r| r.leg_lengths_m[leg]))
             .collect(),
-        limits: vec![
-            (min_m, format!("stroke min {min_m} m")),
-            (max_m, format!("stroke max {max_m} m")),
-        ],
-    };
-    plots::draw(
-        &dir.join("legs.png"),
-        "Leg lengths against stroke",
-        "t (s)",
-        &[legs],
+        model.stroke_m(),
     )?;
-    let limit = model.force_limit_n();
-    let forces = Panel {
-        title: "leg forces".into(),
-        y_label: "N".into(),
-        series: (0..6)
+    plots::draw_leg_forces(
+        dir,
+        (0..6)
             .map(|leg| series(&format!("leg {}", leg + 1), &|r| r.force_command_n[leg]))
             .collect(),
-        limits: vec![
-            (limit, format!("+{limit} N limit")),
-            (-limit, format!("-{limit} N limit")),
-        ],
-    };
-    plots::draw(
-        &dir.join("forces.png"),
-        "Leg forces against the limit",
-        "t (s)",
-        &[forces],
+        model.force_limit_n(),
     )
 }

@@ -348,6 +348,9 @@ fn thinned(points: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     points.into_iter().step_by(step).collect()
 }
 
+/// Leg `leg`'s value in a frame, with its time (ns), if the frame carries one.
+type LegValue = fn(&Frame, usize) -> Option<(u64, f64)>;
+
 /// PNG plots of any log: aircraft motion, poses, leg lengths and forces.
 pub fn plot(args: PlotArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let log = LoadedLog::read(&args.log)?;
@@ -424,53 +427,27 @@ pub fn plot(args: PlotArgs, out: &mut impl Write) -> anyhow::Result<()> {
     )?;
     written.push("pose.png");
 
-    let [min_m, max_m] = loaded.model.stroke_m();
-    let legs = Panel {
-        title: "leg lengths".into(),
-        y_label: "m".into(),
-        series: (0..6)
-            .map(|leg| {
-                series_of(format!("leg {}", leg + 1), &|frame| match frame {
-                    Frame::LegFeedback(m) => Some((m.time_ns, m.leg_length_m[leg])),
-                    _ => None,
-                })
-            })
-            .collect(),
-        limits: vec![
-            (min_m, format!("stroke min {min_m} m")),
-            (max_m, format!("stroke max {max_m} m")),
-        ],
+    let per_leg = |value: LegValue| -> Vec<Series> {
+        (0..6)
+            .map(|leg| series_of(format!("leg {}", leg + 1), &|frame| value(frame, leg)))
+            .collect()
     };
-    plots::draw(
-        &args.out.join("legs.png"),
-        "Leg lengths against stroke",
-        "t (s)",
-        &[legs],
+    plots::draw_legs(
+        &args.out,
+        per_leg(|frame, leg| match frame {
+            Frame::LegFeedback(m) => Some((m.time_ns, m.leg_length_m[leg])),
+            _ => None,
+        }),
+        loaded.model.stroke_m(),
     )?;
     written.push("legs.png");
-
-    let limit = loaded.model.force_limit_n();
-    let forces = Panel {
-        title: "leg forces".into(),
-        y_label: "N".into(),
-        series: (0..6)
-            .map(|leg| {
-                series_of(format!("leg {}", leg + 1), &|frame| match frame {
-                    Frame::ActuatorCommand(m) => Some((m.time_ns, m.leg_force_n[leg])),
-                    _ => None,
-                })
-            })
-            .collect(),
-        limits: vec![
-            (limit, format!("+{limit} N limit")),
-            (-limit, format!("-{limit} N limit")),
-        ],
-    };
-    plots::draw(
-        &args.out.join("forces.png"),
-        "Leg forces against the limit",
-        "t (s)",
-        &[forces],
+    plots::draw_leg_forces(
+        &args.out,
+        per_leg(|frame, leg| match frame {
+            Frame::ActuatorCommand(m) => Some((m.time_ns, m.leg_force_n[leg])),
+            _ => None,
+        }),
+        loaded.model.force_limit_n(),
     )?;
     written.push("forces.png");
     writeln!(

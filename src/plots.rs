@@ -48,6 +48,44 @@ fn register_font() -> anyhow::Result<()> {
     result
 }
 
+/// `legs.png` in `dir`: one series per leg against the stroke `[min, max]` (m).
+pub fn draw_legs(dir: &Path, legs: Vec<Series>, [min_m, max_m]: [f64; 2]) -> anyhow::Result<()> {
+    let panel = Panel {
+        title: "leg lengths".into(),
+        y_label: "m".into(),
+        series: legs,
+        limits: vec![
+            (min_m, format!("stroke min {min_m} m")),
+            (max_m, format!("stroke max {max_m} m")),
+        ],
+    };
+    draw(
+        &dir.join("legs.png"),
+        "Leg lengths against stroke",
+        "t (s)",
+        &[panel],
+    )
+}
+
+/// `forces.png` in `dir`: one series per leg against the force limit (N).
+pub fn draw_leg_forces(dir: &Path, forces: Vec<Series>, limit_n: f64) -> anyhow::Result<()> {
+    let panel = Panel {
+        title: "leg forces".into(),
+        y_label: "N".into(),
+        series: forces,
+        limits: vec![
+            (limit_n, format!("+{limit_n} N limit")),
+            (-limit_n, format!("-{limit_n} N limit")),
+        ],
+    };
+    draw(
+        &dir.join("forces.png"),
+        "Leg forces against the limit",
+        "t (s)",
+        &[panel],
+    )
+}
+
 /// Draws `panels` stacked vertically into a PNG at `path`, time on the x axis.
 pub fn draw(path: &Path, title: &str, x_label: &str, panels: &[Panel]) -> anyhow::Result<()> {
     register_font()?;
