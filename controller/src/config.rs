@@ -132,7 +132,7 @@ pub struct PayloadConfig {
 }
 
 /// The reference hexapod's TOML (`configs/reference-hexapod.toml`), built in.
-pub const REFERENCE_HEXAPOD_TOML: &str = include_str!("../../../configs/reference-hexapod.toml");
+pub const REFERENCE_HEXAPOD_TOML: &str = include_str!("../../configs/reference-hexapod.toml");
 
 impl PlatformConfig {
     /// The reference hexapod that the paper experiment runs on.

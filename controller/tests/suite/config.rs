@@ -41,7 +41,7 @@ fn reference_config_validates_to_the_documented_rig() {
 fn the_shipped_file_is_the_built_in_config() {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../configs/reference-hexapod.toml"
+        "/../configs/reference-hexapod.toml"
     );
     let from_file = PlatformConfig::from_file(std::path::Path::new(path)).expect("reads");
     assert_eq!(from_file, PlatformConfig::reference_hexapod());
