@@ -13,7 +13,7 @@ use clap::Args;
 use cueing::perception::{MotionSample, fidelity};
 use cueing::{CueInput, Washout, head_motion};
 
-use crate::config::ConfigArg;
+use crate::args::ConfigArg;
 
 #[derive(Debug, Args)]
 pub struct CueArgs {

@@ -5,14 +5,15 @@ use std::io::Write;
 use std::path::Path;
 
 use anyhow::Context;
-use controller::{LegVector, Scheme};
+use controller::Scheme;
 use cueing::perception::{MotionSample, fidelity};
+use platform::LegVector;
 use serde::Serialize;
 
 use crate::batch_channel::{BatchSender, batch_channel};
-use crate::config::LoadedConfig;
-use crate::pipeline::{CueRecord, Pipeline};
 use crate::plots::{self, Panel, Series};
+use pipeline::LoadedConfig;
+use pipeline::lockstep::{CueRecord, Pipeline};
 
 /// Input datagram counts, for runs fed over UDP.
 #[derive(Debug, Clone, Serialize)]
@@ -298,7 +299,7 @@ fn summarise(
         wall_clock_s: run.wall_clock_s,
         real_time_factor: run.simulated_s / run.wall_clock_s.max(1e-9),
         fdm_rate_hz: run.fdm_rate_hz,
-        control_rate_hz: 1.0 / loaded.platform.controller.control_period_s,
+        control_rate_hz: 1.0 / loaded.control_period_s(),
         saturated_fraction: saturated as f64 / steps.len() as f64,
         max_abs_leg_force_n: max_force,
         force_limit_n: model.force_limit_n(),

@@ -11,12 +11,13 @@ use controller::Scheme;
 use ipc::AircraftMotion;
 use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 
+use crate::args::{ConfigArg, LogArg};
 use crate::batch_channel::{BatchReceiver, batch_channel};
-use crate::config::ConfigArg;
 use crate::flight_output::{Recorder, RunInfo, print_summary};
-use crate::pipeline::{Pipeline, cue_input};
-use crate::run_log::{LogArg, RunHeader, RunLog};
 use cueing::AircraftInput;
+use pipeline::input::cue_input;
+use pipeline::lockstep::Pipeline;
+use pipeline::run_log::{RunHeader, RunLog};
 
 #[derive(Debug, Args)]
 pub struct FlyArgs {
@@ -90,7 +91,7 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
 
     let mut pipeline = Pipeline::new(&loaded, args.scheme)?;
     let mut log = RunLog::create(
-        &args.log,
+        args.log.log.as_deref(),
         &RunHeader {
             command: "fly".into(),
             source: source.clone(),

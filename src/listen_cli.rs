@@ -19,14 +19,14 @@ use anyhow::Context;
 use clap::Args;
 use controller::Scheme;
 use cueing::AircraftInput;
-use ipc::AircraftMotion;
 
-use crate::config::ConfigArg;
+use crate::args::{ConfigArg, LogArg};
 use crate::flight_output::{InputCounts, Recorder, RunInfo, print_summary};
-use crate::pipeline::{Pipeline, aircraft_input};
-use crate::run_log::{LogArg, RunHeader, RunLog};
 use crate::sources::{Counters, SourceArgs, describe, start_sources};
 use ipc::nanos_from_seconds;
+use pipeline::input::{Latest, aircraft_input};
+use pipeline::lockstep::Pipeline;
+use pipeline::run_log::{RunHeader, RunLog};
 
 #[derive(Debug, Args)]
 pub struct ListenArgs {
@@ -79,7 +79,7 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let source = describe(&running.bound);
     let mut pipeline = Pipeline::new(&loaded, args.scheme)?;
     let mut log = RunLog::create(
-        &args.log,
+        args.log.log.as_deref(),
         &RunHeader {
             command: "listen".into(),
             source: source.clone(),
@@ -90,7 +90,7 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     )?;
     let mut recorder = Recorder::new();
     let started = Instant::now();
-    let mut latest: Option<(AircraftMotion, f64)> = None;
+    let mut latest = Latest::default();
     let (mut stale_ticks, mut paused_ticks) = (0u64, 0u64);
     let mut next_report_s = 5.0;
     loop {
@@ -108,9 +108,9 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
             if let Some(log) = log.as_mut() {
                 log.aircraft(time_s, &motion)?;
             }
-            latest = Some((motion, time_s));
+            latest.update(Some(motion), time_s);
         }
-        let input = aircraft_input(latest.as_ref(), time_s, Some(args.input_timeout));
+        let input = aircraft_input(&latest, time_s, Some(args.input_timeout));
         match input {
             AircraftInput::Lost => stale_ticks += 1,
             AircraftInput::Paused => paused_ticks += 1,
@@ -132,7 +132,7 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     }
     running.stop();
     let (accepted, dropped) = counters.snapshot();
-    let tick_s = loaded.platform.controller.control_period_s;
+    let tick_s = loaded.control_period_s();
     let input = InputCounts {
         accepted,
         dropped,

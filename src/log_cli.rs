@@ -11,12 +11,15 @@ use ipc::recording::Frame;
 use ipc::{ActuatorCommand, AircraftMotion, seconds_from_nanos};
 use serde::Serialize;
 
-use crate::config::{LoadedConfig, load_text};
+use crate::args::LogArg;
 use crate::flight_output::{Recorder, RunInfo, print_summary};
-use crate::pipeline::{Pipeline, aircraft_input};
 use crate::plots::{self, Panel, Series};
-use crate::run_log::{LoadedLog, LogArg, RunHeader, RunLog};
 use ipc::nanos_from_seconds;
+use pipeline::LoadedConfig;
+use pipeline::config::load_text;
+use pipeline::input::{Latest, aircraft_input};
+use pipeline::lockstep::Pipeline;
+use pipeline::run_log::{LoadedLog, RunHeader, RunLog};
 
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
@@ -86,7 +89,7 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
             args.input.display()
         );
     };
-    let dt_s = loaded.platform.controller.control_period_s;
+    let dt_s = loaded.control_period_s();
     let ticks = if logged.is_empty() {
         (seconds_from_nanos(last_ns) / dt_s).floor() as u64 + 1
     } else {
@@ -97,7 +100,7 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
 
     let source = format!("replay of {} ({})", args.input.display(), log.header.source);
     let mut relog = RunLog::create(
-        &args.log_out,
+        args.log_out.log.as_deref(),
         &RunHeader {
             command: "replay".into(),
             source: source.clone(),
@@ -108,7 +111,7 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let mut recorder = Recorder::new();
     let started = Instant::now();
     let mut next = aircraft.iter().peekable();
-    let mut latest: Option<(AircraftMotion, f64)> = None;
+    let mut latest = Latest::default();
     let mut identical = 0u64;
     let mut first_difference_s = None;
     for tick_index in 0..ticks {
@@ -119,10 +122,10 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
             if let Some(relog) = relog.as_mut() {
                 relog.aircraft(time_s, motion)?;
             }
-            latest = Some((*motion, time_s));
+            latest.update(Some(*motion), time_s);
         }
         // The same rule as the run that made the log.
-        let input = aircraft_input(latest.as_ref(), time_s, log.header.input_timeout_s);
+        let input = aircraft_input(&latest, time_s, log.header.input_timeout_s);
         let tick = pipeline.tick(&input)?;
         match logged.get(tick_index as usize) {
             Some(expected) if same_bits(expected, &tick.command) => identical += 1,

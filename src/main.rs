@@ -5,18 +5,16 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod args;
 mod batch_channel;
-mod config;
 mod cue_cli;
 mod flight_output;
 mod fly_cli;
 mod listen_cli;
 mod log_cli;
 mod paper_cli;
-mod pipeline;
 mod platform_cli;
 mod plots;
-mod run_log;
 mod serve_cli;
 mod sim_base_cli;
 mod sources;

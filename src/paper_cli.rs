@@ -11,7 +11,7 @@ use controller::Scheme;
 use controller::experiment::{ExperimentRun, ExperimentSample, PaperExperiment, RunSummary};
 use serde::Serialize;
 
-use crate::config::ConfigArg;
+use crate::args::ConfigArg;
 use crate::plots::{self, Panel, Series};
 
 #[derive(Debug, Args)]
@@ -39,7 +39,7 @@ struct Summary<'a> {
 
 pub fn run(args: PaperArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let loaded = args.config.load()?;
-    let (config, model) = (loaded.platform, loaded.model);
+    let (controller, model) = (loaded.controller, loaded.model);
     let experiment = PaperExperiment {
         duration_s: args.duration,
         ..PaperExperiment::default()
@@ -55,7 +55,7 @@ pub fn run(args: PaperArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let mut runs = Vec::with_capacity(schemes.len());
     for scheme in &schemes {
         let run = experiment
-            .run(scheme.name(), &model, &config.controller, scheme.features())
+            .run(scheme.name(), &model, &controller, scheme.features())
             .with_context(|| format!("scheme {scheme} did not start"))?;
         write_csv(&args.out.join(format!("{scheme}.csv")), &run)?;
         runs.push(run);
@@ -63,7 +63,7 @@ pub fn run(args: PaperArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let summary = Summary {
         platform: model.name(),
         experiment: &experiment,
-        controller: &config.controller,
+        controller: &controller,
         schemes: runs.iter().map(ExperimentRun::summary).collect(),
     };
     let summary_path = args.out.join("summary.json");

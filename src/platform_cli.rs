@@ -4,9 +4,9 @@ use std::io::Write;
 
 use anyhow::Context;
 use clap::Subcommand;
-use controller::{ForwardKinematics, LegVector, PlatformModel, Pose};
+use platform::{ForwardKinematics, LegVector, PlatformModel, Pose};
 
-use crate::config::ConfigArg;
+use crate::args::ConfigArg;
 use serde::Serialize;
 
 #[derive(Debug, Subcommand)]

@@ -6,11 +6,12 @@ use std::f64::consts::PI;
 use std::hint::black_box;
 
 use controller::experiment::PaperExperiment;
-use controller::{
-    Controller, ControllerConfig, ForwardKinematics, LegVector, PlantConfig, PlantSimulator,
-    PlatformConfig, PlatformModel, Pose, Scheme, TaskTrajectory, Twist,
-};
+use controller::{Controller, ControllerConfig, Scheme};
 use criterion::{Criterion, criterion_group, criterion_main};
+use platform::{
+    ForwardKinematics, LegVector, PlantConfig, PlantSimulator, PlatformConfig, PlatformModel, Pose,
+    TaskTrajectory, Twist,
+};
 
 fn reference() -> PlatformModel {
     PlatformConfig::reference_hexapod()

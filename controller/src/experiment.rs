@@ -8,9 +8,9 @@ use std::f64::consts::PI;
 use serde::{Deserialize, Serialize};
 
 use crate::control::scheme::{ControlError, Controller, ControllerConfig, SchemeFeatures};
-use crate::control::shaper::TaskTrajectory;
-use crate::model::{LegVector, PlatformModel, Pose, Twist};
-use crate::plant::{PlantConfig, PlantError, PlantSimulator};
+use platform::TaskTrajectory;
+use platform::{LegVector, PlatformModel, Pose, Twist};
+use platform::{PlantConfig, PlantError, PlantSimulator};
 
 /// The experiment's settings; the defaults are the paper's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -5,9 +5,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use controller::experiment::PaperExperiment;
-use controller::{
-    Controller, ControllerConfig, PlantConfig, PlantSimulator, PlatformConfig, Pose, Scheme,
-};
+use controller::{Controller, ControllerConfig, Scheme};
+use platform::{PlantConfig, PlantSimulator, PlatformConfig, Pose};
 
 struct Counting;
 

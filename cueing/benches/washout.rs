@@ -4,9 +4,9 @@
 
 use std::hint::black_box;
 
-use controller::PlatformConfig;
 use criterion::{Criterion, criterion_group, criterion_main};
 use cueing::{CueInput, Washout, WashoutConfig};
+use platform::PlatformConfig;
 
 fn washout_step(c: &mut Criterion) {
     let model = PlatformConfig::reference_hexapod()

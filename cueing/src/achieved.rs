@@ -1,8 +1,8 @@
 //! What the pilot feels on the platform: specific force and angular velocity at the
 //! head, in platform axes, from a platform trajectory.
 
-use controller::{GRAVITY_MPS2, TaskTrajectory, rotation_from_euler};
 use nalgebra::Vector3;
+use platform::{GRAVITY_MPS2, TaskTrajectory, rotation_from_euler};
 
 use crate::perception::MotionSample;
 

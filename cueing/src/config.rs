@@ -1,7 +1,7 @@
 //! Washout settings: the `[washout]` table of a motioncue config. Every key has a
 //! documented default for the reference hexapod; every value is range-checked.
 
-use controller::{ConfigError, check_range};
+use platform::{ConfigError, check_range};
 use serde::{Deserialize, Serialize};
 
 use crate::hold::HoldConfig;
@@ -164,11 +164,9 @@ fn axes(key: &str, values: &Axes, min: f64, max: f64) -> Result<(), ConfigError>
 }
 
 impl WashoutConfig {
-    /// Parses a `[washout]` table's contents.
+    /// The `[washout]` table of a config file; the defaults when absent.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        toml::from_str(text).map_err(|error| ConfigError::Parse {
-            message: error.to_string(),
-        })
+        platform::table_from_toml(text, "washout")
     }
 
     /// Checks every value's range (the workspace box is checked against the

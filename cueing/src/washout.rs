@@ -25,10 +25,10 @@
 //! discretised exactly for a held input, so the stage is deterministic and
 //! allocates nothing.
 
-use controller::{Pose, TaskTrajectory, Twist, euler_rate_matrix};
 use nalgebra::{Matrix3, Vector3};
+use platform::{Pose, TaskTrajectory, Twist, euler_rate_matrix};
 
-use controller::ConfigError;
+use platform::ConfigError;
 
 use crate::config::WashoutConfig;
 use crate::filters::{
@@ -39,7 +39,7 @@ use crate::hold::InputHold;
 use crate::workspace::{Motion1, WorkspaceLimiter};
 
 /// Standard gravity (m/s^2).
-const GRAVITY_MPS2: f64 = controller::GRAVITY_MPS2;
+const GRAVITY_MPS2: f64 = platform::GRAVITY_MPS2;
 
 /// Aircraft motion at the pilot's head, body axes.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -131,7 +131,7 @@ impl Washout {
     /// workspace box is checked against the platform here.
     pub fn new(
         config: &WashoutConfig,
-        model: &controller::PlatformModel,
+        model: &platform::PlatformModel,
     ) -> Result<Self, ConfigError> {
         config.validate()?;
         let dt = 1.0 / config.rate_hz;
@@ -215,7 +215,7 @@ impl Washout {
         });
 
         // Translational channel, in the base frame.
-        let rotation = controller::rotation_from_euler(
+        let rotation = platform::rotation_from_euler(
             self.attitude_rad.x,
             self.attitude_rad.y,
             self.attitude_rad.z,

@@ -13,9 +13,9 @@
 //!    velocity and acceleration go through it by the chain rule, so a continuous
 //!    washout output stays continuous in position, velocity and acceleration.
 
-use controller::{PlatformModel, Pose};
+use platform::{PlatformModel, Pose};
 
-use controller::ConfigError;
+use platform::ConfigError;
 
 use crate::config::WorkspaceConfig;
 

@@ -888,7 +888,7 @@ proptest! {
 /// The washout stage shares this test binary's counting allocator.
 #[test]
 fn washout_step_does_not_allocate() {
-    let model = controller::PlatformConfig::reference_hexapod()
+    let model = platform::PlatformConfig::reference_hexapod()
         .validate()
         .expect("valid");
     let mut washout =

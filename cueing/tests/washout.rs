@@ -3,10 +3,10 @@
 
 use std::f64::consts::PI;
 
-use controller::ConfigError;
-use controller::{PlatformConfig, PlatformModel};
 use cueing::filters::{rotational_washout, second_order_low_pass, translational_washout};
 use cueing::{AircraftInput, CueInput, CueOutput, Washout, WashoutConfig};
+use platform::ConfigError;
+use platform::{PlatformConfig, PlatformModel};
 use proptest::prelude::*;
 
 fn reference() -> PlatformModel {
@@ -22,7 +22,7 @@ fn reference() -> PlatformModel {
 
 fn surge(force_mps2: f64) -> CueInput {
     CueInput {
-        specific_force_mps2: [force_mps2, 0.0, -controller::GRAVITY_MPS2],
+        specific_force_mps2: [force_mps2, 0.0, -platform::GRAVITY_MPS2],
         angular_velocity_rad_s: [0.0; 3],
     }
 }
@@ -59,7 +59,7 @@ fn a_sustained_surge_moves_the_platform_then_washes_out_to_a_tilt() {
     );
     assert!(last.reference.twist.amax() < 1e-4);
     // Tilted to reproduce the sustained force: pitch = asin(f / g).
-    let expected = (force / controller::GRAVITY_MPS2).asin();
+    let expected = (force / platform::GRAVITY_MPS2).asin();
     assert!(
         (last.tilt_rad[1] - expected).abs() < 1e-3 * expected + 1e-6,
         "tilt {}",
@@ -327,7 +327,7 @@ fn bad_values_name_their_key() {
         error.to_string().contains("washout.tilt.angle_limit_rad"),
         "{error}"
     );
-    let error = WashoutConfig::from_toml("rate_hz = 100.0\nrat_hz = 3").unwrap_err();
+    let error = WashoutConfig::from_toml("[washout]\nrate_hz = 100.0\nrat_hz = 3").unwrap_err();
     assert!(error.to_string().contains("rat_hz"), "{error}");
 }
 
@@ -354,17 +354,19 @@ fn two_runs_are_identical() {
 
 #[test]
 fn the_reference_config_documents_the_defaults() {
-    let table = PlatformConfig::reference_hexapod()
-        .washout
-        .expect("the reference config has a [washout] table");
-    let config: WashoutConfig = table.try_into().expect("parses");
+    let file = platform::parse_file(platform::REFERENCE_HEXAPOD_TOML).expect("parses");
+    assert!(
+        file.contains_key("washout"),
+        "the reference config has a [washout] table"
+    );
+    let config = WashoutConfig::from_toml(platform::REFERENCE_HEXAPOD_TOML).expect("parses");
     assert_eq!(config, WashoutConfig::default());
 }
 
 /// A take-off's sustained surge in a climbing right turn.
 fn climbing_turn(t: f64) -> CueInput {
     CueInput {
-        specific_force_mps2: [3.0, 0.4 * (0.7 * t).sin(), -controller::GRAVITY_MPS2 * 1.1],
+        specific_force_mps2: [3.0, 0.4 * (0.7 * t).sin(), -platform::GRAVITY_MPS2 * 1.1],
         angular_velocity_rad_s: [0.15 * (0.9 * t).sin(), 0.05, 0.08],
     }
 }

@@ -8,7 +8,7 @@ fuzz_target!(|bytes: &[u8]| {
     let Ok(text) = std::str::from_utf8(bytes) else {
         return;
     };
-    let Ok(platform) = controller::PlatformConfig::from_toml(text) else {
+    let Ok(platform) = platform::PlatformConfig::from_toml(text) else {
         return;
     };
     let Ok(model) = platform.validate() else {

@@ -5,6 +5,10 @@
 //! or the newest only ([`Subscribe::latest`]), so a time-triggered 1 kHz stage reads
 //! its inputs at the start of a tick without waiting for anyone.
 //!
+//! Publishing loans a sample ([`Publish::loan`]), writes it in place and sends it
+//! ([`Publish::send`]); over iceoryx2 the sample is written in shared memory and
+//! sending passes only its offset.
+//!
 //! Each message type has one service, `<instance>/motioncue/<Topic>`; the instance
 //! name keeps two motioncue servers on one machine apart.
 
@@ -37,7 +41,7 @@ pub enum TransportError {
 }
 
 /// A pipeline message with its service topic.
-pub trait Message: Copy + Send + std::fmt::Debug + ZeroCopySend + 'static {
+pub trait Message: Copy + Default + Send + std::fmt::Debug + ZeroCopySend + 'static {
     /// The service's last name component.
     const TOPIC: &'static str;
 }
@@ -62,7 +66,22 @@ impl Message for InputStatus {
 }
 
 pub trait Publish<M: Message> {
-    fn publish(&mut self, message: &M) -> Result<(), TransportError>;
+    /// A sample loaned from the transport, written in place, then sent with [`Publish::send`].
+    /// Dropping it unsent discards it.
+    type Loan: std::ops::DerefMut<Target = M>;
+
+    /// Loans a sample initialised to `M::default()`.
+    fn loan(&mut self) -> Result<Self::Loan, TransportError>;
+
+    /// Sends a loaned sample.
+    fn send(&mut self, loan: Self::Loan) -> Result<(), TransportError>;
+
+    /// Loans, copies `message` in and sends: for callers that already hold a message.
+    fn publish(&mut self, message: &M) -> Result<(), TransportError> {
+        let mut loan = self.loan()?;
+        *loan = *message;
+        self.send(loan)
+    }
 }
 
 pub trait Subscribe<M: Message> {
@@ -220,14 +239,56 @@ pub struct IceoryxPublisher<M: Message> {
     port: iceoryx2::port::publisher::Publisher<iceoryx2::service::ipc::Service, M, ()>,
 }
 
+/// A sample in iceoryx2 shared memory, loaned by an [`IceoryxPublisher`] and sent
+/// by it. A publisher holds at most two unsent (iceoryx2's default); a third
+/// `loan` fails.
+#[derive(Debug)]
+pub struct IceoryxLoan<M: Message> {
+    sample: iceoryx2::sample_mut::SampleMut<iceoryx2::service::ipc::Service, M, ()>,
+}
+
+impl<M: Message> std::ops::Deref for IceoryxLoan<M> {
+    type Target = M;
+    fn deref(&self) -> &M {
+        self.sample.payload()
+    }
+}
+
+impl<M: Message> std::ops::DerefMut for IceoryxLoan<M> {
+    fn deref_mut(&mut self) -> &mut M {
+        self.sample.payload_mut()
+    }
+}
+
 pub struct IceoryxSubscriber<M: Message> {
     port: iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, M, ()>,
 }
 
-impl<M: Message> Publish<M> for IceoryxPublisher<M> {
-    fn publish(&mut self, message: &M) -> Result<(), TransportError> {
+impl<M: Message> IceoryxPublisher<M> {
+    /// Publishes a copy of `message` with iceoryx2's `send_copy`: the comparison
+    /// path for the latency benchmark; stages use [`Publish`].
+    pub fn publish_copy(&mut self, message: &M) -> Result<(), TransportError> {
         self.port
             .send_copy(*message)
+            .map(|_| ())
+            .map_err(|e| port_error(M::TOPIC, "send copy", e))
+    }
+}
+
+impl<M: Message> Publish<M> for IceoryxPublisher<M> {
+    type Loan = IceoryxLoan<M>;
+
+    /// The sample is in shared memory; `M::default()` is written straight into it.
+    fn loan(&mut self) -> Result<IceoryxLoan<M>, TransportError> {
+        self.port
+            .loan()
+            .map(|sample| IceoryxLoan { sample })
+            .map_err(|e| port_error(M::TOPIC, "loan", e))
+    }
+
+    fn send(&mut self, loan: IceoryxLoan<M>) -> Result<(), TransportError> {
+        loan.sample
+            .send()
             .map(|_| ())
             .map_err(|e| port_error(M::TOPIC, "send", e))
     }
@@ -306,8 +367,35 @@ pub struct InProcessSubscriber<M: Message> {
     receiver: Receiver<M>,
 }
 
+/// A message held by value until [`Publish::send`] copies it into the channels.
+#[derive(Debug)]
+pub struct InProcessLoan<M: Message> {
+    message: M,
+}
+
+impl<M: Message> std::ops::Deref for InProcessLoan<M> {
+    type Target = M;
+    fn deref(&self) -> &M {
+        &self.message
+    }
+}
+
+impl<M: Message> std::ops::DerefMut for InProcessLoan<M> {
+    fn deref_mut(&mut self) -> &mut M {
+        &mut self.message
+    }
+}
+
 impl<M: Message> Publish<M> for InProcessPublisher<M> {
-    fn publish(&mut self, message: &M) -> Result<(), TransportError> {
+    type Loan = InProcessLoan<M>;
+
+    fn loan(&mut self) -> Result<InProcessLoan<M>, TransportError> {
+        Ok(InProcessLoan {
+            message: M::default(),
+        })
+    }
+
+    fn send(&mut self, loan: InProcessLoan<M>) -> Result<(), TransportError> {
         let generation = self.registry.generation.load(Ordering::Acquire);
         if generation != self.seen_generation {
             // A subscriber joined: pick up the new sender list (rare, at start-up).
@@ -326,7 +414,7 @@ impl<M: Message> Publish<M> for InProcessPublisher<M> {
         // SUBSCRIBER_BUFFER behind loses this message (iceoryx2 would lose its
         // oldest instead); sequence numbers show the gap either way.
         for sender in &self.senders {
-            let _ = sender.try_send(*message);
+            let _ = sender.try_send(loan.message);
         }
         Ok(())
     }

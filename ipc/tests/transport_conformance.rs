@@ -99,6 +99,105 @@ fn a_late_subscriber_sees_only_what_follows<T: Transport>(transport: &T) {
     assert_eq!(late.receive().expect("receive"), None);
 }
 
+fn a_loan_written_in_place_arrives_intact<T: Transport>(transport: &T) {
+    let mut subscriber = transport
+        .subscriber::<ActuatorCommand>()
+        .expect("subscriber");
+    let mut publisher = transport.publisher::<ActuatorCommand>().expect("publisher");
+    let mut loan = publisher.loan().expect("loan");
+    assert_eq!(
+        *loan,
+        ActuatorCommand::default(),
+        "a loan starts as the default"
+    );
+    loan.sequence = 3;
+    loan.time_ns = 30;
+    for (leg, force) in loan.leg_force_n.iter_mut().enumerate() {
+        *force = 100.0 * leg as f64 - 250.0;
+    }
+    loan.leg_force_n[5] = f64::NAN;
+    loan.saturated_mask = 0b010010;
+    loan.status = 2;
+    loan.origin_ns = 12_345;
+    let written = *loan;
+    assert_eq!(subscriber.receive().expect("receive"), None, "not sent yet");
+    publisher.send(loan).expect("send");
+    let received = subscriber.receive().expect("receive").expect("a message");
+    assert_eq!(received.leg_force_n[..5], written.leg_force_n[..5]);
+    assert_eq!(
+        received.leg_force_n[5].to_bits(),
+        written.leg_force_n[5].to_bits()
+    );
+    assert_eq!(
+        (
+            received.sequence,
+            received.time_ns,
+            received.saturated_mask,
+            received.status,
+            received.origin_ns
+        ),
+        (3, 30, 0b010010, 2, 12_345)
+    );
+    assert_eq!(subscriber.receive().expect("receive"), None);
+}
+
+fn a_dropped_loan_is_not_delivered<T: Transport>(transport: &T) {
+    let mut subscriber = transport
+        .subscriber::<PlatformReference>()
+        .expect("subscriber");
+    let mut publisher = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    let mut loan = publisher.loan().expect("loan");
+    *loan = reference(1);
+    drop(loan);
+    assert_eq!(subscriber.receive().expect("receive"), None, "discarded");
+    // Dropping returns the sample: far more loans than any pool holds still work.
+    for sequence in 0..(4 * ipc::transport::SUBSCRIBER_BUFFER) as u64 {
+        let mut loan = publisher.loan().expect("loan");
+        loan.sequence = sequence;
+    }
+    assert_eq!(
+        subscriber.receive().expect("receive"),
+        None,
+        "all discarded"
+    );
+    publisher.publish(&reference(2)).expect("publish");
+    assert_eq!(subscriber.receive().expect("receive"), Some(reference(2)));
+    assert_eq!(subscriber.receive().expect("receive"), None);
+}
+
+fn loans_and_publish_interleave_in_send_order<T: Transport>(transport: &T) {
+    let mut subscriber = transport
+        .subscriber::<PlatformReference>()
+        .expect("subscriber");
+    let mut publisher = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    for sequence in 0..6 {
+        if sequence % 2 == 0 {
+            let mut loan = publisher.loan().expect("loan");
+            *loan = reference(sequence);
+            publisher.send(loan).expect("send");
+        } else {
+            publisher.publish(&reference(sequence)).expect("publish");
+        }
+    }
+    // A loan held while another message goes out arrives after it: send order counts.
+    let mut held = publisher.loan().expect("loan");
+    held.sequence = 7;
+    publisher.publish(&reference(6)).expect("publish");
+    *held = reference(7);
+    publisher.send(held).expect("send");
+    for sequence in 0..8 {
+        assert_eq!(
+            subscriber.receive().expect("receive"),
+            Some(reference(sequence))
+        );
+    }
+    assert_eq!(subscriber.receive().expect("receive"), None);
+}
+
 macro_rules! conformance {
     ($module:ident, $make:expr) => {
         mod $module {
@@ -123,6 +222,21 @@ macro_rules! conformance {
             fn a_late_subscriber_sees_only_what_follows() {
                 super::a_late_subscriber_sees_only_what_follows(&$make("late"));
             }
+
+            #[test]
+            fn a_loan_written_in_place_arrives_intact() {
+                super::a_loan_written_in_place_arrives_intact(&$make("loan"));
+            }
+
+            #[test]
+            fn a_dropped_loan_is_not_delivered() {
+                super::a_dropped_loan_is_not_delivered(&$make("dropped"));
+            }
+
+            #[test]
+            fn loans_and_publish_interleave_in_send_order() {
+                super::loans_and_publish_interleave_in_send_order(&$make("interleave"));
+            }
         }
     };
 }
@@ -130,6 +244,29 @@ macro_rules! conformance {
 conformance!(in_process, |_case: &str| InProcess::new());
 conformance!(iceoryx2, |case: &str| Iceoryx::new(&unique_instance(case))
     .expect("node"));
+
+#[test]
+fn iceoryx2_publish_copy_mixes_with_loans() {
+    let transport = Iceoryx::new(&unique_instance("copy")).expect("node");
+    let mut subscriber = transport
+        .subscriber::<PlatformReference>()
+        .expect("subscriber");
+    let mut publisher = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    publisher.publish_copy(&reference(0)).expect("publish copy");
+    let mut loan = publisher.loan().expect("loan");
+    *loan = reference(1);
+    publisher.send(loan).expect("send");
+    publisher.publish_copy(&reference(2)).expect("publish copy");
+    for sequence in 0..3 {
+        assert_eq!(
+            subscriber.receive().expect("receive"),
+            Some(reference(sequence))
+        );
+    }
+    assert_eq!(subscriber.receive().expect("receive"), None);
+}
 
 #[test]
 fn instance_names_are_checked() {

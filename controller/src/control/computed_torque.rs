@@ -2,8 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::JointSpaceDynamics;
-use crate::model::LegVector;
+use platform::JointSpaceDynamics;
+use platform::LegVector;
 
 /// Desired leg motion: `x_d`, `xdot_d`, `xddot_d` (m, m/s, m/s^2).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -24,7 +24,7 @@
 use nalgebra::{Matrix6, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
-use crate::model::LegVector;
+use platform::LegVector;
 
 /// Rules per leg: 3 sets on each of 2 inputs.
 pub const RULES: usize = 9;

@@ -17,13 +17,14 @@ use serde::{Deserialize, Serialize};
 
 use super::computed_torque::{ComputedTorque, ComputedTorqueGains, LegTrajectory};
 use super::fuzzy_observer::{FuzzyDisturbanceObserver, FuzzyObserverConfig};
-use super::shaper::{ShapedReference, ShaperConfig, ShapingMode, TaskTrajectory, TrajectoryShaper};
+use super::shaper::{ShapedReference, ShaperConfig, ShapingMode, TrajectoryShaper};
 use super::velocity_observer::{VelocityObserver, VelocityObserverGains};
-use crate::config::{ConfigError, check_range};
-use crate::kinematics::{
+use platform::TaskTrajectory;
+use platform::{ConfigError, check_range};
+use platform::{
     ForwardKinematics, KinematicsError, LEG_ELEMENTS, POSE_ELEMENTS, TWIST_ELEMENTS, check_finite,
 };
-use crate::model::{LegVector, PlatformModel, Pose};
+use platform::{LegVector, PlatformModel, Pose};
 
 /// A control scheme by name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -136,6 +137,11 @@ impl Default for ControllerConfig {
 }
 
 impl ControllerConfig {
+    /// The `[controller]` table of a config file; the paper's gains when absent.
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        platform::table_from_toml(text, "controller")
+    }
+
     /// Checks every gain; the FDO gain is checked against its stability bound.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let range = |key: &str, value: f64, min: f64, max: f64| {

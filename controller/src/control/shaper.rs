@@ -21,10 +21,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::kinematics::{KinematicsError, LegKinematics};
-use crate::model::{
+use platform::{
     EulerSines, LegVector, PlatformModel, Pose, Twist, advance_pose_with, pose_difference_as_twist,
 };
+use platform::{KinematicsError, LegKinematics, TaskTrajectory};
 
 /// How an over-budget acceleration is brought back.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -55,14 +55,6 @@ impl Default for ShaperConfig {
             reserve_n: 100.0,
         }
     }
-}
-
-/// A task-space trajectory point: pose relative to neutral, twist and twist rate.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct TaskTrajectory {
-    pub pose: Pose,
-    pub twist: Twist,
-    pub twist_rate: Twist,
 }
 
 /// What one shaping step produced.

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::LegVector;
+use platform::LegVector;
 
 /// Observer gains, equal for every leg.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -1,10 +1,8 @@
 //! Controller config: scheme names, gain validation and the FDO stability bound.
 
-use controller::{
-    ConfigError, ControllerConfig, PlatformConfig, REFERENCE_HEXAPOD_TOML, Scheme,
-    gamma_stability_bound,
-};
+use controller::{ControllerConfig, Scheme, gamma_stability_bound};
 use nalgebra::Matrix4;
+use platform::{ConfigError, REFERENCE_HEXAPOD_TOML};
 
 #[test]
 fn scheme_names_parse_case_insensitively_and_unknown_names_fail() {
@@ -78,15 +76,15 @@ fn gains_are_validated_with_the_key_and_the_bound() {
 
 #[test]
 fn the_reference_config_carries_the_paper_gains() {
-    let config = PlatformConfig::reference_hexapod();
-    assert_eq!(config.controller, ControllerConfig::default());
-    assert_eq!(config.controller.computed_torque.kp, 1000.0);
-    assert_eq!(config.controller.computed_torque.kd, 100.0);
-    assert_eq!(config.controller.velocity_observer.gd, 10.0);
-    assert_eq!(config.controller.velocity_observer.gp, 100.0);
-    // A bad gain in the file is an error when the file is validated.
+    let config = ControllerConfig::from_toml(REFERENCE_HEXAPOD_TOML).expect("parses");
+    assert_eq!(config, ControllerConfig::default());
+    assert_eq!(config.computed_torque.kp, 1000.0);
+    assert_eq!(config.computed_torque.kd, 100.0);
+    assert_eq!(config.velocity_observer.gd, 10.0);
+    assert_eq!(config.velocity_observer.gp, 100.0);
+    // A bad gain in the file is an error when the table is validated.
     let text = REFERENCE_HEXAPOD_TOML.replacen("gamma = 100.0", "gamma = 160.0", 1);
-    let error = PlatformConfig::from_toml(&text)
+    let error = ControllerConfig::from_toml(&text)
         .expect("parses")
         .validate()
         .unwrap_err();
@@ -96,10 +94,9 @@ fn the_reference_config_carries_the_paper_gains() {
             .contains("controller.disturbance_observer.gamma")
     );
     let text = REFERENCE_HEXAPOD_TOML.replacen("kp = 1000.0", "k_p = 1000.0", 1);
+    let error = ControllerConfig::from_toml(&text).unwrap_err().to_string();
     assert!(
-        PlatformConfig::from_toml(&text)
-            .unwrap_err()
-            .to_string()
-            .contains("k_p")
+        error.contains("k_p") && error.contains("[controller]"),
+        "{error}"
     );
 }

@@ -1,7 +1,8 @@
 //! The plant's default RK4 sub-steps against a fine integration, in closed loop.
 
+use controller::Scheme;
 use controller::experiment::PaperExperiment;
-use controller::{LegDisturbance, PlantConfig, PlantSimulator, Pose, Scheme, TaskTrajectory};
+use platform::{LegDisturbance, PlantConfig, PlantSimulator, Pose, TaskTrajectory};
 
 use crate::support::{ClosedLoop, reference};
 

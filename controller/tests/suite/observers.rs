@@ -1,6 +1,7 @@
 //! The velocity observer and the fuzzy disturbance observer, in closed loop.
 
-use controller::{LegVector, PlantConfig, Pose, Scheme, SchemeFeatures, TaskTrajectory};
+use controller::{Scheme, SchemeFeatures};
+use platform::{LegVector, PlantConfig, Pose, TaskTrajectory};
 
 use crate::support::{ClosedLoop, hold, reference};
 

@@ -1,8 +1,7 @@
 //! The trajectory shaper never demands more than the budget.
 
-use controller::{
-    LegVector, Pose, ShaperConfig, ShapingMode, TaskTrajectory, TrajectoryShaper, Twist,
-};
+use controller::{ShaperConfig, ShapingMode, TrajectoryShaper};
+use platform::{LegVector, Pose, TaskTrajectory, Twist};
 use proptest::prelude::*;
 
 use crate::support::{reference, workspace_pose};

@@ -1,6 +1,6 @@
 //! Shared fixtures.
 
-use controller::{PlatformConfig, PlatformModel, Pose};
+use platform::{PlatformConfig, PlatformModel, Pose};
 use proptest::prelude::*;
 
 /// The reference hexapod, parsed once.
@@ -34,19 +34,18 @@ pub fn workspace_pose() -> impl Strategy<Value = Pose> {
 
 /// A controller and the plant in closed loop, stepped together.
 pub struct ClosedLoop {
-    pub plant: controller::PlantSimulator,
+    pub plant: platform::PlantSimulator,
     pub controller: controller::Controller,
 }
 
 impl ClosedLoop {
     pub fn new(
         model: PlatformModel,
-        plant_config: controller::PlantConfig,
+        plant_config: platform::PlantConfig,
         features: controller::SchemeFeatures,
     ) -> Self {
-        let mut plant =
-            controller::PlantSimulator::new(model.clone(), plant_config, &Pose::zeros())
-                .expect("plant");
+        let mut plant = platform::PlantSimulator::new(model.clone(), plant_config, &Pose::zeros())
+            .expect("plant");
         let controller = controller::Controller::with_features(
             model,
             controller::ControllerConfig::default(),
@@ -60,7 +59,7 @@ impl ClosedLoop {
     /// One tick: measure, control, apply. Returns the controller's output.
     pub fn tick(
         &mut self,
-        reference: &controller::TaskTrajectory,
+        reference: &platform::TaskTrajectory,
     ) -> Result<controller::ControlOutput, controller::ControlError> {
         let measured = self.plant.measured_lengths();
         let output = self.controller.step(reference, &measured)?;
@@ -72,9 +71,9 @@ impl ClosedLoop {
 }
 
 /// A reference holding `pose` still.
-pub fn hold(pose: Pose) -> controller::TaskTrajectory {
-    controller::TaskTrajectory {
+pub fn hold(pose: Pose) -> platform::TaskTrajectory {
+    platform::TaskTrajectory {
         pose,
-        ..controller::TaskTrajectory::default()
+        ..platform::TaskTrajectory::default()
     }
 }

@@ -2,7 +2,8 @@
 
 use std::f64::consts::PI;
 
-use controller::{PlantConfig, Pose, Scheme, TaskTrajectory};
+use controller::Scheme;
+use platform::{PlantConfig, Pose, TaskTrajectory};
 
 use crate::support::{ClosedLoop, reference};
 

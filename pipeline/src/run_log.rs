@@ -12,7 +12,8 @@ use ipc::AircraftMotion;
 use ipc::recording::{Frame, RecordingReader, RecordingWriter};
 use serde::{Deserialize, Serialize};
 
-use crate::pipeline::{Tick, telemetry};
+use crate::lockstep::Tick;
+use crate::stages::telemetry;
 use ipc::nanos_from_seconds;
 
 /// The run a log came from, and everything needed to run it again.
@@ -41,15 +42,6 @@ impl RunHeader {
     }
 }
 
-/// The `--log FILE` option of the commands that run the pipeline.
-#[derive(Debug, clap::Args)]
-pub struct LogArg {
-    /// Record every message of the run to FILE (a motioncue run log), for
-    /// `replay`, `export` and `plot`.
-    #[arg(long, value_name = "FILE")]
-    pub log: Option<PathBuf>,
-}
-
 /// Writes a run log as the pipeline runs; allocates nothing per frame.
 pub struct RunLog {
     writer: RecordingWriter<BufWriter<File>>,
@@ -59,8 +51,8 @@ pub struct RunLog {
 
 impl RunLog {
     /// Creates `path` (and its directory) with `header`; `None` when no log was asked for.
-    pub fn create(arg: &LogArg, header: &RunHeader) -> anyhow::Result<Option<Self>> {
-        let Some(path) = &arg.log else {
+    pub fn create(path: Option<&Path>, header: &RunHeader) -> anyhow::Result<Option<Self>> {
+        let Some(path) = path else {
             return Ok(None);
         };
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
@@ -74,7 +66,7 @@ impl RunLog {
             .with_context(|| format!("log {}", path.display()))?;
         Ok(Some(Self {
             writer,
-            path: path.clone(),
+            path: path.to_path_buf(),
             telemetry_sequence: 0,
         }))
     }

@@ -1,10 +1,10 @@
 //! Kinematics invariants on the reference hexapod: FK inverts IK, and J and Jdot
 //! match central finite differences.
 
-use controller::{
+use nalgebra::{Matrix6, Rotation3, Vector3};
+use platform::{
     ForwardKinematics, KinematicsError, LegKinematics, LegVector, PlatformModel, Pose, Twist,
 };
-use nalgebra::{Matrix6, Rotation3, Vector3};
 use proptest::prelude::*;
 
 use crate::support::{reference, workspace_pose};

@@ -238,14 +238,14 @@ impl PlatformModel {
 }
 
 /// Names of pose elements, in order.
-pub(crate) const POSE_ELEMENTS: [&str; 6] = ["x", "y", "z", "roll", "pitch", "yaw"];
+pub const POSE_ELEMENTS: [&str; 6] = ["x", "y", "z", "roll", "pitch", "yaw"];
 /// Names of twist elements, in order.
-pub(crate) const TWIST_ELEMENTS: [&str; 6] = ["vx", "vy", "vz", "wx", "wy", "wz"];
+pub const TWIST_ELEMENTS: [&str; 6] = ["vx", "vy", "vz", "wx", "wy", "wz"];
 /// Names of leg elements, in order.
-pub(crate) const LEG_ELEMENTS: [&str; 6] = ["leg 1", "leg 2", "leg 3", "leg 4", "leg 5", "leg 6"];
+pub const LEG_ELEMENTS: [&str; 6] = ["leg 1", "leg 2", "leg 3", "leg 4", "leg 5", "leg 6"];
 
 /// Fails on the first non-finite entry, naming it from `elements`.
-pub(crate) fn check_finite(
+pub fn check_finite(
     quantity: &'static str,
     elements: &[&'static str; 6],
     values: &[f64],

@@ -1,7 +1,7 @@
 //! Config validation: every bad value is an error that names the key, the value and
 //! what was expected; nothing panics.
 
-use controller::{ConfigError, PlatformConfig, REFERENCE_HEXAPOD_TOML};
+use platform::{ConfigError, PlatformConfig, REFERENCE_HEXAPOD_TOML};
 use proptest::prelude::*;
 
 fn with(replace: &str, by: &str) -> String {
@@ -27,7 +27,7 @@ fn reference_config_validates_to_the_documented_rig() {
     assert_eq!(model.stroke_m(), [1.6, 2.4]);
     assert_eq!(model.force_limit_n(), 2000.0);
     assert_eq!(model.mass_kg(), 45.2);
-    let neutral = model.legs(&controller::Pose::zeros()).lengths_m;
+    let neutral = model.legs(&platform::Pose::zeros()).lengths_m;
     assert!(
         neutral.iter().all(|l| (l - 1.8763).abs() < 1e-4),
         "{neutral:?}"

@@ -1,7 +1,7 @@
 //! Dynamics invariants: task space (eq. 1) and joint space (eq. 4) agree, `M` is
 //! symmetric positive definite, and the block solve matches a plain solve.
 
-use controller::{LegVector, Pose, Twist};
+use platform::{LegVector, Pose, Twist};
 use proptest::prelude::*;
 
 use crate::support::{reference, workspace_pose};

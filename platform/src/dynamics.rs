@@ -36,7 +36,7 @@ pub struct JointSpaceDynamics {
 /// few matrix-vector products; no 6x6 inverse or product is formed, nor `H_l`
 /// itself. This is what the controller tick uses.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct FactoredJointDynamics<'a> {
+pub struct FactoredJointDynamics<'a> {
     legs: &'a LegKinematics,
     jacobian_lu: Lu6,
     mass_kg: f64,
@@ -50,21 +50,21 @@ pub(crate) struct FactoredJointDynamics<'a> {
 
 impl FactoredJointDynamics<'_> {
     /// `M_l x = J^-T M J^-1 x`.
-    pub(crate) fn mass_times(&self, leg_acceleration: &LegVector) -> LegVector {
+    pub fn mass_times(&self, leg_acceleration: &LegVector) -> LegVector {
         let twist_rate = self.jacobian_lu.solve(leg_acceleration);
         self.jacobian_lu
             .solve_transpose(&self.task_mass_times(&twist_rate))
     }
 
     /// `M_l^-1 f = J M^-1 J^T f`.
-    pub(crate) fn mass_solve(&self, leg_forces_n: &LegVector) -> LegVector {
+    pub fn mass_solve(&self, leg_forces_n: &LegVector) -> LegVector {
         let wrench = self.legs.wrench_from_leg_forces(leg_forces_n);
         self.legs.jacobian * self.task_mass_solve(&wrench)
     }
 
     /// The leg forces `M_l Lddot + H_l` of eq. 4 for leg accelerations `Lddot`. With
     /// `H_l = J^-T H - M_l Jdot Xdot` that is `J^-T (M J^-1 (Lddot - Jdot Xdot) + H)`.
-    pub(crate) fn forces_for(&self, leg_acceleration: &LegVector) -> LegVector {
+    pub fn forces_for(&self, leg_acceleration: &LegVector) -> LegVector {
         let twist_rate = self
             .jacobian_lu
             .solve(&(leg_acceleration - self.jacobian_dot_twist));
@@ -74,7 +74,7 @@ impl FactoredJointDynamics<'_> {
 
     /// The leg accelerations `M_l^-1 (F - H_l)` under leg forces `F` (eq. 4), as
     /// `J M^-1 (J^T F - H) + Jdot Xdot`.
-    pub(crate) fn acceleration_under(&self, leg_forces_n: &LegVector) -> LegVector {
+    pub fn acceleration_under(&self, leg_forces_n: &LegVector) -> LegVector {
         let wrench = self.legs.wrench_from_leg_forces(leg_forces_n) - self.task_bias;
         self.legs.jacobian * self.task_mass_solve(&wrench) + self.jacobian_dot_twist
     }
@@ -216,7 +216,7 @@ impl PlatformModel {
 
     /// The leg forces `(J^-T M a, J^-T H)` that an acceleration `a` needs at the pose
     /// of `legs`, moving with `twist` (eq. 1 mapped to the legs), with one LU of `J`.
-    pub(crate) fn leg_forces_for(
+    pub fn leg_forces_for(
         &self,
         legs: &LegKinematics,
         twist: &Twist,
@@ -231,7 +231,7 @@ impl PlatformModel {
 
     /// `M_l` and `H_l` of eq. 4 at the pose of `legs`, for legs moving at
     /// `leg_velocity_mps`, in factored form (one LU of `J`).
-    pub(crate) fn factored_joint_dynamics<'a>(
+    pub fn factored_joint_dynamics<'a>(
         &self,
         legs: &'a LegKinematics,
         leg_velocity_mps: &LegVector,

@@ -1,11 +1,11 @@
 //! The plant simulator: conservation laws, statics, saturation, disturbances, end
 //! stops, encoders and bad input.
 
-use controller::{
+use nalgebra::Vector3;
+use platform::{
     EncoderConfig, LegDisturbance, LegVector, PlantConfig, PlantError, PlantSimulator, PlantTruth,
     PlatformModel, Pose, Twist,
 };
-use nalgebra::Vector3;
 
 use crate::support::reference;
 

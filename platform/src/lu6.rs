@@ -6,7 +6,7 @@ use nalgebra::{Matrix6, Vector6};
 
 /// `P A = L U`, `L` unit lower triangular, stored together row-major.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Lu6 {
+pub struct Lu6 {
     /// Row `i` of `L` (below the diagonal) and `U` (on and above it).
     factors: [[f64; 6]; 6],
     /// Row `i` of `P A` is row `permutation[i]` of `A`.
@@ -18,7 +18,7 @@ pub(crate) struct Lu6 {
 impl Lu6 {
     /// Factorises `matrix`; `None` when a pivot is exactly zero (singular), as
     /// nalgebra's LU reports it.
-    pub(crate) fn new(matrix: &Matrix6<f64>) -> Option<Self> {
+    pub fn new(matrix: &Matrix6<f64>) -> Option<Self> {
         // nalgebra stores columns; the rows are what elimination works on.
         let mut lu = Self {
             factors: [[0.0; 6]; 6],
@@ -73,7 +73,7 @@ impl Lu6 {
     }
 
     /// `x` with `A x = b`.
-    pub(crate) fn solve(&self, b: &Vector6<f64>) -> Vector6<f64> {
+    pub fn solve(&self, b: &Vector6<f64>) -> Vector6<f64> {
         let a = &self.factors;
         let mut x = [0.0; 6];
         for row in 0..6 {
@@ -94,7 +94,7 @@ impl Lu6 {
     }
 
     /// `x` with `A^T x = b`: `U^T L^T P x = b`.
-    pub(crate) fn solve_transpose(&self, b: &Vector6<f64>) -> Vector6<f64> {
+    pub fn solve_transpose(&self, b: &Vector6<f64>) -> Vector6<f64> {
         let a = &self.factors;
         let mut y = [0.0; 6];
         for row in 0..6 {

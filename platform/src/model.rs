@@ -19,6 +19,14 @@ pub type Pose = Vector6<f64>;
 /// paper's Jacobian; its time derivative is the `Xddot` of eq. 1.
 pub type Twist = Vector6<f64>;
 
+/// A task-space trajectory point: pose relative to neutral, twist and twist rate.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TaskTrajectory {
+    pub pose: Pose,
+    pub twist: Twist,
+    pub twist_rate: Twist,
+}
+
 /// Leg quantities, one entry per leg (lengths in m, speeds in m/s, forces in N).
 pub type LegVector = Vector6<f64>;
 

@@ -6,7 +6,6 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::control::scheme::ControllerConfig;
 use crate::model::{GRAVITY_MPS2, PlatformModel};
 
 /// A Stewart platform has six legs.
@@ -19,7 +18,7 @@ type Joints = [Vector3<f64>; LEGS];
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
 pub enum ConfigError {
     /// The TOML did not parse or did not match the schema (unknown or missing key).
-    #[error("config is not valid TOML for a platform: {message}")]
+    #[error("config is not valid TOML: {message}")]
     Parse { message: String },
     /// A value is outside its allowed range.
     #[error("config key `{key}` = {value} is out of range: expected {expected}")]
@@ -37,7 +36,34 @@ pub enum ConfigError {
     Io { path: String, reason: String },
 }
 
-/// The top level of a platform TOML file.
+/// The top-level keys of a config file that describe the platform itself.
+pub const PLATFORM_TABLES: [&str; 4] = ["name", "geometry", "actuators", "payload"];
+
+/// A config file's text as a TOML table.
+pub fn parse_file(text: &str) -> Result<toml::Table, ConfigError> {
+    text.parse()
+        .map_err(|error: toml::de::Error| ConfigError::Parse {
+            message: error.to_string(),
+        })
+}
+
+/// The table `name` of a config file as `T`, or `T`'s defaults when the file has
+/// none: how each crate reads the table it owns.
+pub fn table_from_toml<T: serde::de::DeserializeOwned + Default>(
+    text: &str,
+    name: &str,
+) -> Result<T, ConfigError> {
+    match parse_file(text)?.remove(name) {
+        Some(table) => table
+            .try_into()
+            .map_err(|error: toml::de::Error| ConfigError::Parse {
+                message: format!("[{name}]: {error}"),
+            }),
+        None => Ok(T::default()),
+    }
+}
+
+/// The platform's part of a config file: its name, geometry, actuators and payload.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PlatformConfig {
@@ -46,20 +72,6 @@ pub struct PlatformConfig {
     pub geometry: GeometryConfig,
     pub actuators: ActuatorConfig,
     pub payload: PayloadConfig,
-    /// Controller gains; the paper's when absent.
-    #[serde(default)]
-    pub controller: ControllerConfig,
-    /// The `[washout]` table, kept as TOML here and validated by the cueing crate
-    /// (which builds on this one).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub washout: Option<toml::Table>,
-    /// The `[envelope]` table (pose, velocity and acceleration limits of commands
-    /// to a motion base), validated by the binary with the motion-base crate.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub envelope: Option<toml::Table>,
-    /// The `[moog]` table (the Moog-style bridge's rate and timeouts), likewise.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub moog: Option<toml::Table>,
 }
 
 /// Joint positions, either generated from a circular layout or listed explicitly.
@@ -141,11 +153,20 @@ impl PlatformConfig {
             .unwrap_or_else(|error| unreachable!("the built-in reference config parses: {error}"))
     }
 
-    /// Parses TOML text. Unknown keys are errors.
+    /// The platform's tables ([`PLATFORM_TABLES`]) of a config file. Other top-level
+    /// tables belong to other crates and are left to them; unknown keys inside
+    /// these tables are errors.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        toml::from_str(text).map_err(|error| ConfigError::Parse {
-            message: error.to_string(),
-        })
+        let mut file = parse_file(text)?;
+        file.retain(|key, _| {
+            let key: &str = key;
+            PLATFORM_TABLES.contains(&key)
+        });
+        toml::Value::Table(file)
+            .try_into()
+            .map_err(|error: toml::de::Error| ConfigError::Parse {
+                message: error.to_string(),
+            })
     }
 
     /// Reads and parses a TOML file.
@@ -157,9 +178,8 @@ impl PlatformConfig {
         Self::from_toml(&text)
     }
 
-    /// Checks every value, the `[controller]` table included, and builds the model.
+    /// Checks every value and builds the model.
     pub fn validate(&self) -> Result<PlatformModel, ConfigError> {
-        self.controller.validate()?;
         let geometry = &self.geometry;
         let neutral_height_m = check_range(
             "geometry.neutral_height_m",

@@ -1,0 +1,148 @@
+//! Time for the serve loops: the wall clock in a server, a manual clock that
+//! tests advance; and when a stage should stop.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+/// Seconds since a stage started, and waiting for a later time.
+pub trait Clock {
+    fn now_s(&self) -> f64;
+    /// Returns at `time_s` or later (at once when it has passed).
+    fn sleep_until(&self, time_s: f64);
+}
+
+/// The wall clock, from when it was made.
+pub struct WallClock {
+    started: Instant,
+}
+
+impl WallClock {
+    pub fn start() -> Self {
+        Self {
+            started: Instant::now(),
+        }
+    }
+}
+
+impl Clock for WallClock {
+    fn now_s(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+
+    fn sleep_until(&self, time_s: f64) {
+        let now_s = self.now_s();
+        if now_s < time_s {
+            std::thread::sleep(Duration::from_secs_f64(time_s - now_s));
+        }
+    }
+}
+
+/// A clock that moves only when told: sleeping advances it to the wake-up time.
+#[derive(Default)]
+pub struct ManualClock {
+    now_ns: AtomicU64,
+}
+
+impl ManualClock {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Moves the clock to `time_s` if that is later.
+    pub fn advance_to(&self, time_s: f64) {
+        self.now_ns
+            .fetch_max(ipc::nanos_from_seconds(time_s), Ordering::Relaxed);
+    }
+}
+
+impl Clock for ManualClock {
+    fn now_s(&self) -> f64 {
+        ipc::seconds_from_nanos(self.now_ns.load(Ordering::Relaxed))
+    }
+
+    fn sleep_until(&self, time_s: f64) {
+        self.advance_to(time_s);
+    }
+}
+
+/// The ticks of one period on a clock.
+#[derive(Debug, Clone, Copy)]
+pub struct Ticker {
+    period_s: f64,
+    tick: u64,
+}
+
+impl Ticker {
+    /// Ticks of `period_s` from the first one at or after `now_s`.
+    pub fn new(period_s: f64, now_s: f64) -> Self {
+        Self {
+            period_s,
+            tick: (now_s / period_s).ceil() as u64,
+        }
+    }
+
+    pub fn period_s(&self) -> f64 {
+        self.period_s
+    }
+
+    /// When the next tick is due (s).
+    pub fn next_s(&self) -> f64 {
+        self.tick as f64 * self.period_s
+    }
+
+    /// Waits for the next tick and returns its time. A stage that fell more than
+    /// ten periods behind skips ahead instead of racing to catch up.
+    pub fn wait(&mut self, clock: &impl Clock) -> f64 {
+        let target_s = self.next_s();
+        let now_s = clock.now_s();
+        if now_s < target_s {
+            clock.sleep_until(target_s);
+        } else if now_s - target_s > 10.0 * self.period_s {
+            self.tick = (now_s / self.period_s).ceil() as u64;
+        }
+        let time_s = self.next_s();
+        self.tick += 1;
+        time_s
+    }
+}
+
+/// What asks a stage to stop: Ctrl-C and SIGTERM (counted), the end of its
+/// duration, and whether a second signal may cut the park short (`force`).
+#[derive(Debug, Clone)]
+pub struct StopRequest {
+    signals: Arc<AtomicU32>,
+    duration_s: f64,
+    force: bool,
+}
+
+impl StopRequest {
+    /// `signals` counts Ctrl-C and SIGTERM; `duration_s` `None` runs until one.
+    pub fn new(signals: Arc<AtomicU32>, duration_s: Option<f64>, force: bool) -> Self {
+        Self {
+            signals,
+            duration_s: duration_s.unwrap_or(f64::INFINITY),
+            force,
+        }
+    }
+
+    /// A stop nobody will ask for but `signal` (tests).
+    pub fn never() -> Self {
+        Self::new(Arc::new(AtomicU32::new(0)), None, false)
+    }
+
+    /// Counts one more stop signal.
+    pub fn signal(&self) {
+        self.signals.fetch_add(1, Ordering::SeqCst);
+    }
+
+    /// A signal came, or `now_s` is past the duration.
+    pub fn requested(&self, now_s: f64) -> bool {
+        self.signals.load(Ordering::Relaxed) > 0 || now_s >= self.duration_s
+    }
+
+    /// A second signal with `--force`: exit without finishing the park.
+    pub fn forced(&self) -> bool {
+        self.force && self.signals.load(Ordering::Relaxed) >= 2
+    }
+}

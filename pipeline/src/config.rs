@@ -1,0 +1,92 @@
+//! A motioncue config file: every crate's table, each read and validated by the
+//! crate that owns it.
+
+use std::path::Path;
+
+use anyhow::Context;
+use controller::ControllerConfig;
+use cueing::WashoutConfig;
+use motion_base::envelope::Envelope;
+use motion_base::moog::BridgeConfig;
+use platform::{PLATFORM_TABLES, PlatformConfig, PlatformModel, REFERENCE_HEXAPOD_TOML};
+
+/// The top-level keys of a config file besides the platform's own
+/// ([`PLATFORM_TABLES`]), with the crate that reads each.
+pub const OTHER_TABLES: [&str; 4] = ["controller", "washout", "envelope", "moog"];
+
+/// Everything a config file sets, validated.
+#[derive(Clone)]
+pub struct LoadedConfig {
+    pub platform: PlatformConfig,
+    pub model: PlatformModel,
+    /// Controller gains and the control period (`[controller]`).
+    pub controller: ControllerConfig,
+    pub washout: WashoutConfig,
+    /// Limits on every command to a motion base (`[envelope]`).
+    pub envelope: Envelope,
+    /// The Moog-style bridge (`[moog]`).
+    pub moog: BridgeConfig,
+    /// The TOML it was read from, as written: what a run log records.
+    pub text: String,
+}
+
+impl LoadedConfig {
+    /// The controller's tick (s): the clock of the whole pipeline.
+    pub fn control_period_s(&self) -> f64 {
+        self.controller.control_period_s
+    }
+}
+
+/// Reads and validates `path`, or the built-in reference hexapod.
+pub fn load(path: Option<&Path>) -> anyhow::Result<LoadedConfig> {
+    match path {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read config {}", path.display()))?;
+            load_text(&text, &path.display().to_string())
+        }
+        None => load_text(REFERENCE_HEXAPOD_TOML, "the reference hexapod"),
+    }
+}
+
+/// Parses and validates config TOML; `source` names it in errors.
+pub fn load_text(text: &str, source: &str) -> anyhow::Result<LoadedConfig> {
+    let invalid = || format!("invalid config {source}");
+    let file = platform::parse_file(text).with_context(invalid)?;
+    if let Some(key) = file.keys().find(|key| {
+        let key: &str = key.as_ref();
+        !PLATFORM_TABLES.contains(&key) && !OTHER_TABLES.contains(&key)
+    }) {
+        anyhow::bail!(
+            "invalid config {source}: unknown top-level key `{key}`: expected one of {}",
+            PLATFORM_TABLES
+                .iter()
+                .chain(&OTHER_TABLES)
+                .copied()
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let platform = PlatformConfig::from_toml(text).with_context(invalid)?;
+    let model = platform.validate().with_context(invalid)?;
+    let controller = ControllerConfig::from_toml(text).with_context(invalid)?;
+    controller.validate().with_context(invalid)?;
+    let washout = WashoutConfig::from_toml(text).with_context(invalid)?;
+    washout.validate().with_context(invalid)?;
+    let envelope: Envelope = platform::table_from_toml(text, "envelope").with_context(invalid)?;
+    envelope.validate().with_context(invalid)?;
+    // Every pose the envelope allows must be one the legs can reach.
+    cueing::workspace::check_pose_box(&model, &envelope.pose, 0.0, "envelope.pose")
+        .with_context(invalid)?;
+    let moog: BridgeConfig = platform::table_from_toml(text, "moog").with_context(invalid)?;
+    moog.validate().with_context(invalid)?;
+    Ok(LoadedConfig {
+        platform,
+        model,
+        controller,
+        washout,
+        envelope,
+        moog,
+        text: text.to_string(),
+    })
+}

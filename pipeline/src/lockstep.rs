@@ -1,0 +1,144 @@
+//! Cueing, controller and plant in one process on the controller's clock, stepped
+//! in a fixed order so a run repeats bit for bit: what `fly`, `listen` and
+//! `replay` run.
+//!
+//! The controller's tick (1 kHz) is the clock. Aircraft motion arrives at its own
+//! rate and is held; the washout steps at its rate on the latest motion; between
+//! washout steps the controller follows the reference extrapolated along its twist
+//! and twist rate.
+
+use controller::{ControlOutput, Scheme};
+use cueing::perception::MotionSample;
+use cueing::{AircraftInput, CueInput, CueOutput, head_motion};
+use ipc::{ActuatorCommand, LegFeedback, PlatformReference, seconds_from_nanos};
+use platform::{PlantTruth, PlatformModel, TaskTrajectory};
+
+use crate::config::LoadedConfig;
+use crate::stages::{ControlledPlant, CueingInput, CueingStage, Stage, StageError};
+
+/// One washout step's record, for CSV, plots and the summary.
+pub struct CueRecord {
+    pub time_s: f64,
+    /// The aircraft's motion (at rest while paused or lost).
+    pub aircraft: CueInput,
+    pub cue: CueOutput,
+    pub control: ControlOutput,
+    pub truth: PlantTruth,
+    /// What the pilot feels on the platform, from the plant's true motion.
+    pub achieved: MotionSample,
+}
+
+/// What one tick of the one-process pipeline produced.
+pub struct Tick<'a> {
+    /// The feedback the controller used on this tick.
+    pub feedback: LegFeedback,
+    pub command: ActuatorCommand,
+    /// The reference and record when the washout stepped on this tick.
+    pub stepped: Option<(&'a PlatformReference, &'a CueRecord)>,
+}
+
+/// Cueing, controller and plant in one process on the controller's clock.
+pub struct Pipeline {
+    cueing: CueingStage,
+    controlled: ControlledPlant,
+    control_dt_s: f64,
+    head_position_m: [f64; 3],
+    tick: u64,
+    washout_steps: u64,
+    latest_reference: Option<PlatformReference>,
+    /// The last washout step's record, lent out by [`Pipeline::tick`].
+    latest_record: Option<CueRecord>,
+}
+
+impl Pipeline {
+    pub fn new(config: &LoadedConfig, scheme: Scheme) -> anyhow::Result<Self> {
+        Ok(Self {
+            cueing: CueingStage::new(config)?,
+            controlled: ControlledPlant::new(config, scheme, 1.0)?,
+            control_dt_s: config.control_period_s(),
+            head_position_m: config.washout.head_position_m,
+            tick: 0,
+            washout_steps: 0,
+            latest_reference: None,
+            latest_record: None,
+        })
+    }
+
+    /// Time of the next control tick (s).
+    pub fn time_s(&self) -> f64 {
+        self.tick as f64 * self.control_dt_s
+    }
+
+    pub fn rejected_inputs(&self) -> u64 {
+        self.cueing.rejected_inputs()
+    }
+
+    pub fn model(&self) -> &PlatformModel {
+        self.controlled.plant.model()
+    }
+
+    /// One control tick with `aircraft` the latest aircraft motion. When it is
+    /// lost the platform fades to neutral over about [`crate::stages::FADE_S`];
+    /// when paused the washout holds it and takes it to neutral; either comes
+    /// back smoothly.
+    pub fn tick(&mut self, aircraft: &AircraftInput) -> Result<Tick<'_>, StageError> {
+        let time_s = self.time_s();
+        let due = match &self.latest_reference {
+            Some(reference) => {
+                time_s + 1e-12 >= seconds_from_nanos(reference.time_ns) + self.cueing.dt_s()
+            }
+            None => true,
+        };
+        let cue = if due {
+            // The washout's samples are stamped on its own period.
+            let washout_s = self.washout_steps as f64 * self.cueing.dt_s();
+            let mut reference = PlatformReference::default();
+            let input = CueingInput {
+                aircraft,
+                origin_ns: 0,
+            };
+            let cue = self.cueing.step(washout_s, input, &mut reference)?;
+            self.washout_steps += 1;
+            self.latest_reference = Some(reference);
+            Some(cue)
+        } else {
+            None
+        };
+        let (feedback, command, control) = self
+            .controlled
+            .command(time_s, self.latest_reference.as_ref())?;
+        // The true state is only recorded with a washout step; it costs a rate evaluation.
+        if let Some(cue) = cue {
+            let truth = self.controlled.plant.truth();
+            let achieved = head_motion(
+                &TaskTrajectory {
+                    pose: truth.pose,
+                    twist: truth.twist,
+                    twist_rate: truth.twist_rate,
+                },
+                &self.head_position_m,
+            );
+            self.latest_record = Some(CueRecord {
+                time_s,
+                aircraft: aircraft.motion(),
+                cue,
+                control,
+                truth,
+                achieved,
+            });
+        }
+        self.controlled.actuate(time_s)?;
+        self.tick += 1;
+        Ok(Tick {
+            feedback,
+            command,
+            stepped: if due {
+                self.latest_reference
+                    .as_ref()
+                    .zip(self.latest_record.as_ref())
+            } else {
+                None
+            },
+        })
+    }
+}

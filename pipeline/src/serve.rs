@@ -1,0 +1,655 @@
+//! The serve loops: each stage of `motioncue serve` as a periodic task, written
+//! once and generic over the transport (iceoryx2 between processes, or in
+//! process) and run on any [`Clock`].
+//!
+//! ```text
+//! input --AircraftMotion--> cueing --PlatformReference--> controller --ActuatorCommand--> plant
+//!                                                              ^-------- LegFeedback ------'
+//! ```
+//!
+//! Every stage is time-triggered and reads the newest message of each input
+//! without blocking. Losing the input or cueing stage makes the controller fade to
+//! neutral; losing the controller makes the plant stage park the platform itself,
+//! with its own controller, along the same smooth fade. Outputs are written in
+//! place in samples loaned from the transport.
+
+use std::io::Write;
+use std::sync::Arc;
+
+use anyhow::Context;
+use controller::Scheme;
+use cueing::AircraftInput;
+use ipc::recording::Frame;
+use ipc::transport::{Publish, Subscribe, Transport};
+use ipc::{
+    ActuatorCommand, AircraftMotion, ControllerStatus, InputStatus, LegFeedback, PlatformReference,
+    Telemetry, nanos_from_seconds,
+};
+use motion_base::envelope::EnvelopeLimiter;
+use motion_base::{DriveCommand, DriveState, Driver};
+use platform::{ForwardKinematics, LegVector, Pose};
+
+use crate::clock::{Clock, StopRequest, Ticker};
+use crate::config::LoadedConfig;
+use crate::input::{Latest, aircraft_input};
+use crate::peers::{PeerStates, StageName};
+use crate::run_log::RunLog;
+use crate::stages::{
+    ControllerInput, ControllerStage, CueingInput, CueingStage, PlantStage, Stage, array6,
+    telemetry,
+};
+
+/// A reference within this of neutral in every axis (m, rad) may engage the platform.
+pub const ENGAGE_AT_NEUTRAL: f64 = 1e-3;
+/// Commands to a motion base within this of neutral (m, rad) ...
+pub const PARK_POSE_AT_NEUTRAL: f64 = 1e-4;
+/// ... and moving slower than this (m/s, rad/s) let it park.
+pub const PARK_VELOCITY_AT_REST: f64 = 1e-3;
+/// The plant takes over when no command came for this long (s).
+pub const COMMAND_TIMEOUT_S: f64 = 0.05;
+/// A faulted, silent base cannot confirm the park: the driver gives it this long (s).
+pub const PARK_CONFIRM_TIMEOUT_S: f64 = 10.0;
+
+/// Every element within `tolerance` of zero.
+pub fn at_neutral(values: &[f64; 6], tolerance: f64) -> bool {
+    values.iter().all(|value| value.abs() < tolerance)
+}
+
+/// Whether a serve loop goes on after a tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    Continue,
+    Done,
+}
+
+/// One stage of a server as a periodic task: handed the time and whether a stop
+/// was asked for, it does one period's work and says what it did on `out`.
+pub trait Periodic {
+    fn stage(&self) -> StageName;
+    fn period_s(&self) -> f64;
+    fn tick(&mut self, now_s: f64, stopping: bool, out: &mut dyn Write) -> anyhow::Result<Flow>;
+}
+
+/// Says `text` as `stage` at `now_s`.
+pub fn say(out: &mut dyn Write, stage: StageName, now_s: f64, text: &str) -> anyhow::Result<()> {
+    writeln!(out, "{}: t = {now_s:.3} s: {text}", stage.name())?;
+    out.flush()?;
+    Ok(())
+}
+
+/// Runs `task` on `clock` until it is done, or a forced stop.
+pub fn run(
+    task: &mut dyn Periodic,
+    clock: &impl Clock,
+    stop: &StopRequest,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let mut ticker = Ticker::new(task.period_s(), clock.now_s());
+    loop {
+        let now_s = ticker.wait(clock);
+        if task.tick(now_s, stop.requested(now_s), out)? == Flow::Done {
+            return Ok(());
+        }
+        if stop.forced() {
+            let text = "second signal with --force: exiting without parking";
+            return say(out, task.stage(), clock.now_s(), text);
+        }
+    }
+}
+
+/// What every serve loop is built from.
+pub struct LoopContext<'a, T: Transport> {
+    pub transport: &'a T,
+    pub config: &'a LoadedConfig,
+    pub peers: Arc<PeerStates>,
+    /// Seconds without valid input before the platform fades to neutral.
+    pub input_timeout_s: f64,
+}
+
+/// Writes `stage`'s output in a loaned sample and sends it; returns a copy of it
+/// and the stage's detail.
+fn publish_step<S: Stage, P: Publish<S::Output>>(
+    stage: &mut S,
+    now_s: f64,
+    input: S::Input<'_>,
+    publisher: &mut P,
+) -> anyhow::Result<(S::Output, S::Detail)> {
+    let mut sample = publisher.loan()?;
+    let detail = stage.step(now_s, input, &mut sample)?;
+    let output = *sample;
+    publisher.send(sample)?;
+    Ok((output, detail))
+}
+
+/// The washout on the newest aircraft motion, at its own rate.
+pub struct CueingLoop<T: Transport> {
+    motions: T::Subscriber<AircraftMotion>,
+    references: T::Publisher<PlatformReference>,
+    cueing: CueingStage,
+    peers: Arc<PeerStates>,
+    input_timeout_s: f64,
+    latest: Latest<AircraftMotion>,
+    /// What the input was on the step before: lost, paused or running.
+    was: AircraftInput,
+}
+
+impl<T: Transport> CueingLoop<T> {
+    pub fn new(context: &LoopContext<'_, T>) -> anyhow::Result<Self> {
+        Ok(Self {
+            motions: context.transport.subscriber()?,
+            references: context.transport.publisher()?,
+            cueing: CueingStage::new(context.config)?,
+            peers: context.peers.clone(),
+            input_timeout_s: context.input_timeout_s,
+            latest: Latest::default(),
+            was: AircraftInput::Lost,
+        })
+    }
+}
+
+impl<T: Transport> Periodic for CueingLoop<T> {
+    fn stage(&self) -> StageName {
+        StageName::Cueing
+    }
+
+    fn period_s(&self) -> f64 {
+        self.cueing.dt_s()
+    }
+
+    fn tick(&mut self, now_s: f64, stopping: bool, out: &mut dyn Write) -> anyhow::Result<Flow> {
+        if stopping {
+            return Ok(Flow::Done);
+        }
+        self.latest.update(self.motions.latest()?, now_s);
+        let input = if self.peers.any_lost(StageName::Cueing.watched()) {
+            AircraftInput::Lost
+        } else {
+            aircraft_input(&self.latest, now_s, Some(self.input_timeout_s))
+        };
+        let origin_ns = match input {
+            AircraftInput::Lost => 0,
+            _ => self.latest.get().map_or(0, |motion| motion.origin_ns),
+        };
+        let text = match (&self.was, &input) {
+            (AircraftInput::Lost, AircraftInput::Lost)
+            | (AircraftInput::Paused, AircraftInput::Paused)
+            | (AircraftInput::Running(_), AircraftInput::Running(_)) => None,
+            (AircraftInput::Lost, _) => Some("input live: engaging"),
+            (_, AircraftInput::Lost) => Some("no valid input: fading to neutral"),
+            (_, AircraftInput::Paused) => Some("simulator paused: holding, then to neutral"),
+            (AircraftInput::Paused, AircraftInput::Running(_)) => {
+                Some("simulator running again: blending back in")
+            }
+        };
+        if let Some(text) = text {
+            say(out, StageName::Cueing, now_s, text)?;
+        }
+        self.was = input;
+        let input = CueingInput {
+            aircraft: &input,
+            origin_ns,
+        };
+        publish_step(&mut self.cueing, now_s, input, &mut self.references)?;
+        Ok(Flow::Continue)
+    }
+}
+
+/// The 1 kHz controller: newest reference and feedback in, a command out. It
+/// waits for the plant's first feedback, engages only once live input has given
+/// a reference at neutral, and fades to neutral when input or an upstream stage
+/// is lost, or a stop is asked for; it is done once parked.
+pub struct ControllerLoop<T: Transport> {
+    references: T::Subscriber<PlatformReference>,
+    feedback_in: T::Subscriber<LegFeedback>,
+    input_status: T::Subscriber<InputStatus>,
+    motions: Option<T::Subscriber<AircraftMotion>>,
+    commands: T::Publisher<ActuatorCommand>,
+    telemetry_out: T::Publisher<Telemetry>,
+    config: LoadedConfig,
+    scheme: Scheme,
+    peers: Arc<PeerStates>,
+    input_timeout_s: f64,
+    log: Option<RunLog>,
+    /// Built on the plant's first feedback.
+    running: Option<(ControllerStage, LegFeedback)>,
+    latest: Latest<PlatformReference>,
+    input_counts: InputStatus,
+    status: ControllerStatus,
+    ready: bool,
+    ticks: u64,
+    telemetry_sequence: u64,
+}
+
+impl<T: Transport> ControllerLoop<T> {
+    /// `log`, when given, records the controller's view of the run.
+    pub fn new(
+        context: &LoopContext<'_, T>,
+        scheme: Scheme,
+        log: Option<RunLog>,
+    ) -> anyhow::Result<Self> {
+        let transport = context.transport;
+        Ok(Self {
+            references: transport.subscriber()?,
+            feedback_in: transport.subscriber()?,
+            input_status: transport.subscriber()?,
+            motions: match log {
+                Some(_) => Some(transport.subscriber()?),
+                None => None,
+            },
+            commands: transport.publisher()?,
+            telemetry_out: transport.publisher()?,
+            config: context.config.clone(),
+            scheme,
+            peers: context.peers.clone(),
+            input_timeout_s: context.input_timeout_s,
+            log,
+            running: None,
+            latest: Latest::default(),
+            input_counts: InputStatus::default(),
+            status: ControllerStatus::Idle,
+            ready: false,
+            ticks: 0,
+            telemetry_sequence: 0,
+        })
+    }
+}
+
+impl<T: Transport> Periodic for ControllerLoop<T> {
+    fn stage(&self) -> StageName {
+        StageName::Controller
+    }
+
+    fn period_s(&self) -> f64 {
+        self.config.control_period_s()
+    }
+
+    fn tick(&mut self, now_s: f64, stopping: bool, out: &mut dyn Write) -> anyhow::Result<Flow> {
+        let newest_feedback = self.feedback_in.latest()?;
+        let Some((stage, feedback)) = self.running.as_mut() else {
+            let Some(feedback) = newest_feedback else {
+                return Ok(if stopping { Flow::Done } else { Flow::Continue });
+            };
+            let stage = ControllerStage::new(&self.config, self.scheme, &feedback, 0.0)?;
+            self.running = Some((stage, feedback));
+            say(out, StageName::Controller, now_s, "controlling")?;
+            return Ok(Flow::Continue);
+        };
+        let arrived = self.references.latest()?.map(|mut reference| {
+            // Extrapolate from when it arrived: the stages' clocks are not shared.
+            reference.time_ns = nanos_from_seconds(now_s);
+            reference
+        });
+        self.latest.update(arrived, now_s);
+        if let Some(newest) = newest_feedback {
+            *feedback = newest;
+        }
+        if let Some(newest) = self.input_status.latest()? {
+            self.input_counts = newest;
+        }
+        let upstream_lost = self.peers.any_lost(StageName::Controller.watched())
+            || self.latest.stale(now_s, self.input_timeout_s);
+        let reference = self.latest.get().filter(|_| !upstream_lost);
+        // Engage only once live input has given a reference at neutral.
+        self.ready = !upstream_lost
+            && (self.ready
+                || reference.is_some_and(|reference| {
+                    reference.engaged != 0 && at_neutral(&reference.pose, ENGAGE_AT_NEUTRAL)
+                }));
+        let input = ControllerInput {
+            reference,
+            feedback,
+            park: stopping || !self.ready,
+        };
+        let (command, control) = publish_step(stage, now_s, input, &mut self.commands)?;
+        if let Some(log) = self.log.as_mut() {
+            if let Some(motions) = self.motions.as_mut() {
+                while let Some(motion) = motions.receive()? {
+                    log.write(now_s, &Frame::AircraftMotion(motion))?;
+                }
+            }
+            if let Some(reference) = arrived {
+                log.write(now_s, &Frame::PlatformReference(reference))?;
+            }
+            log.write(now_s, &Frame::LegFeedback(*feedback))?;
+            log.write(now_s, &Frame::ActuatorCommand(command))?;
+        }
+        let status = ControllerStatus::try_from(command.status).unwrap_or(self.status);
+        if status != self.status {
+            say(
+                out,
+                StageName::Controller,
+                now_s,
+                &format!("controller {status:?}"),
+            )?;
+            self.status = status;
+        }
+        self.ticks += 1;
+        if self.ticks.is_multiple_of(10) {
+            let mut sample = self.telemetry_out.loan()?;
+            *sample = telemetry(
+                self.telemetry_sequence,
+                reference.map_or([0.0; 6], |reference| reference.pose),
+                &control,
+                feedback,
+                &command,
+                [
+                    self.input_counts.accepted,
+                    self.input_counts.dropped_total(),
+                ],
+            );
+            if let Some(log) = self.log.as_mut() {
+                log.write(now_s, &Frame::Telemetry(*sample))?;
+            }
+            self.telemetry_out.send(sample)?;
+            self.telemetry_sequence += 1;
+        }
+        if stopping && status == ControllerStatus::Idle {
+            say(out, StageName::Controller, now_s, "parked")?;
+            if let Some(log) = self.log.take() {
+                let path = log.finish()?;
+                say(
+                    out,
+                    StageName::Controller,
+                    now_s,
+                    &format!("logged {}", path.display()),
+                )?;
+            }
+            return Ok(Flow::Done);
+        }
+        Ok(Flow::Continue)
+    }
+}
+
+/// The simulated motion base. It holds still on its brakes until commands
+/// arrive, and parks itself if the controller is lost: the park supervisor.
+pub struct PlantLoop<T: Transport> {
+    commands: T::Subscriber<ActuatorCommand>,
+    feedback_out: T::Publisher<LegFeedback>,
+    plant: PlantStage,
+    config: LoadedConfig,
+    peers: Arc<PeerStates>,
+    forward_kinematics: ForwardKinematics,
+    last_command: Latest<ActuatorCommand>,
+    /// Its own controller and the pose it parks from, while the controller is lost.
+    parker: Option<(ControllerStage, PlatformReference)>,
+    parked: bool,
+}
+
+impl<T: Transport> PlantLoop<T> {
+    /// The plant at neutral on its brakes; its first reading is published at once.
+    pub fn new(context: &LoopContext<'_, T>) -> anyhow::Result<Self> {
+        let mut feedback_out = context.transport.publisher::<LegFeedback>()?;
+        let mut plant = PlantStage::new(context.config)?;
+        plant.set_brakes(true);
+        feedback_out.publish(plant.feedback())?;
+        Ok(Self {
+            commands: context.transport.subscriber()?,
+            feedback_out,
+            plant,
+            config: context.config.clone(),
+            peers: context.peers.clone(),
+            forward_kinematics: ForwardKinematics::new(),
+            last_command: Latest::default(),
+            parker: None,
+            parked: false,
+        })
+    }
+
+    /// The plant, for what it truly does (tests).
+    pub fn plant(&self) -> &PlantStage {
+        &self.plant
+    }
+
+    /// Whether it has parked itself (or been left parked) and holds on its brakes.
+    pub fn parked(&self) -> bool {
+        self.parked
+    }
+}
+
+impl<T: Transport> Periodic for PlantLoop<T> {
+    fn stage(&self) -> StageName {
+        StageName::Plant
+    }
+
+    fn period_s(&self) -> f64 {
+        self.config.control_period_s()
+    }
+
+    fn tick(&mut self, now_s: f64, stopping: bool, out: &mut dyn Write) -> anyhow::Result<Flow> {
+        let controller_alive = self.peers.alive(StageName::Controller);
+        if let Some(command) = self.last_command.update(self.commands.latest()?, now_s) {
+            let _ = command;
+            if self.parker.is_none() || controller_alive {
+                if self.parker.take().is_some() || self.parked {
+                    say(
+                        out,
+                        StageName::Plant,
+                        now_s,
+                        "controller back: following its commands",
+                    )?;
+                }
+                self.parked = false;
+                self.plant.set_brakes(false);
+            }
+        }
+        let controller_lost = self.peers.lost(StageName::Controller)
+            || self.last_command.stale(now_s, COMMAND_TIMEOUT_S);
+        let left_parked = self
+            .last_command
+            .get()
+            .is_some_and(|command| command.status == u32::from(ControllerStatus::Idle));
+        if controller_lost && left_parked && !self.parked {
+            let text = "controller left the platform parked: holding on the brakes";
+            say(out, StageName::Plant, now_s, text)?;
+            self.parked = true;
+            self.plant.set_brakes(true);
+        }
+        if controller_lost
+            && self.last_command.get().is_some()
+            && self.parker.is_none()
+            && !self.parked
+        {
+            let legs = LegVector::from(self.plant.feedback().leg_length_m);
+            let pose = self
+                .forward_kinematics
+                .solve(self.plant.model(), &legs)
+                .context("forward kinematics of the measured legs")?;
+            let from = PlatformReference {
+                time_ns: nanos_from_seconds(now_s),
+                pose: array6(pose.as_slice()),
+                ..PlatformReference::default()
+            };
+            let stage = ControllerStage::new(
+                &self.config,
+                Scheme::FdoRtsDirectionPreserving,
+                self.plant.feedback(),
+                1.0,
+            )?;
+            self.parker = Some((stage, from));
+            say(out, StageName::Plant, now_s, "controller lost: parking")?;
+        }
+        let mut command = ActuatorCommand::default();
+        if let Some((stage, from)) = &mut self.parker {
+            let feedback = *self.plant.feedback();
+            let input = ControllerInput {
+                reference: Some(from),
+                feedback: &feedback,
+                park: true,
+            };
+            stage.step(now_s, input, &mut command)?;
+            if command.status == u32::from(ControllerStatus::Idle) {
+                say(out, StageName::Plant, now_s, "parked at neutral")?;
+                self.parker = None;
+                self.parked = true;
+                self.plant.set_brakes(true);
+            }
+        } else if let Some(last) = self.last_command.get().filter(|_| !self.parked) {
+            command = *last;
+        }
+        let mut sample = self.feedback_out.loan()?;
+        self.plant.step(now_s, &command, &mut sample)?;
+        self.feedback_out.send(sample)?;
+        let controller_gone = !self.peers.alive(StageName::Controller);
+        if stopping && controller_gone && self.parker.is_none() {
+            return Ok(Flow::Done);
+        }
+        Ok(Flow::Continue)
+    }
+}
+
+/// Drives a motion base (a Moog-style base, a DIY rig, or the simulated base)
+/// through [`Driver`]. The newest reference goes through the envelope to the
+/// base at the driver's rate. It engages only once input is live and the first
+/// reference is at neutral, ramps in along the envelope, and on a stop, input
+/// loss or a dead upstream stage fades to neutral and parks.
+pub struct DriverLoop<T: Transport> {
+    references: T::Subscriber<PlatformReference>,
+    feedback_out: T::Publisher<LegFeedback>,
+    driver: Box<dyn Driver>,
+    period_s: f64,
+    model: platform::PlatformModel,
+    limiter: EnvelopeLimiter,
+    peers: Arc<PeerStates>,
+    input_timeout_s: f64,
+    latest: Latest<PlatformReference>,
+    state: DriveState,
+    reported_fault: bool,
+    engage_requested: bool,
+    parking_since: Option<f64>,
+    sequence: u64,
+}
+
+impl<T: Transport> DriverLoop<T> {
+    /// `driver` stepped every `period_s`.
+    pub fn new(
+        context: &LoopContext<'_, T>,
+        driver: Box<dyn Driver>,
+        period_s: f64,
+    ) -> anyhow::Result<Self> {
+        Ok(Self {
+            references: context.transport.subscriber()?,
+            feedback_out: context.transport.publisher()?,
+            driver,
+            period_s,
+            model: context.config.model.clone(),
+            limiter: EnvelopeLimiter::new(context.config.envelope)?,
+            peers: context.peers.clone(),
+            input_timeout_s: context.input_timeout_s,
+            latest: Latest::default(),
+            state: DriveState::Idle,
+            reported_fault: false,
+            engage_requested: false,
+            parking_since: None,
+            sequence: 0,
+        })
+    }
+
+    /// The base's state as it last reported it.
+    pub fn state(&self) -> DriveState {
+        self.state
+    }
+}
+
+impl<T: Transport> Periodic for DriverLoop<T> {
+    fn stage(&self) -> StageName {
+        StageName::Driver
+    }
+
+    fn period_s(&self) -> f64 {
+        self.period_s
+    }
+
+    fn tick(&mut self, now_s: f64, stopping: bool, out: &mut dyn Write) -> anyhow::Result<Flow> {
+        self.latest.update(self.references.latest()?, now_s);
+        let upstream_lost = self.peers.any_lost(StageName::Driver.watched());
+        let live_reference = self
+            .latest
+            .fresh(now_s, Some(self.input_timeout_s))
+            .filter(|reference| reference.engaged != 0 && !upstream_lost);
+        let live = live_reference.is_some();
+        let follow = live && !stopping && self.state == DriveState::Engaged;
+        let target = match live_reference {
+            Some(reference) if follow => reference.pose,
+            _ => [0.0; 6],
+        };
+        let pose = self.limiter.step(&target, self.period_s);
+        let at_rest = at_neutral(&pose, PARK_POSE_AT_NEUTRAL)
+            && at_neutral(self.limiter.velocity(), PARK_VELOCITY_AT_REST);
+        let wants_park = stopping || (!live && self.engage_requested);
+        if wants_park && at_rest && self.parking_since.is_none() {
+            self.driver.park();
+            self.engage_requested = false;
+            self.parking_since = Some(now_s);
+        }
+        // Engage only on live input whose reference is at neutral, never after a fault.
+        let reference_at_neutral = self
+            .latest
+            .get()
+            .is_some_and(|reference| at_neutral(&reference.pose, ENGAGE_AT_NEUTRAL));
+        if !stopping
+            && live
+            && !self.engage_requested
+            && !self.reported_fault
+            && self.state == DriveState::Idle
+            && reference_at_neutral
+        {
+            self.driver.engage();
+            self.engage_requested = true;
+            self.parking_since = None;
+        }
+        let legs = self.model.legs(&Pose::from(pose));
+        let command = DriveCommand {
+            pose,
+            leg_length_m: array6(legs.lengths_m.as_slice()),
+        };
+        let feedback = self.driver.step(now_s, &command)?;
+        if feedback.state != self.state {
+            say(
+                out,
+                StageName::Driver,
+                now_s,
+                &format!("base {:?}", feedback.state),
+            )?;
+            self.state = feedback.state;
+        }
+        if let Some(fault) = self.driver.fault()
+            && !self.reported_fault
+        {
+            say(
+                out,
+                StageName::Driver,
+                now_s,
+                &format!("base fault: {fault}; parking"),
+            )?;
+            self.reported_fault = true;
+            self.engage_requested = false;
+        }
+        if let Some(pose) = feedback.pose {
+            let measured = self.model.legs(&Pose::from(pose));
+            let mut sample = self.feedback_out.loan()?;
+            *sample = LegFeedback {
+                sequence: self.sequence,
+                time_ns: nanos_from_seconds(now_s),
+                leg_length_m: array6(measured.lengths_m.as_slice()),
+                fault_mask: u32::from(self.reported_fault),
+                reserved: 0,
+            };
+            self.feedback_out.send(sample)?;
+            self.sequence += 1;
+        }
+        let parked = self.state == DriveState::Idle && !self.engage_requested;
+        let gave_up = self
+            .parking_since
+            .is_some_and(|since| now_s - since > PARK_CONFIRM_TIMEOUT_S);
+        if stopping && (parked || gave_up) {
+            let text = if parked {
+                "parked"
+            } else {
+                "park not confirmed"
+            };
+            say(out, StageName::Driver, now_s, text)?;
+            return Ok(Flow::Done);
+        }
+        Ok(Flow::Continue)
+    }
+}

@@ -1,0 +1,427 @@
+//! The pipeline's stages under one contract ([`Stage`]): each is handed the time
+//! and its inputs, and writes its output message in place.
+//!
+//! The cueing stage turns aircraft motion into platform references, the
+//! controller stage references and leg feedback into actuator commands, the plant
+//! stage commands into feedback. The same stage code runs in one process
+//! ([`crate::lockstep`]) and as separate processes ([`crate::serve`]).
+
+use anyhow::Context;
+use controller::{ControlError, ControlOutput, Controller, Scheme};
+use cueing::{AircraftInput, CueOutput, Washout};
+use ipc::transport::Message;
+use ipc::{
+    ActuatorCommand, ControllerStatus, LegFeedback, PlatformReference, Telemetry,
+    nanos_from_seconds, seconds_from_nanos,
+};
+use platform::{
+    LegVector, PlantConfig, PlantError, PlantSimulator, PlantTruth, PlatformModel, Pose,
+    TaskTrajectory, Twist, advance_pose,
+};
+
+use crate::config::LoadedConfig;
+
+/// Time over which the platform fades out or in (s).
+pub const FADE_S: f64 = 2.0;
+
+/// One step of a stage at `now_s`: `input` in, `output` written in place (a
+/// sample loaned from the transport, or a local message), and what else the
+/// step computed (`Detail`) for records and plots.
+pub trait Stage {
+    type Input<'a>;
+    type Output: Message;
+    type Detail;
+    fn step(
+        &mut self,
+        now_s: f64,
+        input: Self::Input<'_>,
+        output: &mut Self::Output,
+    ) -> Result<Self::Detail, StageError>;
+}
+
+/// A stage that could not step.
+#[derive(Debug, thiserror::Error)]
+pub enum StageError {
+    #[error("controller at t = {time_s:.3} s: {source}")]
+    Controller { time_s: f64, source: ControlError },
+    #[error("plant at t = {time_s:.3} s: {source}")]
+    Plant { time_s: f64, source: PlantError },
+}
+
+/// The first six values as an array (poses, twists and leg vectors in messages).
+pub fn array6(values: &[f64]) -> [f64; 6] {
+    let mut array = [0.0; 6];
+    array.copy_from_slice(values);
+    array
+}
+
+/// The washout as a stage: aircraft motion in, platform references out.
+pub struct CueingStage {
+    washout: Washout,
+    sequence: u64,
+}
+
+/// What the cueing stage steps on: the aircraft's state and when its sample
+/// arrived (`origin_ns`, 0 when unknown).
+#[derive(Debug, Clone, Copy)]
+pub struct CueingInput<'a> {
+    pub aircraft: &'a AircraftInput,
+    pub origin_ns: u64,
+}
+
+impl CueingStage {
+    pub fn new(config: &LoadedConfig) -> anyhow::Result<Self> {
+        Ok(Self {
+            washout: Washout::new(&config.washout, &config.model).context("washout")?,
+            sequence: 0,
+        })
+    }
+
+    /// The washout period (s).
+    pub fn dt_s(&self) -> f64 {
+        self.washout.dt_s()
+    }
+
+    /// Inputs the washout refused (not finite).
+    pub fn rejected_inputs(&self) -> u64 {
+        self.washout.rejected_inputs()
+    }
+}
+
+impl Stage for CueingStage {
+    type Input<'a> = CueingInput<'a>;
+    type Output = PlatformReference;
+    type Detail = CueOutput;
+
+    /// One washout step. A lost input's reference asks the controller to fade to
+    /// neutral; a paused one stays engaged while the washout holds the platform
+    /// and takes it to neutral itself.
+    fn step(
+        &mut self,
+        now_s: f64,
+        input: CueingInput<'_>,
+        reference: &mut PlatformReference,
+    ) -> Result<CueOutput, StageError> {
+        let engaged = !matches!(input.aircraft, AircraftInput::Lost);
+        let cue = self.washout.step_input(input.aircraft);
+        *reference = PlatformReference {
+            sequence: self.sequence,
+            time_ns: nanos_from_seconds(now_s),
+            pose: array6(cue.reference.pose.as_slice()),
+            twist: array6(cue.reference.twist.as_slice()),
+            twist_rate: array6(cue.reference.twist_rate.as_slice()),
+            engaged: u32::from(engaged),
+            reserved: 0,
+            origin_ns: input.origin_ns,
+        };
+        self.sequence += 1;
+        Ok(cue)
+    }
+}
+
+/// How engaged the platform is: 1 follows the washout, 0 holds neutral. It moves
+/// between them as a critically damped second-order system, so the blended
+/// reference keeps a continuous velocity whenever input is lost or returns.
+#[derive(Debug, Clone, Copy)]
+struct Engagement {
+    level: f64,
+    rate: f64,
+    acceleration: f64,
+}
+
+impl Engagement {
+    fn advance(&mut self, engaged: bool, natural_rad_s: f64, dt_s: f64) {
+        let target = if engaged { 1.0 } else { 0.0 };
+        let w = natural_rad_s;
+        self.acceleration = w * w * (target - self.level) - 2.0 * w * self.rate;
+        self.rate += self.acceleration * dt_s;
+        self.level += self.rate * dt_s;
+    }
+
+    /// `s X`, with velocity `s Xdot + sdot X` and acceleration
+    /// `s Xddot + 2 sdot Xdot + sddot X` (pose offsets are small, so Euler angles
+    /// stand in for the rotation vector).
+    fn blend(&self, reference: &TaskTrajectory) -> TaskTrajectory {
+        let (s, sdot, sddot) = (self.level, self.rate, self.acceleration);
+        TaskTrajectory {
+            pose: reference.pose * s,
+            twist: reference.twist * s + reference.pose * sdot,
+            twist_rate: reference.twist_rate * s
+                + reference.twist * (2.0 * sdot)
+                + reference.pose * sddot,
+        }
+    }
+
+    fn status(&self, engaged: bool) -> ControllerStatus {
+        match (engaged, self.level) {
+            (true, level) if level > 0.999 => ControllerStatus::Active,
+            (true, _) => ControllerStatus::Engaging,
+            (false, level) if level < 1e-3 && self.rate.abs() < 1e-3 => ControllerStatus::Idle,
+            (false, _) => ControllerStatus::FadingToNeutral,
+        }
+    }
+}
+
+/// What the controller stage steps on: the newest reference (`None`: none yet,
+/// or its stage died), the newest feedback, and whether to park.
+#[derive(Debug, Clone, Copy)]
+pub struct ControllerInput<'a> {
+    pub reference: Option<&'a PlatformReference>,
+    pub feedback: &'a LegFeedback,
+    pub park: bool,
+}
+
+/// The controller as a stage: the newest reference and feedback in, one actuator
+/// command out per tick. Between references it extrapolates; when the reference
+/// is not engaged, is missing, or it is told to park, it fades to neutral over
+/// about [`FADE_S`].
+pub struct ControllerStage {
+    engagement: Engagement,
+    controller: Controller,
+    control_dt_s: f64,
+    sequence: u64,
+    /// The last reference followed, held still when references stop.
+    last_target: TaskTrajectory,
+}
+
+impl ControllerStage {
+    /// A controller starting from `feedback`, engaged at `initial_level` (1 follows
+    /// references at once, 0 starts parked and ramps in).
+    pub fn new(
+        config: &LoadedConfig,
+        scheme: Scheme,
+        feedback: &LegFeedback,
+        initial_level: f64,
+    ) -> anyhow::Result<Self> {
+        let controller = Controller::new(
+            config.model.clone(),
+            config.controller,
+            scheme,
+            &LegVector::from(feedback.leg_length_m),
+        )
+        .context("controller")?;
+        Ok(Self {
+            engagement: Engagement {
+                level: initial_level,
+                rate: 0.0,
+                acceleration: 0.0,
+            },
+            controller,
+            control_dt_s: config.control_period_s(),
+            sequence: 0,
+            last_target: TaskTrajectory::default(),
+        })
+    }
+}
+
+impl Stage for ControllerStage {
+    type Input<'a> = ControllerInput<'a>;
+    type Output = ActuatorCommand;
+    type Detail = ControlOutput;
+
+    fn step(
+        &mut self,
+        time_s: f64,
+        input: ControllerInput<'_>,
+        command: &mut ActuatorCommand,
+    ) -> Result<ControlOutput, StageError> {
+        let reference = input.reference;
+        let engaged = !input.park && reference.is_some_and(|reference| reference.engaged != 0);
+        self.engagement
+            .advance(engaged, 6.0 / FADE_S, self.control_dt_s);
+        let target = match reference {
+            Some(reference) => extrapolate(
+                &TaskTrajectory {
+                    pose: Pose::from(reference.pose),
+                    twist: Twist::from(reference.twist),
+                    twist_rate: Twist::from(reference.twist_rate),
+                },
+                time_s - seconds_from_nanos(reference.time_ns),
+            ),
+            None => TaskTrajectory {
+                pose: self.last_target.pose,
+                twist: Twist::zeros(),
+                twist_rate: Twist::zeros(),
+            },
+        };
+        self.last_target = target;
+        let blended = self.engagement.blend(&target);
+        let control = self
+            .controller
+            .step(&blended, &LegVector::from(input.feedback.leg_length_m))
+            .map_err(|source| StageError::Controller { time_s, source })?;
+        *command = ActuatorCommand {
+            sequence: self.sequence,
+            time_ns: nanos_from_seconds(time_s),
+            leg_force_n: array6(control.force_command_n.as_slice()),
+            saturated_mask: control.saturated_mask,
+            status: self.engagement.status(engaged).into(),
+            origin_ns: reference.map_or(0, |reference| reference.origin_ns),
+        };
+        self.sequence += 1;
+        Ok(control)
+    }
+}
+
+/// The reference `dt_s` later along its twist and twist rate.
+fn extrapolate(reference: &TaskTrajectory, dt_s: f64) -> TaskTrajectory {
+    if dt_s <= 0.0 {
+        return *reference;
+    }
+    let twist = reference.twist + reference.twist_rate * dt_s;
+    let mean_twist = (reference.twist + twist) * 0.5;
+    TaskTrajectory {
+        pose: advance_pose(&reference.pose, &mean_twist, dt_s),
+        twist,
+        twist_rate: reference.twist_rate,
+    }
+}
+
+/// The simulated plant as a stage: actuator commands in, leg feedback out. It
+/// keeps its own clock: each step is one control period.
+pub struct PlantStage {
+    plant: PlantSimulator,
+    feedback: LegFeedback,
+}
+
+impl PlantStage {
+    /// The plant at rest at neutral.
+    pub fn new(config: &LoadedConfig) -> anyhow::Result<Self> {
+        let plant_config = PlantConfig {
+            control_period_s: config.control_period_s(),
+            ..PlantConfig::default()
+        };
+        let mut plant = PlantSimulator::new(config.model.clone(), plant_config, &Pose::zeros())
+            .context("plant")?;
+        let feedback = LegFeedback {
+            leg_length_m: array6(plant.measured_lengths().as_slice()),
+            ..LegFeedback::default()
+        };
+        Ok(Self { plant, feedback })
+    }
+
+    /// The latest encoder reading.
+    pub fn feedback(&self) -> &LegFeedback {
+        &self.feedback
+    }
+
+    pub fn model(&self) -> &PlatformModel {
+        self.plant.model()
+    }
+
+    /// The true state, which the controller never sees.
+    pub fn truth(&self) -> PlantTruth {
+        self.plant.truth()
+    }
+
+    /// Locks or releases the leg brakes (a parked base holds still).
+    pub fn set_brakes(&mut self, locked: bool) {
+        if locked {
+            self.plant.lock_legs();
+        } else {
+            self.plant.unlock_legs();
+        }
+    }
+}
+
+impl Stage for PlantStage {
+    type Input<'a> = &'a ActuatorCommand;
+    type Output = LegFeedback;
+    type Detail = ();
+
+    /// Applies the command for one control period; `now_s` only names the step
+    /// in errors (the plant integrates on its own clock).
+    fn step(
+        &mut self,
+        now_s: f64,
+        command: &ActuatorCommand,
+        feedback: &mut LegFeedback,
+    ) -> Result<(), StageError> {
+        let measured = self
+            .plant
+            .step(&LegVector::from(command.leg_force_n))
+            .map_err(|source| StageError::Plant {
+                time_s: now_s,
+                source,
+            })?;
+        self.feedback = LegFeedback {
+            sequence: self.feedback.sequence + 1,
+            time_ns: nanos_from_seconds(self.plant.time_s()),
+            leg_length_m: array6(measured.as_slice()),
+            fault_mask: 0,
+            reserved: 0,
+        };
+        *feedback = self.feedback;
+        Ok(())
+    }
+}
+
+/// The controller driving the simulated plant, one control tick at a time:
+/// [`ControlledPlant::command`] then [`ControlledPlant::actuate`].
+pub struct ControlledPlant {
+    pub controller: ControllerStage,
+    pub plant: PlantStage,
+    command: ActuatorCommand,
+}
+
+impl ControlledPlant {
+    /// A plant at neutral and a controller on it, engaged at `initial_level`.
+    pub fn new(config: &LoadedConfig, scheme: Scheme, initial_level: f64) -> anyhow::Result<Self> {
+        let plant = PlantStage::new(config)?;
+        let controller = ControllerStage::new(config, scheme, plant.feedback(), initial_level)?;
+        Ok(Self {
+            controller,
+            plant,
+            command: ActuatorCommand::default(),
+        })
+    }
+
+    /// The controller's tick at `time_s` on the plant's current reading; returns
+    /// the reading it used, its command and its output.
+    pub fn command(
+        &mut self,
+        time_s: f64,
+        reference: Option<&PlatformReference>,
+    ) -> Result<(LegFeedback, ActuatorCommand, ControlOutput), StageError> {
+        let feedback = *self.plant.feedback();
+        let input = ControllerInput {
+            reference,
+            feedback: &feedback,
+            park: false,
+        };
+        let control = self.controller.step(time_s, input, &mut self.command)?;
+        Ok((feedback, self.command, control))
+    }
+
+    /// Applies the last command to the plant for one period.
+    pub fn actuate(&mut self, time_s: f64) -> Result<(), StageError> {
+        let mut feedback = LegFeedback::default();
+        self.plant.step(time_s, &self.command, &mut feedback)
+    }
+}
+
+/// A telemetry snapshot of one controller tick: what it followed (`reference_pose`),
+/// read, computed and commanded, with the input counts `[accepted, dropped]`.
+pub fn telemetry(
+    sequence: u64,
+    reference_pose: [f64; 6],
+    control: &ControlOutput,
+    feedback: &LegFeedback,
+    command: &ActuatorCommand,
+    input: [u64; 2],
+) -> Telemetry {
+    Telemetry {
+        sequence,
+        time_ns: command.time_ns,
+        reference_pose,
+        shaped_pose: array6(control.desired.pose.as_slice()),
+        measured_pose: array6(control.measured_pose.as_slice()),
+        leg_length_m: feedback.leg_length_m,
+        leg_force_n: command.leg_force_n,
+        disturbance_estimate_n: array6(control.disturbance_estimate_n.as_slice()),
+        input_accepted: input[0],
+        input_rejected: input[1],
+        saturated_mask: command.saturated_mask,
+        status: command.status,
+    }
+}

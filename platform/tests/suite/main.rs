@@ -1,0 +1,8 @@
+//! Tests of the platform model (config, kinematics, dynamics) and the plant
+//! simulator, in one test binary.
+
+mod config;
+mod dynamics;
+mod kinematics;
+mod plant;
+mod support;
