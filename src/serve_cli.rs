@@ -6,13 +6,10 @@
 //!                                                              ^-------- LegFeedback ------'
 //! ```
 //!
-//! Every stage is time-triggered on its own wall clock and reads the newest
-//! message of each input without blocking (docs/timing.md). A watcher thread per
-//! stage lists the instance's iceoryx2 nodes every [`WATCH_PERIOD`]: a peer that
-//! was alive and is gone, or is reported dead (SIGKILL), is lost, and its stale
-//! resources are removed. Losing the input or cueing stage makes the controller
-//! fade to neutral; losing the controller makes the plant stage park the platform
-//! itself, with its own controller, along the same smooth fade.
+//! `serve` starts each stage as a child process and passes Ctrl-C and SIGTERM
+//! on; `stage` runs one of [`pipeline::serve`]'s loops on the wall clock, with a
+//! [`pipeline::peers::watch_iceoryx`] watcher for its peers. The input stage is
+//! not periodic: it blocks on its UDP sockets, or paces a JSBSim script.
 
 use std::io::Write;
 use std::path::PathBuf;

@@ -3,7 +3,7 @@
 //! ```text
 //! AircraftMotion -> [cueing] -> PlatformReference -> [controller] -> ActuatorCommand
 //!                                     LegFeedback <- [plant or driver]
-//! every stage -> Telemetry
+//!                                                      [controller] -> Telemetry
 //! ```
 //!
 //! Every message is `#[repr(C)]` and fixed size: arrays of `f64`, `u64` sequence
@@ -12,12 +12,14 @@
 //! cross processes of any word size, and go into a recording as it is. All
 //! quantities are SI; the field names carry the unit and the docs the frame.
 //!
-//! Conventions (DESIGN.md section 2): right-handed, x forward, y right, z down;
-//! Euler angles roll, pitch, yaw in ZYX order; specific force `f = a - g`.
+//! Conventions (docs/conventions.md, sections "Frames", "Pose, Euler angles and
+//! twist" and "Signs"): right-handed, x forward, y right, z down; Euler angles
+//! roll, pitch, yaw in ZYX order; specific force `f = a - g`.
 //!
 //! Every message starts with the same header: `sequence` counts messages from one
 //! publisher from 0 with no gaps, so a subscriber sees overwritten samples as a
-//! jump; `time_ns` is simulation time since the start of the run.
+//! jump; `time_ns` is the publisher's time since its run started: simulation time
+//! in one-process runs, each stage's own clock under `serve`.
 
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};

@@ -10,8 +10,11 @@
 //!   passes through.
 //! - [`Driver`]: what every base looks like to the pipeline.
 //!
-//! Everything here is sans-I/O: codecs and state machines take bytes and times and
-//! return bytes, so the binary owns the sockets.
+//! The codecs and state machines (the [`moog`] codec and [`moog::MoogBridge`],
+//! [`sim_base`], the leg-frame encoder and [`envelope`]) are sans I/O: they take
+//! bytes and times and return bytes. The drivers own their I/O:
+//! [`moog::MoogUdpDriver`] a non-blocking UDP socket, [`leg_frame::LegFrameDriver`]
+//! a [`leg_frame::FrameLink`] (a UDP socket or a serial port).
 
 pub mod envelope;
 pub mod leg_frame;

@@ -1,4 +1,5 @@
-//! The Moog 6DOF2000E-style ethernet interface (DESIGN.md section 7).
+//! The Moog 6DOF2000E-style ethernet interface (docs/motion-base.md, section
+//! "Moog 6DOF2000E-style bases").
 //!
 //! ```text
 //! command (32 bytes, big-endian)  u32 word | f32 roll pitch heave surge yaw lateral | u32 spare

@@ -1,9 +1,10 @@
 //! The Stewart-platform model: geometry, mass properties, and the pose and twist
 //! conventions shared by the kinematics and dynamics.
 //!
-//! Frames (DESIGN.md section 2): base frame x forward, y right, z down, origin at the
-//! centre of the base joint plane. The moving frame's origin is at the centre of the
-//! platform joint plane; at the neutral pose it sits at `[0, 0, -neutral_height]`.
+//! Frames (docs/conventions.md, section "Frames"): base frame x forward, y right,
+//! z down, origin at the centre of the base joint plane. The moving frame's origin
+//! is at the centre of the platform joint plane; at the neutral pose it sits at
+//! `[0, 0, -neutral_height]`.
 
 use nalgebra::{Matrix3, Vector3, Vector6};
 

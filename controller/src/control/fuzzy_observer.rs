@@ -15,8 +15,9 @@
 //!   `theta_i_dot = gamma xi (M_l zeta)_i / (xi^T xi) - leakage theta_i`, then each
 //!   weight is projected onto `[-limit, +limit]`. Dividing by `xi^T xi` makes the
 //!   loop gain exactly `gamma` wherever the inputs are, so the Routh bound of
-//!   DESIGN.md section 4 (`gamma < 155` for `sigma = 20`, `G_D = 10`, `G_P = 100`)
-//!   applies as it stands. The projection keeps `|d^_i| <= limit` (the basis is
+//!   docs/controller.md, section "Gain bound of the disturbance observer"
+//!   (`gamma < 155.6` for `sigma = 20`, `G_D = 10`, `G_P = 100`) applies as it
+//!   stands. The projection keeps `|d^_i| <= limit` (the basis is
 //!   normalised), so the estimate never asks for more than the actuators have. The
 //!   paper's law `gamma Xi^T P B xi^T` needs the unmeasurable full error `Xi`; this
 //!   uses only what is measured.

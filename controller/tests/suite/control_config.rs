@@ -38,7 +38,7 @@ fn slowest_root(sigma: f64, gd: f64, gp: f64, gamma: f64) -> f64 {
 }
 
 #[test]
-fn gamma_bound_matches_the_design_notes_and_the_roots() {
+fn gamma_bound_matches_the_documented_values_and_the_roots() {
     assert!((gamma_stability_bound(20.0, 10.0, 100.0) - 155.6).abs() < 0.1);
     assert!((gamma_stability_bound(5.0, 10.0, 100.0) - 38.9).abs() < 0.1);
     for (sigma, gd, gp) in [(20.0, 10.0, 100.0), (5.0, 10.0, 100.0), (50.0, 30.0, 900.0)] {

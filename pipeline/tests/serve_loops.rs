@@ -1,0 +1,532 @@
+//! The serve loops in one process on a manual clock, over both transports:
+//! fade on input loss, park on a dead controller, engage only at neutral, a
+//! dead upstream stage, and the envelope in front of a motion base. The clock
+//! moves only when the test says, so every figure here repeats exactly.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+
+use ipc::transport::{Iceoryx, InProcess, Publish, Subscribe, Transport};
+use ipc::{ActuatorCommand, AircraftMotion, ControllerStatus, LegFeedback, PlatformReference};
+use motion_base::{DriveCommand, DriveFeedback, DriveState, Driver, DriverError};
+use pipeline::LoadedConfig;
+use pipeline::clock::{Clock, ManualClock};
+use pipeline::peers::{PeerState, PeerStates, StageName};
+use pipeline::serve::{
+    ControllerLoop, CueingLoop, DriverLoop, Flow, LoopContext, Periodic, PlantLoop,
+};
+
+const GRAVITY: f64 = 9.80665;
+
+fn config() -> LoadedConfig {
+    pipeline::config::load(None).expect("the reference config loads")
+}
+
+/// An iceoryx2 instance no other test uses.
+fn iceoryx() -> Iceoryx {
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let name = format!(
+        "loops-{}-{}",
+        std::process::id(),
+        NEXT.fetch_add(1, Ordering::Relaxed)
+    );
+    Iceoryx::new(&name).expect("iceoryx2 node")
+}
+
+/// Aircraft motion at `time_s`: a surge of `surge_mps2` on level flight.
+fn motion(sequence: u64, surge_mps2: f64) -> AircraftMotion {
+    AircraftMotion {
+        sequence,
+        specific_force_body_mps2: [surge_mps2, 0.0, -GRAVITY],
+        ..AircraftMotion::default()
+    }
+}
+
+/// Periodic tasks stepped in time order on one manual clock, with what they said.
+struct Lockstep<'a> {
+    clock: ManualClock,
+    tasks: Vec<(&'a mut dyn Periodic, u64)>,
+    said: Vec<u8>,
+    stopping: bool,
+}
+
+impl<'a> Lockstep<'a> {
+    fn new(tasks: Vec<&'a mut dyn Periodic>) -> Self {
+        Self {
+            clock: ManualClock::new(),
+            tasks: tasks.into_iter().map(|task| (task, 0)).collect(),
+            said: Vec::new(),
+            stopping: false,
+        }
+    }
+
+    /// Runs every task due up to `until_s`, 1 ms at a time; `each_ms` runs first
+    /// at every millisecond (feeding input, reading outputs). Returns whether
+    /// every task that ran said it was done.
+    fn run(&mut self, until_s: f64, mut each_ms: impl FnMut(f64)) -> bool {
+        let mut all_done = false;
+        loop {
+            let now_s = self.clock.now_s();
+            if now_s > until_s + 1e-9 {
+                return all_done;
+            }
+            each_ms(now_s);
+            all_done = true;
+            for (task, tick) in &mut self.tasks {
+                let period_s = task.period_s();
+                if (*tick as f64) * period_s <= now_s + 1e-9 {
+                    let flow = task
+                        .tick(now_s, self.stopping, &mut self.said)
+                        .expect("tick");
+                    all_done &= flow == Flow::Done;
+                    *tick += 1;
+                } else {
+                    all_done = false;
+                }
+            }
+            self.clock.advance_to(now_s + 1e-3);
+        }
+    }
+
+    fn said(&self) -> String {
+        String::from_utf8_lossy(&self.said).into_owned()
+    }
+}
+
+/// Distance of the legs from their lengths at neutral (m).
+fn offset_from_neutral(config: &LoadedConfig, feedback: &LegFeedback) -> f64 {
+    let neutral = config.model.legs(&platform::Pose::zeros()).lengths_m;
+    feedback
+        .leg_length_m
+        .iter()
+        .zip(neutral.iter())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Leg speeds seen in feedback over 10 ms windows: the largest, and the largest
+/// change from one window to the next.
+#[derive(Default)]
+struct LegMotion {
+    previous: Option<([f64; 6], f64)>,
+    speed_mps: f64,
+    speed_change_mps: f64,
+    last_speed: [f64; 6],
+}
+
+impl LegMotion {
+    fn see(&mut self, feedback: &LegFeedback, now_s: f64) {
+        if self
+            .previous
+            .is_some_and(|(_, at_s)| now_s - at_s < 0.01 - 1e-9)
+        {
+            return;
+        }
+        if let Some((lengths, at_s)) = self.previous {
+            for (leg, length) in lengths.iter().enumerate() {
+                let speed = (feedback.leg_length_m[leg] - length) / (now_s - at_s);
+                self.speed_mps = self.speed_mps.max(speed.abs());
+                self.speed_change_mps = self
+                    .speed_change_mps
+                    .max((speed - self.last_speed[leg]).abs());
+                self.last_speed[leg] = speed;
+            }
+        }
+        self.previous = Some((feedback.leg_length_m, now_s));
+    }
+}
+
+fn statuses_seen(commands: &[ActuatorCommand]) -> Vec<ControllerStatus> {
+    let mut seen: Vec<ControllerStatus> = Vec::new();
+    for command in commands {
+        let status = ControllerStatus::try_from(command.status).expect("a known status");
+        if seen.last() != Some(&status) {
+            seen.push(status);
+        }
+    }
+    seen
+}
+
+/// Input for 4 s with a surge, then silence: the controller fades the platform
+/// to neutral on the cueing stage's unengaged references, smoothly.
+fn fades_to_neutral_when_input_stops<T: Transport>(transport: T) {
+    let config = config();
+    let peers = PeerStates::new();
+    let context = LoopContext {
+        transport: &transport,
+        config: &config,
+        peers: peers.clone(),
+        input_timeout_s: 0.5,
+    };
+    let mut motions = transport.publisher::<AircraftMotion>().expect("publisher");
+    let mut commands_seen = transport
+        .subscriber::<ActuatorCommand>()
+        .expect("subscriber");
+    let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
+    let mut cueing = CueingLoop::new(&context).expect("cueing");
+    let mut controller = ControllerLoop::new(
+        &context,
+        controller::Scheme::FdoRtsDirectionPreserving,
+        None,
+    )
+    .expect("controller");
+    let mut plant = PlantLoop::new(&context).expect("plant");
+    peers.set(StageName::Controller, PeerState::Alive);
+    let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller, &mut cueing]);
+    let (mut commands, mut legs, mut last_feedback) = (Vec::new(), LegMotion::default(), None);
+    let mut offset_at_4_s = 0.0;
+    let mut sequence = 0;
+    lockstep.run(9.0, |now_s| {
+        // 100 Hz input for 4 s: 1 s level, 2 s of surge, 1 s level.
+        if now_s < 4.0 && ((now_s * 1000.0).round() as u64).is_multiple_of(10) {
+            let surge = if (1.0..3.0).contains(&now_s) {
+                2.0
+            } else {
+                0.0
+            };
+            motions.publish(&motion(sequence, surge)).expect("publish");
+            sequence += 1;
+        }
+        while let Some(command) = commands_seen.receive().expect("receive") {
+            commands.push(command);
+        }
+        while let Some(feedback) = feedback_seen.receive().expect("receive") {
+            legs.see(&feedback, now_s);
+            if (now_s - 4.0).abs() < 5e-4 {
+                offset_at_4_s = offset_from_neutral(&config, &feedback);
+            }
+            last_feedback = Some(feedback);
+        }
+    });
+    let said = lockstep.said();
+    drop(lockstep);
+    assert!(
+        said.contains("cueing: t = 0.000 s: input live: engaging"),
+        "{said}"
+    );
+    assert!(said.contains("no valid input: fading to neutral"), "{said}");
+    let statuses = statuses_seen(&commands);
+    assert_eq!(
+        statuses,
+        [
+            ControllerStatus::Engaging,
+            ControllerStatus::Active,
+            ControllerStatus::FadingToNeutral,
+            ControllerStatus::Idle
+        ],
+        "{said}"
+    );
+    assert!(
+        offset_at_4_s > 1e-3,
+        "the surge moved the platform: {offset_at_4_s} m"
+    );
+    let end = offset_from_neutral(&config, &last_feedback.expect("feedback"));
+    assert!(end < 1e-3, "back at neutral: {end} m");
+    println!(
+        "leg speed at most {:.3} m/s, change at most {:.4} m/s per 10 ms",
+        legs.speed_mps, legs.speed_change_mps
+    );
+    assert!(legs.speed_mps < 0.3, "leg speed {} m/s", legs.speed_mps);
+    assert!(
+        legs.speed_change_mps < 0.03,
+        "leg speed change {} m/s per 10 ms",
+        legs.speed_change_mps
+    );
+    assert!(!plant.parked());
+}
+
+/// The controller dies while the platform is displaced: the plant parks it
+/// with its own controller and holds it on the brakes.
+fn plant_parks_when_the_controller_dies<T: Transport>(transport: T) {
+    let config = config();
+    let peers = PeerStates::new();
+    let context = LoopContext {
+        transport: &transport,
+        config: &config,
+        peers: peers.clone(),
+        input_timeout_s: 0.5,
+    };
+    let mut motions = transport.publisher::<AircraftMotion>().expect("publisher");
+    let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
+    let mut cueing = CueingLoop::new(&context).expect("cueing");
+    let mut controller = ControllerLoop::new(
+        &context,
+        controller::Scheme::FdoRtsDirectionPreserving,
+        None,
+    )
+    .expect("controller");
+    let mut plant = PlantLoop::new(&context).expect("plant");
+    peers.set(StageName::Controller, PeerState::Alive);
+    let mut sequence = 0;
+    let mut feed = |now_s: f64, motions: &mut T::Publisher<AircraftMotion>| {
+        if ((now_s * 1000.0).round() as u64).is_multiple_of(10) {
+            let surge = if now_s >= 1.0 { 2.0 } else { 0.0 };
+            motions.publish(&motion(sequence, surge)).expect("publish");
+            sequence += 1;
+        }
+    };
+    let mut displaced = 0.0;
+    {
+        let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller, &mut cueing]);
+        lockstep.run(3.0, |now_s| {
+            feed(now_s, &mut motions);
+            while let Some(feedback) = feedback_seen.receive().expect("receive") {
+                displaced = offset_from_neutral(&config, &feedback);
+            }
+        });
+    }
+    assert!(
+        displaced > 1e-3,
+        "the surge moved the platform: {displaced} m"
+    );
+    // SIGKILL: the controller stops ticking and the watcher reports it lost.
+    peers.set(StageName::Controller, PeerState::Lost);
+    let mut legs = LegMotion::default();
+    let mut last_feedback = None;
+    let clock_from = 3.001;
+    let mut lockstep = Lockstep::new(vec![&mut plant, &mut cueing]);
+    lockstep.clock.advance_to(clock_from);
+    lockstep.run(clock_from + 6.0, |now_s| {
+        feed(now_s, &mut motions);
+        while let Some(feedback) = feedback_seen.receive().expect("receive") {
+            legs.see(&feedback, now_s);
+            last_feedback = Some(feedback);
+        }
+    });
+    let said = lockstep.said();
+    drop(lockstep);
+    assert!(
+        said.contains("plant: t = 3.001 s: controller lost: parking"),
+        "{said}"
+    );
+    assert!(said.contains("parked at neutral"), "{said}");
+    assert!(plant.parked());
+    let end = offset_from_neutral(&config, &last_feedback.expect("feedback"));
+    assert!(end < 1e-3, "parked at neutral: {end} m");
+    println!(
+        "leg speed at most {:.3} m/s, change at most {:.4} m/s per 10 ms",
+        legs.speed_mps, legs.speed_change_mps
+    );
+    assert!(legs.speed_mps < 0.3, "leg speed {} m/s", legs.speed_mps);
+    assert!(
+        legs.speed_change_mps < 0.03,
+        "leg speed change {} m/s per 10 ms",
+        legs.speed_change_mps
+    );
+}
+
+/// References away from neutral never engage the platform; the first one at
+/// neutral does. A lost cueing stage then fades it although references still come.
+fn engages_only_at_neutral_and_fades_on_a_lost_stage<T: Transport>(transport: T) {
+    let config = config();
+    let peers = PeerStates::new();
+    let context = LoopContext {
+        transport: &transport,
+        config: &config,
+        peers: peers.clone(),
+        input_timeout_s: 0.5,
+    };
+    let mut references = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    let mut commands_seen = transport
+        .subscriber::<ActuatorCommand>()
+        .expect("subscriber");
+    let mut controller = ControllerLoop::new(
+        &context,
+        controller::Scheme::FdoRtsDirectionPreserving,
+        None,
+    )
+    .expect("controller");
+    let mut plant = PlantLoop::new(&context).expect("plant");
+    peers.set(StageName::Controller, PeerState::Alive);
+    peers.set(StageName::Cueing, PeerState::Alive);
+    peers.set(StageName::Input, PeerState::Alive);
+    let reference = |pose: [f64; 6]| PlatformReference {
+        pose,
+        engaged: 1,
+        ..PlatformReference::default()
+    };
+    let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller]);
+    let mut commands = Vec::new();
+    let mut drain = |commands: &mut Vec<ActuatorCommand>| {
+        while let Some(command) = commands_seen.receive().expect("receive") {
+            commands.push(command);
+        }
+    };
+    lockstep.run(2.0, |_| {
+        references
+            .publish(&reference([0.05, 0.0, 0.0, 0.0, 0.02, 0.0]))
+            .expect("publish");
+        drain(&mut commands);
+    });
+    assert_eq!(statuses_seen(&commands), [ControllerStatus::Idle]);
+    lockstep.run(6.0, |_| {
+        references.publish(&reference([0.0; 6])).expect("publish");
+        drain(&mut commands);
+    });
+    assert_eq!(
+        statuses_seen(&commands),
+        [
+            ControllerStatus::Idle,
+            ControllerStatus::Engaging,
+            ControllerStatus::Active
+        ]
+    );
+    peers.set(StageName::Cueing, PeerState::Lost);
+    commands.clear();
+    lockstep.run(11.0, |_| {
+        references.publish(&reference([0.0; 6])).expect("publish");
+        drain(&mut commands);
+    });
+    assert_eq!(
+        statuses_seen(&commands),
+        [
+            ControllerStatus::Active,
+            ControllerStatus::FadingToNeutral,
+            ControllerStatus::Idle
+        ],
+        "{}",
+        lockstep.said()
+    );
+}
+
+/// A motion base that records what it is told.
+struct RecordingBase {
+    commands: Arc<Mutex<Vec<DriveCommand>>>,
+    state: DriveState,
+}
+
+impl Driver for RecordingBase {
+    fn engage(&mut self) {
+        self.state = DriveState::Engaged;
+    }
+
+    fn park(&mut self) {
+        self.state = DriveState::Idle;
+    }
+
+    fn step(&mut self, _now_s: f64, command: &DriveCommand) -> Result<DriveFeedback, DriverError> {
+        self.commands.lock().expect("not poisoned").push(*command);
+        Ok(DriveFeedback {
+            state: self.state,
+            pose: Some(command.pose),
+        })
+    }
+}
+
+/// Wild references (far outside the box, jumping every tick) reach the base only
+/// inside the envelope's pose, velocity and acceleration limits; a stop parks it
+/// at neutral.
+fn the_envelope_holds_whatever_the_references<T: Transport>(transport: T) {
+    let config = config();
+    let envelope = config.envelope;
+    let peers = PeerStates::new();
+    let context = LoopContext {
+        transport: &transport,
+        config: &config,
+        peers: peers.clone(),
+        input_timeout_s: 0.5,
+    };
+    let mut references = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    let commands = Arc::new(Mutex::new(Vec::new()));
+    let base = RecordingBase {
+        commands: commands.clone(),
+        state: DriveState::Idle,
+    };
+    let period_s = 0.01;
+    let mut driver = DriverLoop::new(&context, Box::new(base), period_s).expect("driver");
+    let mut lockstep = Lockstep::new(vec![&mut driver]);
+    let mut step = 0u64;
+    lockstep.run(0.5, |_| {
+        references
+            .publish(&PlatformReference {
+                engaged: 1,
+                ..PlatformReference::default()
+            })
+            .expect("publish");
+    });
+    lockstep.run(5.0, |_| {
+        step += 1;
+        let sign = if step % 7 < 3 { 1.0 } else { -1.0 };
+        references
+            .publish(&PlatformReference {
+                pose: [sign * 3.0, -sign * 2.0, sign, 1.0, -1.0, sign * 2.0],
+                engaged: 1,
+                ..PlatformReference::default()
+            })
+            .expect("publish");
+    });
+    lockstep.stopping = true;
+    let done = lockstep.run(15.0, |_| {});
+    let said = lockstep.said();
+    drop(lockstep);
+    assert!(done, "the driver parked: {said}");
+    assert!(said.contains("driver: t = "), "{said}");
+    assert!(said.ends_with("parked\n"), "{said}");
+    let commands = commands.lock().expect("not poisoned");
+    let poses: Vec<[f64; 6]> = commands.iter().map(|command| command.pose).collect();
+    let moved = poses.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(moved > 0.04, "the base followed: {moved}");
+    for pair in poses.windows(3) {
+        #[allow(clippy::needless_range_loop)] // three poses, one axis at a time
+        for axis in 0..6 {
+            assert!(pair[2][axis].abs() <= envelope.pose[axis] + 1e-12);
+            let velocity = (pair[2][axis] - pair[1][axis]) / period_s;
+            let before = (pair[1][axis] - pair[0][axis]) / period_s;
+            assert!(velocity.abs() <= envelope.velocity[axis] * (1.0 + 1e-9));
+            let acceleration = (velocity - before) / period_s;
+            assert!(
+                acceleration.abs() <= envelope.acceleration[axis] * (1.0 + 1e-6),
+                "axis {axis}: {acceleration}"
+            );
+        }
+    }
+    let last = poses.last().expect("commands");
+    assert!(
+        last.iter().all(|v| v.abs() < 1e-4),
+        "parked at neutral: {last:?}"
+    );
+}
+
+#[test]
+fn fade_on_input_loss_in_process() {
+    fades_to_neutral_when_input_stops(InProcess::new());
+}
+
+#[test]
+fn fade_on_input_loss_over_iceoryx2() {
+    fades_to_neutral_when_input_stops(iceoryx());
+}
+
+#[test]
+fn park_on_a_dead_controller_in_process() {
+    plant_parks_when_the_controller_dies(InProcess::new());
+}
+
+#[test]
+fn park_on_a_dead_controller_over_iceoryx2() {
+    plant_parks_when_the_controller_dies(iceoryx());
+}
+
+#[test]
+fn engage_at_neutral_and_dead_peer_in_process() {
+    engages_only_at_neutral_and_fades_on_a_lost_stage(InProcess::new());
+}
+
+#[test]
+fn engage_at_neutral_and_dead_peer_over_iceoryx2() {
+    engages_only_at_neutral_and_fades_on_a_lost_stage(iceoryx());
+}
+
+#[test]
+fn envelope_in_process() {
+    the_envelope_holds_whatever_the_references(InProcess::new());
+}
+
+#[test]
+fn envelope_over_iceoryx2() {
+    the_envelope_holds_whatever_the_references(iceoryx());
+}
