@@ -6,12 +6,13 @@
 //! Output: one row per step with the platform reference.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use clap::Args;
 use cueing::perception::{MotionSample, fidelity};
-use cueing::{CueInput, Washout, head_motion};
+use cueing::{Washout, head_motion};
+use report::cue::{ReferenceCsv, read_motion};
 
 use crate::args::ConfigArg;
 
@@ -30,16 +31,6 @@ pub struct CueArgs {
     report: Option<PathBuf>,
 }
 
-const INPUT_COLUMNS: [&str; 7] = ["t", "fx", "fy", "fz", "p", "q", "r"];
-const OUTPUT_COLUMNS: &str =
-    "t,x,y,z,roll,pitch,yaw,vx,vy,vz,wx,wy,wz,ax,ay,az,alpha_x,alpha_y,alpha_z";
-
-/// One input row.
-struct MotionRow {
-    time_s: f64,
-    input: CueInput,
-}
-
 pub fn run(args: CueArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let loaded = args.config.load()?;
     let rows = read_motion(&args.input)?;
@@ -48,9 +39,7 @@ pub fn run(args: CueArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let start_s = rows[0].time_s;
     let steps = ((rows[rows.len() - 1].time_s - start_s) / dt).floor() as usize + 1;
 
-    let mut text = String::with_capacity(steps * 200);
-    text.push_str(OUTPUT_COLUMNS);
-    text.push('\n');
+    let mut csv = ReferenceCsv::new(steps);
     let mut aircraft = Vec::with_capacity(steps);
     let mut platform = Vec::with_capacity(steps);
     let mut row = 0;
@@ -62,16 +51,7 @@ pub fn run(args: CueArgs, out: &mut impl Write) -> anyhow::Result<()> {
         let input = rows[row].input;
         let output = washout.step(&input);
         let reference = &output.reference;
-        text.push_str(&format!("{time_s}"));
-        for value in reference
-            .pose
-            .iter()
-            .chain(reference.twist.iter())
-            .chain(reference.twist_rate.iter())
-        {
-            text.push_str(&format!(",{value}"));
-        }
-        text.push('\n');
+        csv.push(time_s, reference);
         if input
             .specific_force_mps2
             .iter()
@@ -85,8 +65,7 @@ pub fn run(args: CueArgs, out: &mut impl Write) -> anyhow::Result<()> {
             platform.push(head_motion(reference, &loaded.washout.head_position_m));
         }
     }
-    std::fs::write(&args.output, text)
-        .with_context(|| format!("cannot write {}", args.output.display()))?;
+    csv.write(&args.output)?;
 
     writeln!(
         out,
@@ -107,75 +86,4 @@ pub fn run(args: CueArgs, out: &mut impl Write) -> anyhow::Result<()> {
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())
-}
-
-/// Reads the motion CSV; every error names the line and the column.
-fn read_motion(path: &Path) -> anyhow::Result<Vec<MotionRow>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let name = path.display();
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(index, line)| (index + 1, line.trim()))
-        .filter(|(_, line)| !line.is_empty() && !line.starts_with('#'));
-    let Some((header_line, header)) = lines.next() else {
-        bail!("{name}: empty file, expected a header line `t,fx,fy,fz,p,q,r`");
-    };
-    let names: Vec<&str> = header.split(',').map(str::trim).collect();
-    let mut positions = [0usize; 7];
-    for (slot, column) in INPUT_COLUMNS.iter().enumerate() {
-        match names.iter().position(|name| name == column) {
-            Some(position) => positions[slot] = position,
-            None => bail!(
-                "{name} line {header_line}: the header lacks column `{column}` (expected a header naming t,fx,fy,fz,p,q,r; got `{header}`)"
-            ),
-        }
-    }
-    let mut rows: Vec<MotionRow> = Vec::new();
-    for (line_number, line) in lines {
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != names.len() {
-            bail!(
-                "{name} line {line_number}: {} fields, expected {} as in the header",
-                fields.len(),
-                names.len()
-            );
-        }
-        let mut values = [0.0; 7];
-        for (slot, column) in INPUT_COLUMNS.iter().enumerate() {
-            let field = fields[positions[slot]];
-            values[slot] = field.parse::<f64>().map_err(|_| {
-                anyhow::anyhow!(
-                    "{name} line {line_number}, column {column}: `{field}` is not a number"
-                )
-            })?;
-        }
-        let time_s = values[0];
-        if !time_s.is_finite() {
-            bail!(
-                "{name} line {line_number}, column t: `{}` is not a finite time",
-                fields[positions[0]]
-            );
-        }
-        if let Some(previous) = rows.last()
-            && time_s <= previous.time_s
-        {
-            bail!(
-                "{name} line {line_number}, column t: {time_s} s is not after the previous row's {} s",
-                previous.time_s
-            );
-        }
-        rows.push(MotionRow {
-            time_s,
-            input: CueInput {
-                specific_force_mps2: [values[1], values[2], values[3]],
-                angular_velocity_rad_s: [values[4], values[5], values[6]],
-            },
-        });
-    }
-    if rows.is_empty() {
-        bail!("{name}: no data rows after the header");
-    }
-    Ok(rows)
 }

@@ -11,13 +11,14 @@ use controller::Scheme;
 use ipc::AircraftMotion;
 use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 
-use crate::args::{ConfigArg, LogArg};
-use crate::batch_channel::{BatchReceiver, batch_channel};
-use crate::flight_output::{Recorder, RunInfo, print_summary};
 use cueing::AircraftInput;
 use pipeline::input::cue_input;
 use pipeline::lockstep::Pipeline;
 use pipeline::run_log::{RunHeader, RunLog};
+use report::batch_channel::{BatchReceiver, batch_channel};
+use report::flight::{Recorder, RunInfo, print_summary};
+
+use crate::args::{ConfigArg, LogArg};
 
 #[derive(Debug, Args)]
 pub struct FlyArgs {

@@ -21,12 +21,12 @@ use controller::Scheme;
 use cueing::AircraftInput;
 
 use crate::args::{ConfigArg, LogArg};
-use crate::flight_output::{InputCounts, Recorder, RunInfo, print_summary};
 use crate::sources::{Counters, SourceArgs, describe, start_sources};
 use ipc::nanos_from_seconds;
 use pipeline::input::{Latest, aircraft_input};
 use pipeline::lockstep::Pipeline;
 use pipeline::run_log::{RunHeader, RunLog};
+use report::flight::{InputCounts, Recorder, RunInfo, print_summary};
 
 #[derive(Debug, Args)]
 pub struct ListenArgs {

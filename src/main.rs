@@ -6,15 +6,12 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod args;
-mod batch_channel;
 mod cue_cli;
-mod flight_output;
 mod fly_cli;
 mod listen_cli;
 mod log_cli;
 mod paper_cli;
 mod platform_cli;
-mod plots;
 mod serve_cli;
 mod sim_base_cli;
 mod sources;

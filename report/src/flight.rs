@@ -1,5 +1,5 @@
-//! What `fly` and `listen` write: aircraft_motion.csv, platform.csv, summary.json
-//! and plots, and the summary they print.
+//! What `fly`, `listen` and `replay` write: aircraft_motion.csv, platform.csv,
+//! summary.json and plots, and the summary they print.
 
 use std::io::Write;
 use std::path::Path;
@@ -7,13 +7,13 @@ use std::path::Path;
 use anyhow::Context;
 use controller::Scheme;
 use cueing::perception::{MotionSample, fidelity};
+use pipeline::LoadedConfig;
+use pipeline::lockstep::{CueRecord, Pipeline};
 use platform::LegVector;
 use serde::Serialize;
 
 use crate::batch_channel::{BatchSender, batch_channel};
 use crate::plots::{self, Panel, Series};
-use pipeline::LoadedConfig;
-use pipeline::lockstep::{CueRecord, Pipeline};
 
 /// Input datagram counts, for runs fed over UDP.
 #[derive(Debug, Clone, Serialize)]
@@ -89,7 +89,14 @@ struct StepSample {
     saturated: bool,
 }
 
+impl Default for Recorder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl Recorder {
+    /// Starts the thread that formats the rows.
     pub fn new() -> Self {
         let (rows, received) = batch_channel::<Row>(256, 32);
         let writer = std::thread::Builder::new()
