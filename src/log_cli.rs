@@ -1,17 +1,12 @@
 //! `motioncue replay`, `export` and `plot`: what can be done with a run log.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
-use ipc::recording::Frame;
-use ipc::{ActuatorCommand, AircraftMotion, nanos_from_seconds, seconds_from_nanos};
-use pipeline::LoadedConfig;
-use pipeline::config::load_text;
-use pipeline::input::{Latest, aircraft_input};
-use pipeline::lockstep::Pipeline;
+use pipeline::replay::Replay;
 use pipeline::run_log::{LoadedLog, RunHeader, RunLog};
 use report::flight::{Recorder, RunInfo, print_summary};
 use report::log::ReplayReport;
@@ -33,54 +28,11 @@ pub struct ReplayArgs {
     log_out: LogArg,
 }
 
-fn config_of(header: &RunHeader, path: &Path) -> anyhow::Result<LoadedConfig> {
-    load_text(&header.config, &format!("recorded in {}", path.display()))
-}
-
-fn same_bits(a: &ActuatorCommand, b: &ActuatorCommand) -> bool {
-    a.time_ns == b.time_ns
-        && a.saturated_mask == b.saturated_mask
-        && a.status == b.status
-        && a.leg_force_n
-            .iter()
-            .zip(&b.leg_force_n)
-            .all(|(x, y)| x.to_bits() == y.to_bits())
-}
-
 /// Re-runs cueing, controller and plant on the log's aircraft motion, each
 /// sample taken up on the tick it was in the original run.
 pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let log = LoadedLog::read(&args.input)?;
-    let loaded = config_of(&log.header, &args.input)?;
-    let scheme = log.header.scheme()?;
-    let aircraft: Vec<(u64, AircraftMotion)> = log
-        .frames
-        .iter()
-        .filter_map(|(at_ns, frame)| match frame {
-            Frame::AircraftMotion(motion) => Some((*at_ns, *motion)),
-            _ => None,
-        })
-        .collect();
-    let logged: Vec<ActuatorCommand> = log
-        .frames
-        .iter()
-        .filter_map(|(_, frame)| match frame {
-            Frame::ActuatorCommand(command) => Some(*command),
-            _ => None,
-        })
-        .collect();
-    let Some(&(last_ns, _)) = aircraft.last() else {
-        anyhow::bail!(
-            "log {} has no aircraft motion to replay",
-            args.input.display()
-        );
-    };
-    let dt_s = loaded.control_period_s();
-    let ticks = if logged.is_empty() {
-        (seconds_from_nanos(last_ns) / dt_s).floor() as u64 + 1
-    } else {
-        logged.len() as u64
-    };
+    let loaded = log.header.config(&args.input)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
 
@@ -93,35 +45,18 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
             ..log.header.clone()
         },
     )?;
-    let mut pipeline = Pipeline::new(&loaded, scheme)?;
+    let mut replay = Replay::new(&log, &loaded, &args.input)?;
     let mut recorder = Recorder::new();
     let started = Instant::now();
-    let mut next = aircraft.iter().peekable();
-    let mut latest = Latest::default();
-    let mut identical = 0u64;
-    let mut first_difference_s = None;
-    for tick_index in 0..ticks {
-        let time_s = pipeline.time_s();
-        let time_ns = nanos_from_seconds(time_s);
-        while let Some((_, motion)) = next.next_if(|(at_ns, _)| *at_ns <= time_ns) {
-            recorder.aircraft(motion);
-            if let Some(relog) = relog.as_mut() {
-                relog.aircraft(time_s, motion)?;
-            }
-            latest.update(Some(*motion), time_s);
+    while let Some(tick) = replay.tick(|time_s, motion| {
+        recorder.aircraft(motion);
+        match relog.as_mut() {
+            Some(relog) => relog.aircraft(time_s, motion),
+            None => Ok(()),
         }
-        // The same rule as the run that made the log.
-        let input = aircraft_input(&latest, time_s, log.header.input_timeout_s);
-        let tick = pipeline.tick(&input)?;
-        match logged.get(tick_index as usize) {
-            Some(expected) if same_bits(expected, &tick.command) => identical += 1,
-            Some(_) => {
-                first_difference_s.get_or_insert(time_s);
-            }
-            None => {}
-        }
+    })? {
         if let Some(relog) = relog.as_mut() {
-            relog.tick(time_s, &tick, [0, 0])?;
+            relog.tick(tick.time_s, &tick, [0, 0])?;
         }
         if let Some((_, record)) = tick.stepped {
             recorder.platform(record);
@@ -129,18 +64,18 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
     }
     let run = RunInfo {
         source: &source,
-        scheme,
-        simulated_s: pipeline.time_s(),
+        scheme: log.header.scheme()?,
+        simulated_s: replay.pipeline().time_s(),
         wall_clock_s: started.elapsed().as_secs_f64(),
         fdm_rate_hz: 0.0,
     };
-    let summary = recorder.finish(&args.out, &pipeline, &run, &loaded, None)?;
+    let summary = recorder.finish(&args.out, replay.pipeline(), &run, &loaded, None)?;
     let report = ReplayReport {
         log: args.input.display().to_string(),
-        ticks,
-        logged_commands: logged.len() as u64,
-        identical_commands: identical,
-        first_difference_s,
+        ticks: replay.ticks(),
+        logged_commands: replay.logged_commands(),
+        identical_commands: replay.identical_commands(),
+        first_difference_s: replay.first_difference_s(),
     };
     report.write(&args.out)?;
     print_summary(out, &summary, &args.out)?;
@@ -207,7 +142,7 @@ pub struct PlotArgs {
 /// PNG plots of any log: aircraft motion, poses, leg lengths and forces.
 pub fn plot(args: PlotArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let log = LoadedLog::read(&args.log)?;
-    let loaded = config_of(&log.header, &args.log)?;
+    let loaded = log.header.config(&args.log)?;
     let written = report::log::plot(&log, &loaded.model, &args.out)?;
     writeln!(
         out,

@@ -9,7 +9,8 @@
 //! - [`serve`]: each stage of `serve` as a periodic task, generic over the
 //!   transport and run on a [`clock::Clock`] (wall clock, or manual in tests);
 //!   [`peers`] says which stages are alive.
-//! - [`input`]: the one staleness rule; [`run_log`]: run logs.
+//! - [`input`]: the one staleness rule; [`run_log`]: run logs; [`replay`]: a
+//!   log run again, bit for bit.
 //!
 //! No JSBSim here: sources live in the binary.
 
@@ -18,6 +19,7 @@ pub mod config;
 pub mod input;
 pub mod lockstep;
 pub mod peers;
+pub mod replay;
 pub mod run_log;
 pub mod serve;
 pub mod simulated_base;

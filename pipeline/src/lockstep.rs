@@ -30,6 +30,8 @@ pub struct CueRecord {
 
 /// What one tick of the one-process pipeline produced.
 pub struct Tick<'a> {
+    /// When the tick ran (s).
+    pub time_s: f64,
     /// The feedback the controller used on this tick.
     pub feedback: LegFeedback,
     pub command: ActuatorCommand,
@@ -130,6 +132,7 @@ impl Pipeline {
         self.controlled.actuate(time_s)?;
         self.tick += 1;
         Ok(Tick {
+            time_s,
             feedback,
             command,
             stepped: if due {

@@ -35,6 +35,11 @@ pub struct RunHeader {
 }
 
 impl RunHeader {
+    /// The config the run used, validated; `path` names the log in errors.
+    pub fn config(&self, path: &Path) -> anyhow::Result<crate::LoadedConfig> {
+        crate::config::load_text(&self.config, &format!("recorded in {}", path.display()))
+    }
+
     pub fn scheme(&self) -> anyhow::Result<Scheme> {
         self.scheme
             .parse()
