@@ -1,7 +1,7 @@
 //! `motioncue listen`: aircraft motion from an external simulator over UDP, through
 //! washout, controller and plant, paced to the wall clock.
 //!
-//! The sources ([`crate::sources`]) hand good samples to the control loop over a
+//! The sources ([`sources`]) hand good samples to the control loop over a
 //! channel; the loop never waits on the network. With no valid input for
 //! `--input-timeout`, the platform fades to neutral over about two seconds (and
 //! the washout is fed an aircraft at rest); when the simulator pauses, the
@@ -21,12 +21,13 @@ use controller::Scheme;
 use cueing::AircraftInput;
 
 use crate::args::{ConfigArg, LogArg};
-use crate::sources::{Counters, SourceArgs, describe, start_sources};
+use crate::sources::SourceArgs;
 use ipc::nanos_from_seconds;
 use pipeline::input::{Latest, aircraft_input};
 use pipeline::lockstep::Pipeline;
 use pipeline::run_log::{RunHeader, RunLog};
 use report::flight::{InputCounts, Recorder, RunInfo, print_summary};
+use sources::{Counters, describe, start_sources};
 
 #[derive(Debug, Args)]
 pub struct ListenArgs {
@@ -52,8 +53,9 @@ pub struct ListenArgs {
 
 pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let loaded = args.config.load()?;
+    let settings = args.sources.settings();
     anyhow::ensure!(
-        !args.sources.list().is_empty(),
+        !settings.list().is_empty(),
         "give at least one of --xplane, --xplane-rref, --flightgear, --jsbsim-csv or --native"
     );
     if !(args.input_timeout.is_finite() && args.input_timeout > 0.0) {
@@ -75,7 +77,7 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     ctrlc::set_handler(move || stop_flag.store(true, Ordering::Relaxed))
         .context("cannot install the Ctrl-C and SIGTERM handler")?;
     let counters = Arc::new(Counters::default());
-    let running = start_sources(&args.sources, counters.clone(), out)?;
+    let running = start_sources(&settings, counters.clone(), out)?;
     let source = describe(&running.bound);
     let mut pipeline = Pipeline::new(&loaded, args.scheme)?;
     let mut log = RunLog::create(

@@ -36,9 +36,10 @@ use pipeline::serve::{
     ControllerLoop, CueingLoop, DriverLoop, LoopContext, Periodic, PlantLoop, say,
 };
 use pipeline::simulated_base::SimulatedBase;
+use sources::{Counters, describe, start_sources};
 
 use crate::args::{ConfigArg, LogArg};
-use crate::sources::{Counters, SourceArgs, describe, start_sources};
+use crate::sources::SourceArgs;
 
 /// Options every stage shares; `serve` passes its own to each stage.
 #[derive(Debug, Args)]
@@ -123,7 +124,7 @@ fn stop_signals() -> anyhow::Result<Arc<AtomicU32>> {
 /// Starts every stage as a child process and waits for them. Ctrl-C or SIGTERM
 /// is passed on to the stages, which park before they exit.
 pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
-    args.options.sources.validate()?;
+    args.options.sources.settings().validate()?;
     let signals = stop_signals()?;
     let executable = std::env::current_exe().context("cannot find the motioncue executable")?;
     // The stages take exactly the options serve was given.
@@ -316,9 +317,10 @@ fn run_input(
     let stage = StageName::Input;
     let mut publisher = transport.publisher::<AircraftMotion>()?;
     let mut sequence = 0;
-    if !options.sources.list().is_empty() {
+    let settings = options.sources.settings();
+    if !settings.list().is_empty() {
         let counters = Arc::new(Counters::default());
-        let running = start_sources(&options.sources, counters.clone(), out)?;
+        let running = start_sources(&settings, counters.clone(), out)?;
         let samples = &running.samples;
         let text = format!("input from {}", describe(&running.bound));
         say(out, stage, clock.now_s(), &text)?;
