@@ -22,6 +22,20 @@ fn config() -> LoadedConfig {
     pipeline::config::load(None).expect("the reference config loads")
 }
 
+/// What the loops are built from, with a 0.5 s input timeout.
+fn context<'a, T: Transport>(
+    transport: &'a T,
+    config: &'a LoadedConfig,
+    peers: &Arc<PeerStates>,
+) -> LoopContext<'a, T> {
+    LoopContext {
+        transport,
+        config,
+        peers: peers.clone(),
+        input_timeout_s: 0.5,
+    }
+}
+
 /// An iceoryx2 instance no other test uses.
 fn iceoryx() -> Iceoryx {
     static NEXT: AtomicU64 = AtomicU64::new(0);
@@ -134,6 +148,20 @@ impl LegMotion {
         }
         self.previous = Some((feedback.leg_length_m, now_s));
     }
+
+    /// No leg moved fast, and no leg's speed jumped.
+    fn assert_smooth(&self) {
+        println!(
+            "leg speed at most {:.3} m/s, change at most {:.4} m/s per 10 ms",
+            self.speed_mps, self.speed_change_mps
+        );
+        assert!(self.speed_mps < 0.3, "leg speed {} m/s", self.speed_mps);
+        assert!(
+            self.speed_change_mps < 0.03,
+            "leg speed change {} m/s per 10 ms",
+            self.speed_change_mps
+        );
+    }
 }
 
 fn statuses_seen(commands: &[ActuatorCommand]) -> Vec<ControllerStatus> {
@@ -152,12 +180,7 @@ fn statuses_seen(commands: &[ActuatorCommand]) -> Vec<ControllerStatus> {
 fn fades_to_neutral_when_input_stops<T: Transport>(transport: T) {
     let config = config();
     let peers = PeerStates::new();
-    let context = LoopContext {
-        transport: &transport,
-        config: &config,
-        peers: peers.clone(),
-        input_timeout_s: 0.5,
-    };
+    let context = context(&transport, &config, &peers);
     let mut motions = transport.publisher::<AircraftMotion>().expect("publisher");
     let mut commands_seen = transport
         .subscriber::<ActuatorCommand>()
@@ -222,16 +245,7 @@ fn fades_to_neutral_when_input_stops<T: Transport>(transport: T) {
     );
     let end = offset_from_neutral(&config, &last_feedback.expect("feedback"));
     assert!(end < 1e-3, "back at neutral: {end} m");
-    println!(
-        "leg speed at most {:.3} m/s, change at most {:.4} m/s per 10 ms",
-        legs.speed_mps, legs.speed_change_mps
-    );
-    assert!(legs.speed_mps < 0.3, "leg speed {} m/s", legs.speed_mps);
-    assert!(
-        legs.speed_change_mps < 0.03,
-        "leg speed change {} m/s per 10 ms",
-        legs.speed_change_mps
-    );
+    legs.assert_smooth();
     assert!(!plant.parked());
 }
 
@@ -240,12 +254,7 @@ fn fades_to_neutral_when_input_stops<T: Transport>(transport: T) {
 fn plant_parks_when_the_controller_dies<T: Transport>(transport: T) {
     let config = config();
     let peers = PeerStates::new();
-    let context = LoopContext {
-        transport: &transport,
-        config: &config,
-        peers: peers.clone(),
-        input_timeout_s: 0.5,
-    };
+    let context = context(&transport, &config, &peers);
     let mut motions = transport.publisher::<AircraftMotion>().expect("publisher");
     let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
     let mut cueing = CueingLoop::new(&context).expect("cueing");
@@ -303,16 +312,7 @@ fn plant_parks_when_the_controller_dies<T: Transport>(transport: T) {
     assert!(plant.parked());
     let end = offset_from_neutral(&config, &last_feedback.expect("feedback"));
     assert!(end < 1e-3, "parked at neutral: {end} m");
-    println!(
-        "leg speed at most {:.3} m/s, change at most {:.4} m/s per 10 ms",
-        legs.speed_mps, legs.speed_change_mps
-    );
-    assert!(legs.speed_mps < 0.3, "leg speed {} m/s", legs.speed_mps);
-    assert!(
-        legs.speed_change_mps < 0.03,
-        "leg speed change {} m/s per 10 ms",
-        legs.speed_change_mps
-    );
+    legs.assert_smooth();
 }
 
 /// References away from neutral never engage the platform; the first one at
@@ -320,12 +320,7 @@ fn plant_parks_when_the_controller_dies<T: Transport>(transport: T) {
 fn engages_only_at_neutral_and_fades_on_a_lost_stage<T: Transport>(transport: T) {
     let config = config();
     let peers = PeerStates::new();
-    let context = LoopContext {
-        transport: &transport,
-        config: &config,
-        peers: peers.clone(),
-        input_timeout_s: 0.5,
-    };
+    let context = context(&transport, &config, &peers);
     let mut references = transport
         .publisher::<PlatformReference>()
         .expect("publisher");
@@ -422,12 +417,7 @@ fn the_envelope_holds_whatever_the_references<T: Transport>(transport: T) {
     let config = config();
     let envelope = config.envelope;
     let peers = PeerStates::new();
-    let context = LoopContext {
-        transport: &transport,
-        config: &config,
-        peers: peers.clone(),
-        input_timeout_s: 0.5,
-    };
+    let context = context(&transport, &config, &peers);
     let mut references = transport
         .publisher::<PlatformReference>()
         .expect("publisher");
