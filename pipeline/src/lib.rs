@@ -12,7 +12,8 @@
 //! - [`input`]: the one staleness rule; [`run_log`]: run logs; [`replay`]: a
 //!   log run again, bit for bit.
 //!
-//! No JSBSim here: sources live in the binary.
+//! No JSBSim and no sockets here: UDP sources are the `sources` crate, JSBSim
+//! is the binary's.
 
 pub mod clock;
 pub mod config;
