@@ -99,15 +99,18 @@ pub struct ServeArgs {
 
 #[derive(Debug, Args)]
 pub struct StageArgs {
-    /// The stage to run: plant, controller, cueing, input or driver.
-    #[arg(value_parser = parse_stage_name)]
+    /// The stage to run.
+    #[arg(value_parser = stage_names())]
     name: StageName,
     #[command(flatten)]
     options: StageOptions,
 }
 
-fn parse_stage_name(text: &str) -> Result<StageName, String> {
-    text.parse()
+/// The stage names, listed in `--help` and in errors.
+fn stage_names() -> impl clap::builder::TypedValueParser<Value = StageName> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(StageName::ALL.map(StageName::name))
+        .try_map(|name| name.parse::<StageName>())
 }
 
 /// Counts Ctrl-C and SIGTERM.
