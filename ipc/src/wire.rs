@@ -174,6 +174,21 @@ pub const FLIGHTGEAR_VERSION: u32 = 24;
 /// FGNetFDM version 24 size with 4 engines, 4 tanks and 3 wheels.
 pub const FLIGHTGEAR_SIZE: usize = 408;
 
+/// Where to bind a socket that talks to `peer`: loopback for a peer on this
+/// machine, else every interface, so the route to a simulator or motion base
+/// on the network picks the address; always an ephemeral port. Whoever binds
+/// listens only to `peer`.
+pub fn local_address_for(peer: std::net::SocketAddr) -> std::net::SocketAddr {
+    use std::net::{IpAddr, Ipv4Addr, Ipv6Addr};
+    let ip = match (peer.ip().is_loopback(), peer.is_ipv6()) {
+        (true, false) => IpAddr::V4(Ipv4Addr::LOCALHOST),
+        (true, true) => IpAddr::V6(Ipv6Addr::LOCALHOST),
+        (false, false) => IpAddr::V4(Ipv4Addr::UNSPECIFIED),
+        (false, true) => IpAddr::V6(Ipv6Addr::UNSPECIFIED),
+    };
+    std::net::SocketAddr::new(ip, 0)
+}
+
 /// Parses a FlightGear native FDM datagram (FGNetFDM version 24).
 pub fn parse_flightgear(bytes: &[u8], time_ns: u64) -> Result<AircraftMotion, InputError> {
     if bytes.len() < FLIGHTGEAR_SIZE {

@@ -232,3 +232,14 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn sockets_to_a_local_peer_bind_loopback_and_to_a_remote_one_every_interface() {
+    use ipc::wire::local_address_for;
+    let bind = |peer: &str| local_address_for(peer.parse().expect("address")).to_string();
+    assert_eq!(bind("127.0.0.1:49000"), "127.0.0.1:0");
+    assert_eq!(bind("[::1]:991"), "[::1]:0");
+    // A Moog base or X-Plane on the network: the route picks the interface.
+    assert_eq!(bind("192.168.1.20:991"), "0.0.0.0:0");
+    assert_eq!(bind("[fd00::20]:49000"), "[::]:0");
+}

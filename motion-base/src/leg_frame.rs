@@ -130,9 +130,10 @@ pub enum FrameLink {
 }
 
 impl FrameLink {
-    /// A UDP link from 127.0.0.1 to `rig`.
+    /// A UDP link to `rig`, from loopback for a rig on this machine, else from
+    /// every interface (any port).
     pub fn udp(rig: std::net::SocketAddr) -> Result<Self, DriverError> {
-        let socket = std::net::UdpSocket::bind(("127.0.0.1", 0))
+        let socket = std::net::UdpSocket::bind(ipc::wire::local_address_for(rig))
             .map_err(|error| DriverError::Io(format!("bind: {error}")))?;
         Ok(Self::Udp { socket, rig })
     }

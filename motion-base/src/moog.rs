@@ -544,14 +544,15 @@ pub struct MoogUdpDriver {
 }
 
 impl MoogUdpDriver {
-    /// Binds a local socket (127.0.0.1, any port, unless `local` says otherwise)
-    /// for talking to the base at `base`.
+    /// Binds a local socket for talking to the base at `base` (loopback for a base
+    /// on this machine, else every interface; any port), unless `local` says
+    /// where. Only datagrams from `base` are read as its replies.
     pub fn new(
         config: BridgeConfig,
         base: std::net::SocketAddr,
         local: Option<std::net::SocketAddr>,
     ) -> Result<Self, DriverError> {
-        let local = local.unwrap_or_else(|| std::net::SocketAddr::from(([127, 0, 0, 1], 0)));
+        let local = local.unwrap_or_else(|| ipc::wire::local_address_for(base));
         let socket = std::net::UdpSocket::bind(local)
             .map_err(|e| DriverError::Io(format!("bind {local}: {e}")))?;
         socket

@@ -31,7 +31,7 @@ pub use rref::RREF_SILENCE;
 pub use settings::{Format, SourceSettings, describe};
 
 use receive::{Parser, SourceContext, receive};
-use rref::{rref_client, rref_local_address};
+use rref::rref_client;
 
 /// The running UDP sources: good samples arrive on `samples`. Stopping them
 /// (or dropping them) ends every task, and the RREF client unsubscribes first.
@@ -84,7 +84,7 @@ pub fn start_sources(
     let mut bound_addresses = Vec::new();
     for (format, address) in settings.list() {
         let local = match format {
-            Format::XplaneRref => rref_local_address(address),
+            Format::XplaneRref => ipc::wire::local_address_for(address),
             _ => address,
         };
         let socket = runtime

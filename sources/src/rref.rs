@@ -1,7 +1,7 @@
 //! The X-Plane RREF client: it subscribes to X-Plane's datarefs from its own
 //! socket and listens to X-Plane's address only.
 
-use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::net::SocketAddr;
 use std::time::Duration;
 
 use ipc::wire::{DropReason, InputError, MAX_DATAGRAM, PauseDetector, RrefSubscription};
@@ -108,17 +108,4 @@ pub(crate) async fn rref_client(
         }
     }
     send_requests(&socket, xplane, &unsubscribe).await;
-}
-
-/// Where the RREF client binds: loopback for an X-Plane on this machine, else
-/// every interface (an ephemeral port; only X-Plane's address is listened to).
-pub(crate) fn rref_local_address(xplane: SocketAddr) -> SocketAddr {
-    let ip = if xplane.ip().is_loopback() {
-        IpAddr::V4(Ipv4Addr::LOCALHOST)
-    } else if xplane.is_ipv6() {
-        IpAddr::V6(std::net::Ipv6Addr::UNSPECIFIED)
-    } else {
-        IpAddr::V4(Ipv4Addr::UNSPECIFIED)
-    };
-    SocketAddr::new(ip, 0)
 }
