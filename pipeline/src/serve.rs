@@ -417,20 +417,15 @@ impl<T: Transport> Periodic for PlantLoop<T> {
 
     fn tick(&mut self, now_s: f64, stopping: bool, out: &mut dyn Write) -> anyhow::Result<Flow> {
         let controller_alive = self.peers.alive(StageName::Controller);
-        if let Some(command) = self.last_command.update(self.commands.latest()?, now_s) {
-            let _ = command;
-            if self.parker.is_none() || controller_alive {
-                if self.parker.take().is_some() || self.parked {
-                    say(
-                        out,
-                        StageName::Plant,
-                        now_s,
-                        "controller back: following its commands",
-                    )?;
-                }
-                self.parked = false;
-                self.plant.set_brakes(false);
+        let arrived = self.last_command.update(self.commands.latest()?, now_s);
+        // A new controller's commands take over from the parker or the brakes.
+        if arrived.is_some() && (self.parker.is_none() || controller_alive) {
+            if self.parker.take().is_some() || self.parked {
+                let text = "controller back: following its commands";
+                say(out, StageName::Plant, now_s, text)?;
             }
+            self.parked = false;
+            self.plant.set_brakes(false);
         }
         let controller_lost = self.peers.lost(StageName::Controller)
             || self.last_command.stale(now_s, COMMAND_TIMEOUT_S);
