@@ -91,6 +91,60 @@ pub struct StageOptions {
     force: bool,
 }
 
+impl StageOptions {
+    fn validate(&self) -> anyhow::Result<()> {
+        self.sources.settings().validate()?;
+        if !(self.input_timeout.is_finite() && self.input_timeout > 0.0) {
+            anyhow::bail!(
+                "--input-timeout {} is out of range: expected a positive number of seconds",
+                self.input_timeout
+            );
+        }
+        if let Some(duration) = self.duration
+            && !(duration.is_finite() && duration > 0.0)
+        {
+            anyhow::bail!("--duration {duration} is out of range: expected a positive number");
+        }
+        Ok(())
+    }
+}
+
+/// Refuses to run `name` on `instance` when another process already does (the
+/// node `node` of this process is one of those listed).
+fn refuse_if_running(node: &Iceoryx, instance: &str, name: &str) -> anyhow::Result<()> {
+    let running = node
+        .peers()?
+        .alive
+        .iter()
+        .filter(|peer| *peer == name)
+        .count();
+    anyhow::ensure!(
+        running <= 1,
+        "instance `{instance}` already has a running {name}: stop it, or give this one \
+         another --instance"
+    );
+    Ok(())
+}
+
+/// Makes the kernel send this stage SIGTERM when the process that started it
+/// dies, so an orphaned stage parks and exits instead of driving on.
+fn die_with_parent() -> anyhow::Result<()> {
+    // SAFETY: prctl(PR_SET_PDEATHSIG) takes a signal number and touches no memory.
+    let result = unsafe { libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) };
+    anyhow::ensure!(
+        result == 0,
+        "cannot ask to be stopped with the parent: {}",
+        std::io::Error::last_os_error()
+    );
+    // The parent may have died before the request: then stop now.
+    // SAFETY: getppid has no preconditions.
+    anyhow::ensure!(
+        unsafe { libc::getppid() } != 1,
+        "the process that started this stage is gone"
+    );
+    Ok(())
+}
+
 #[derive(Debug, Args)]
 pub struct ServeArgs {
     #[command(flatten)]
@@ -127,7 +181,12 @@ fn stop_signals() -> anyhow::Result<Arc<AtomicU32>> {
 /// Starts every stage as a child process and waits for them. Ctrl-C or SIGTERM
 /// is passed on to the stages, which park before they exit.
 pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
-    args.options.sources.settings().validate()?;
+    // Checked once here, so a bad option or config starts nothing.
+    args.options.validate()?;
+    args.options.config.load()?;
+    // The `serve` node marks the instance as taken while this server runs.
+    let owner = Iceoryx::for_stage(&args.options.instance, "serve")?;
+    refuse_if_running(&owner, &args.options.instance, "serve")?;
     let signals = stop_signals()?;
     let executable = std::env::current_exe().context("cannot find the motioncue executable")?;
     // The stages take exactly the options serve was given.
@@ -159,7 +218,10 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let mut failures = Vec::new();
     while !children.is_empty() {
         // Each signal is passed on once; the stages decide what a second one means.
-        let received = signals.load(Ordering::SeqCst);
+        // A failed stage stops the server as one signal would: the others park.
+        let received = signals
+            .load(Ordering::SeqCst)
+            .max(u32::from(!failures.is_empty()));
         while forwarded < received {
             for (_, child) in &children {
                 // SAFETY: kill(2) with a child's pid and a valid signal has no
@@ -176,6 +238,9 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
                 let (stage, _) = children.remove(index);
                 writeln!(out, "{} stage exited: {status}", stage.name())?;
                 if !status.success() {
+                    if failures.is_empty() && !children.is_empty() {
+                        writeln!(out, "{} stage failed: stopping the server", stage.name())?;
+                    }
                     failures.push(stage.name());
                 }
             } else {
@@ -194,21 +259,13 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
 
 pub fn stage(args: StageArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let options = &args.options;
-    if !(options.input_timeout.is_finite() && options.input_timeout > 0.0) {
-        anyhow::bail!(
-            "--input-timeout {} is out of range: expected a positive number of seconds",
-            options.input_timeout
-        );
-    }
-    if let Some(duration) = options.duration
-        && !(duration.is_finite() && duration > 0.0)
-    {
-        anyhow::bail!("--duration {duration} is out of range: expected a positive number");
-    }
+    options.validate()?;
     let loaded = options.config.load()?;
+    die_with_parent()?;
     let stop = StopRequest::new(stop_signals()?, options.duration, options.force);
     let transport = Iceoryx::for_stage(&options.instance, args.name.name())
         .with_context(|| format!("{} stage", args.name.name()))?;
+    refuse_if_running(&transport, &options.instance, args.name.name())?;
     // Listing the peers once removes what a killed earlier run left behind.
     let stale = transport.peers()?;
     if !stale.dead.is_empty() {

@@ -38,6 +38,8 @@ impl StageName {
         StageName::Cueing,
         StageName::Input,
     ];
+    /// The stages whose loss takes the platform's input away.
+    pub const UPSTREAM: [StageName; 2] = [StageName::Cueing, StageName::Input];
     /// The stages of a server driving a motion base.
     pub const DRIVEN: [StageName; 3] = [StageName::Driver, StageName::Cueing, StageName::Input];
 
@@ -56,7 +58,8 @@ impl StageName {
         match self {
             StageName::Input => &[],
             StageName::Cueing => &[StageName::Input],
-            StageName::Controller | StageName::Driver => &[StageName::Cueing, StageName::Input],
+            StageName::Controller => &[StageName::Cueing, StageName::Input, StageName::Plant],
+            StageName::Driver => &StageName::UPSTREAM,
             StageName::Plant => &[StageName::Controller],
         }
     }

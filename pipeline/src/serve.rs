@@ -49,6 +49,10 @@ pub const PARK_VELOCITY_AT_REST: f64 = 1e-3;
 pub const COMMAND_TIMEOUT_S: f64 = 0.05;
 /// A faulted, silent base cannot confirm the park: the driver gives it this long (s).
 pub const PARK_CONFIRM_TIMEOUT_S: f64 = 10.0;
+/// The controller stops when no new leg feedback came for this long (s).
+pub const FEEDBACK_TIMEOUT_S: f64 = 0.05;
+/// "Parked" is said only with the measured pose this close to neutral (m, rad).
+pub const PARKED_AT_NEUTRAL: f64 = 2e-3;
 
 /// Every element within `tolerance` of zero.
 pub fn at_neutral(values: &[f64; 6], tolerance: f64) -> bool {
@@ -213,6 +217,10 @@ pub struct ControllerLoop<T: Transport> {
     /// Built on the plant's first feedback.
     running: Option<(ControllerStage, LegFeedback)>,
     latest: Latest<PlatformReference>,
+    /// The newest leg feedback and when it came: a frozen plant stops the controller.
+    feedback_seen: Latest<LegFeedback>,
+    /// When a stop had faded the platform out, off neutral.
+    idle_off_neutral_since: Option<f64>,
     input_counts: InputStatus,
     status: ControllerStatus,
     ready: bool,
@@ -245,6 +253,8 @@ impl<T: Transport> ControllerLoop<T> {
             log,
             running: None,
             latest: Latest::default(),
+            feedback_seen: Latest::default(),
+            idle_off_neutral_since: None,
             input_counts: InputStatus::default(),
             status: ControllerStatus::Idle,
             ready: false,
@@ -264,7 +274,14 @@ impl<T: Transport> Periodic for ControllerLoop<T> {
     }
 
     fn tick(&mut self, now_s: f64, stopping: bool, out: &mut dyn Write) -> anyhow::Result<Flow> {
-        let newest_feedback = self.feedback_in.latest()?;
+        let newest_feedback = self.feedback_seen.update(self.feedback_in.latest()?, now_s);
+        // Commanding a dead or frozen plant would claim what nobody does.
+        if self.peers.lost(StageName::Plant) || self.feedback_seen.stale(now_s, FEEDBACK_TIMEOUT_S)
+        {
+            let text = "plant lost: no new leg feedback; the controller stops";
+            say(out, StageName::Controller, now_s, text)?;
+            anyhow::bail!("the plant stage is lost or frozen");
+        }
         let Some((stage, feedback)) = self.running.as_mut() else {
             let Some(feedback) = newest_feedback else {
                 return Ok(if stopping { Flow::Done } else { Flow::Continue });
@@ -286,7 +303,7 @@ impl<T: Transport> Periodic for ControllerLoop<T> {
         if let Some(newest) = self.input_status.latest()? {
             self.input_counts = newest;
         }
-        let upstream_lost = self.peers.any_lost(StageName::Controller.watched())
+        let upstream_lost = self.peers.any_lost(&StageName::UPSTREAM)
             || self.latest.stale(now_s, self.input_timeout_s);
         let reference = self.latest.get().filter(|_| !upstream_lost);
         // Engage only once live input has given a reference at neutral.
@@ -344,6 +361,19 @@ impl<T: Transport> Periodic for ControllerLoop<T> {
             self.telemetry_sequence += 1;
         }
         if stopping && status == ControllerStatus::Idle {
+            let measured: [f64; 6] = array6(control.measured_pose.as_slice());
+            if !at_neutral(&measured, PARKED_AT_NEUTRAL) {
+                // Faded out but not at neutral: keep holding it there, and say
+                // so rather than "parked" if it does not get there.
+                let since = *self.idle_off_neutral_since.get_or_insert(now_s);
+                if now_s - since <= PARK_CONFIRM_TIMEOUT_S {
+                    return Ok(Flow::Continue);
+                }
+                let offset = measured.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let text = format!("not parked: the platform is {offset:.4} (m, rad) off neutral");
+                say(out, StageName::Controller, now_s, &text)?;
+                anyhow::bail!("the platform did not come back to neutral");
+            }
             say(out, StageName::Controller, now_s, "parked")?;
             if let Some(log) = self.log.take() {
                 let path = log.finish()?;

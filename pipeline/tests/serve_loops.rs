@@ -59,7 +59,8 @@ fn motion(sequence: u64, surge_mps2: f64) -> AircraftMotion {
 /// Periodic tasks stepped in time order on one manual clock, with what they said.
 struct Lockstep<'a> {
     clock: ManualClock,
-    tasks: Vec<(&'a mut dyn Periodic, u64)>,
+    /// Each task, its next tick, and whether it said it was done.
+    tasks: Vec<(&'a mut dyn Periodic, u64, bool)>,
     said: Vec<u8>,
     stopping: bool,
 }
@@ -68,7 +69,7 @@ impl<'a> Lockstep<'a> {
     fn new(tasks: Vec<&'a mut dyn Periodic>) -> Self {
         Self {
             clock: ManualClock::new(),
-            tasks: tasks.into_iter().map(|task| (task, 0)).collect(),
+            tasks: tasks.into_iter().map(|task| (task, 0, false)).collect(),
             said: Vec::new(),
             stopping: false,
         }
@@ -77,27 +78,27 @@ impl<'a> Lockstep<'a> {
     /// Runs every task due up to `until_s`, 1 ms at a time; `each_ms` runs first
     /// at every millisecond (feeding input, reading outputs). Returns whether
     /// every task that ran said it was done.
-    fn run(&mut self, until_s: f64, mut each_ms: impl FnMut(f64)) -> bool {
+    fn run(&mut self, until_s: f64, each_ms: impl FnMut(f64)) -> bool {
+        self.try_run(until_s, each_ms).expect("every tick")
+    }
+
+    /// As [`Lockstep::run`], stopping at the first task that fails.
+    fn try_run(&mut self, until_s: f64, mut each_ms: impl FnMut(f64)) -> anyhow::Result<bool> {
         let mut all_done = false;
         loop {
             let now_s = self.clock.now_s();
             if now_s > until_s + 1e-9 {
-                return all_done;
+                return Ok(all_done);
             }
             each_ms(now_s);
-            all_done = true;
-            for (task, tick) in &mut self.tasks {
+            for (task, tick, done) in &mut self.tasks {
                 let period_s = task.period_s();
-                if (*tick as f64) * period_s <= now_s + 1e-9 {
-                    let flow = task
-                        .tick(now_s, self.stopping, &mut self.said)
-                        .expect("tick");
-                    all_done &= flow == Flow::Done;
+                if !*done && (*tick as f64) * period_s <= now_s + 1e-9 {
+                    *done = task.tick(now_s, self.stopping, &mut self.said)? == Flow::Done;
                     *tick += 1;
-                } else {
-                    all_done = false;
                 }
             }
+            all_done = self.tasks.iter().all(|(_, _, done)| *done);
             self.clock.advance_to(now_s + 1e-3);
         }
     }
@@ -479,6 +480,139 @@ fn the_envelope_holds_whatever_the_references<T: Transport>(transport: T) {
         last.iter().all(|v| v.abs() < 1e-4),
         "parked at neutral: {last:?}"
     );
+}
+
+/// A plant that dies, or freezes, stops the controller with an error (so
+/// `serve` stops the server) instead of commanding nobody and calling it parked.
+fn the_controller_stops_on_a_lost_or_frozen_plant<T: Transport>(transport: T, frozen: bool) {
+    let config = config();
+    let peers = PeerStates::new();
+    let context = context(&transport, &config, &peers);
+    let mut references = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    let mut controller = ControllerLoop::new(
+        &context,
+        controller::Scheme::FdoRtsDirectionPreserving,
+        None,
+    )
+    .expect("controller");
+    let mut plant = PlantLoop::new(&context).expect("plant");
+    peers.set(StageName::Controller, PeerState::Alive);
+    peers.set(StageName::Plant, PeerState::Alive);
+    let reference = PlatformReference {
+        engaged: 1,
+        ..PlatformReference::default()
+    };
+    {
+        let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller]);
+        lockstep.run(1.0, |_| references.publish(&reference).expect("publish"));
+    }
+    let mut lockstep = Lockstep::new(vec![&mut controller]);
+    lockstep.clock.advance_to(1.001);
+    if !frozen {
+        peers.set(StageName::Plant, PeerState::Lost);
+    }
+    let error = lockstep
+        .try_run(2.0, |_| references.publish(&reference).expect("publish"))
+        .expect_err("the controller stops");
+    let said = lockstep.said();
+    assert!(
+        error.to_string().contains("plant stage is lost or frozen"),
+        "{error}"
+    );
+    let expected_at = if frozen { "1.05" } else { "1.001" };
+    assert!(
+        said.contains(&format!("controller: t = {expected_at}")),
+        "stopped at once, or 50 ms after the last feedback: {said}"
+    );
+    assert!(!said.contains("parked"), "{said}");
+}
+
+/// Forces from a rogue publisher throw the platform about while the server
+/// parks: the controller says "parked" only once the measured pose is back at
+/// neutral. In process only: the in-process transport hands the plant the last
+/// command published, the rogue's; iceoryx2 does not order samples across
+/// publishers.
+fn parked_is_said_only_at_neutral<T: Transport>(transport: T) {
+    let config = config();
+    let peers = PeerStates::new();
+    let context = context(&transport, &config, &peers);
+    let mut references = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    let mut rogue = transport.publisher::<ActuatorCommand>().expect("publisher");
+    let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
+    let mut controller = ControllerLoop::new(
+        &context,
+        controller::Scheme::FdoRtsDirectionPreserving,
+        None,
+    )
+    .expect("controller");
+    let mut plant = PlantLoop::new(&context).expect("plant");
+    peers.set(StageName::Controller, PeerState::Alive);
+    let reference = PlatformReference {
+        engaged: 1,
+        ..PlatformReference::default()
+    };
+    let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller]);
+    lockstep.run(3.0, |_| references.publish(&reference).expect("publish"));
+    lockstep.stopping = true;
+    let mut offsets = Vec::new();
+    let result = lockstep.try_run(20.0, |now_s| {
+        if now_s < 3.5 {
+            let push = ActuatorCommand {
+                leg_force_n: [2000.0; 6],
+                ..ActuatorCommand::default()
+            };
+            rogue.publish(&push).expect("publish");
+        }
+        while let Some(feedback) = feedback_seen.receive().expect("receive") {
+            offsets.push((now_s, offset_from_neutral(&config, &feedback)));
+        }
+    });
+    let said = lockstep.said();
+    let pushed = offsets
+        .iter()
+        .filter(|(t, _)| *t < 3.6)
+        .fold(0.0f64, |m, (_, offset)| m.max(*offset));
+    assert!(pushed > 0.01, "the rogue forces moved the legs: {pushed} m");
+    match said.lines().find(|line| line.ends_with(": parked")) {
+        Some(line) => {
+            let at_s: f64 = line
+                .split("t = ")
+                .nth(1)
+                .and_then(|rest| rest.split(' ').next())
+                .and_then(|time| time.parse().ok())
+                .expect("a time");
+            let (_, offset) = offsets
+                .iter()
+                .rev()
+                .find(|(t, _)| *t <= at_s)
+                .expect("feedback before parking");
+            assert!(*offset < 3e-3, "parked {offset} m off neutral: {said}");
+            assert!(result.is_ok());
+        }
+        None => assert!(
+            result.is_err() && said.contains("not parked"),
+            "neither parked nor said why: {said}"
+        ),
+    }
+}
+
+#[test]
+fn a_lost_plant_stops_the_controller_in_process() {
+    the_controller_stops_on_a_lost_or_frozen_plant(InProcess::new(), false);
+}
+
+#[test]
+fn a_frozen_plant_stops_the_controller_over_iceoryx2() {
+    the_controller_stops_on_a_lost_or_frozen_plant(iceoryx(), true);
+}
+
+#[test]
+fn parked_only_at_neutral_in_process() {
+    parked_is_said_only_at_neutral(InProcess::new());
 }
 
 #[test]

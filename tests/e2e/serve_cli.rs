@@ -22,6 +22,38 @@ fn unique_instance(test: &str) -> String {
     )
 }
 
+/// Runs motioncue to the end; its exit status and output.
+fn motioncue(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args(args)
+        .output()
+        .expect("motioncue runs")
+}
+
+#[test]
+fn a_bad_config_starts_no_stage_and_is_said_once() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let config = dir.path().join("bad.toml");
+    let text = pipeline::config::load(None).expect("reference").text;
+    let bad = text.replacen("neutral_height_m = ", "neutral_height_m = -", 1);
+    std::fs::write(&config, bad).expect("write");
+    let instance = unique_instance("bad");
+    let run = motioncue(&[
+        "serve",
+        "--instance",
+        &instance,
+        "--native",
+        "0",
+        "--config",
+        config.to_str().expect("utf-8 path"),
+    ]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success());
+    assert_eq!(stderr.matches("invalid config").count(), 1, "{stderr}");
+    assert!(stderr.contains("geometry.neutral_height_m"), "{stderr}");
+    assert!(run.stdout.is_empty(), "no stage started: {:?}", run.stdout);
+}
+
 fn start_stage(name: &str, instance: &str, extra: &[&str]) -> Process {
     let mut args = vec![
         "stage",
@@ -190,6 +222,23 @@ fn serve_runs_every_stage_and_parks_on_sigterm() {
     let stop = Arc::new(AtomicBool::new(false));
     let sender = send_motion(address, stop.clone());
     wait_for_line(&serve, "controller Active", Duration::from_secs(20));
+    // A second server, or a second plant, on the same instance is refused and
+    // starts nothing.
+    for (args, taken) in [
+        (vec!["serve", "--native", "0"], "serve"),
+        (vec!["stage", "plant"], "plant"),
+    ] {
+        let second = motioncue(&[&args[..], &["--instance", &instance]].concat());
+        let stderr = String::from_utf8_lossy(&second.stderr);
+        assert!(!second.status.success());
+        assert!(
+            stderr.contains(&format!(
+                "instance `{instance}` already has a running {taken}"
+            )),
+            "{stderr}"
+        );
+        assert!(second.stdout.is_empty(), "{:?}", second.stdout);
+    }
     serve.sigterm();
     let terminated = Instant::now();
     let fading = wait_for_line(&serve, "controller FadingToNeutral", Duration::from_secs(5));
@@ -259,4 +308,36 @@ fn serve_runs_every_stage_and_parks_on_sigterm() {
     let last: Vec<&str> = telemetry.lines().last().expect("rows").split(',').collect();
     let count: u64 = last[accepted].parse().expect("count");
     assert!(count > 100, "{count} accepted in the last telemetry row");
+}
+
+#[test]
+fn stages_park_and_exit_when_serve_is_killed() {
+    let instance = unique_instance("orphan");
+    let mut serve = Process::start(&["serve", "--instance", &instance, "--native", "0"]);
+    let address = serve.address_after("listening native on ");
+    let stop = Arc::new(AtomicBool::new(false));
+    let sender = send_motion(address, stop.clone());
+    wait_for_line(&serve, "controller Active", Duration::from_secs(20));
+    let pids: Vec<libc::pid_t> = serve
+        .lines()
+        .iter()
+        .filter_map(|line| line.split(", pid ").nth(1))
+        .map(|pid| pid.trim().parse().expect("a pid"))
+        .collect();
+    assert_eq!(pids.len(), 4, "{:#?}", serve.lines());
+    // SAFETY: kill(2) on our own child's pid with a valid signal.
+    unsafe {
+        libc::kill(serve.child.id() as libc::pid_t, libc::SIGKILL);
+    }
+    let _ = serve.child.wait();
+    // Each stage got SIGTERM from the kernel: it parks and exits by itself.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    // SAFETY: kill(2) with signal 0 only asks whether the process exists.
+    let alive = |pid: libc::pid_t| unsafe { libc::kill(pid, 0) } == 0;
+    while pids.iter().any(|&pid| alive(pid)) {
+        assert!(Instant::now() < deadline, "orphaned stages still run");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    stop.store(true, Ordering::Relaxed);
+    sender.join().expect("sender");
 }
