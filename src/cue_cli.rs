@@ -33,6 +33,14 @@ pub struct CueArgs {
 
 pub fn run(args: CueArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let loaded = args.config.load()?;
+    // Writing the output over the input would lose the recording.
+    if let (Ok(input), Ok(output)) = (args.input.canonicalize(), args.output.canonicalize()) {
+        anyhow::ensure!(
+            input != output,
+            "--output {} is the --input file: give another path",
+            args.output.display()
+        );
+    }
     let rows = read_motion(&args.input)?;
     let mut washout = Washout::new(&loaded.washout, &loaded.model)?;
     let dt = washout.dt_s();

@@ -24,7 +24,7 @@ pub enum PlatformCommand {
         #[command(flatten)]
         config: ConfigArg,
         /// x y z roll pitch yaw, relative to the neutral pose (m and rad).
-        #[arg(long, num_args = 6, value_names = ["X", "Y", "Z", "ROLL", "PITCH", "YAW"], allow_negative_numbers = true, required = true)]
+        #[arg(long, num_args = 6, value_names = ["X", "Y", "Z", "ROLL", "PITCH", "YAW"], allow_hyphen_values = true, required = true)]
         pose: Vec<f64>,
     },
     /// The pose relative to neutral for six leg lengths (m).
@@ -32,7 +32,7 @@ pub enum PlatformCommand {
         #[command(flatten)]
         config: ConfigArg,
         /// Joint-to-joint lengths of legs 1 to 6 (m).
-        #[arg(long, num_args = 6, value_names = ["L1", "L2", "L3", "L4", "L5", "L6"], allow_negative_numbers = true, required = true)]
+        #[arg(long, num_args = 6, value_names = ["L1", "L2", "L3", "L4", "L5", "L6"], allow_hyphen_values = true, required = true)]
         legs: Vec<f64>,
     },
 }

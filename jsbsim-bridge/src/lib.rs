@@ -58,8 +58,16 @@ pub enum JsbsimError {
     },
     #[error("JSBSim: {what} `{value}` contains a NUL byte")]
     Nul { what: &'static str, value: String },
-    #[error("JSBSim: {path} does not exist (looked in the working directory and in {root})")]
-    NotFound { path: String, root: String },
+    #[error(
+        "JSBSim: {path} does not exist (looked in the working directory and in {root}, \
+         JSBSim's data root{root_problem}; set JSBSIM_ROOT to a JSBSim data directory)"
+    )]
+    NotFound {
+        path: String,
+        root: String,
+        /// Why the data root itself cannot be read, when it cannot.
+        root_problem: String,
+    },
 }
 
 /// Where JSBSim's aircraft, engine, systems and scripts directories are:
@@ -92,6 +100,10 @@ pub fn resolve(path: &Path, root: &Path) -> Result<PathBuf, JsbsimError> {
     Err(JsbsimError::NotFound {
         path: path.display().to_string(),
         root: root.display().to_string(),
+        root_problem: match std::fs::read_dir(root) {
+            Ok(_) => String::new(),
+            Err(error) => format!(", which cannot be read: {error}"),
+        },
     })
 }
 

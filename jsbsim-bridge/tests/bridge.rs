@@ -99,6 +99,16 @@ fn missing_files_and_properties_are_errors() {
         .load_script(Path::new("scripts/no_such_script.xml"))
         .unwrap_err();
     assert!(matches!(error, JsbsimError::NotFound { .. }), "{error}");
+    assert!(error.to_string().contains("set JSBSIM_ROOT"), "{error}");
+    // A data root that cannot be read (a user without access to the cache) says so.
+    let unreadable = dir.path().join("no-such-root");
+    let error = jsbsim_bridge::resolve(Path::new("scripts/c1723.xml"), &unreadable).unwrap_err();
+    let text = error.to_string();
+    assert!(
+        text.contains("no-such-root, JSBSim's data root, which cannot be read"),
+        "{text}"
+    );
+    assert!(text.contains("set JSBSIM_ROOT"), "{text}");
     fdm.load_model("c172x").expect("c172x loads");
     let error = fdm.property("no/such-property").unwrap_err();
     assert!(error.to_string().contains("no/such-property"), "{error}");

@@ -146,3 +146,22 @@ fn non_finite_rows_are_rejected_and_counted() {
     let refs = std::fs::read_to_string(dir.path().join("refs.csv")).expect("refs");
     assert!(!refs.contains("NaN"));
 }
+
+#[test]
+fn cue_refuses_to_write_over_its_input() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let input = dir.path().join("motion.csv");
+    let text = surge_csv(2);
+    std::fs::write(&input, &text).expect("write input");
+    let run = Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args(["cue", "--input"])
+        .arg(&input)
+        .arg("--output")
+        .arg(dir.path().join(".").join("motion.csv"))
+        .output()
+        .expect("motioncue runs");
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success());
+    assert!(stderr.contains("is the --input file"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(&input).expect("read"), text);
+}

@@ -95,6 +95,15 @@ fn ik_then_fk_returns_the_pose() {
 }
 
 #[test]
+fn poses_take_negative_numbers_in_any_notation() {
+    let run = motioncue(&[
+        "platform", "ik", "--pose", "-1e-3", "0", "-2E-3", "0", "-0.01", "0",
+    ]);
+    assert!(run.status.success(), "{}", stderr_of(&run));
+    assert_eq!(json_of(&run)["legs_m"].as_array().map(Vec::len), Some(6));
+}
+
+#[test]
 fn unreachable_pose_and_legs_fail_with_a_clear_error() {
     let stderr = stderr_of(&motioncue(&[
         "platform", "ik", "--pose", "0", "0", "-0.9", "0", "0", "0",

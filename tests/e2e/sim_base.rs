@@ -415,3 +415,20 @@ fn a_diy_rig_on_a_serial_port_gets_the_same_frames() {
         "the rig moved"
     );
 }
+
+#[test]
+fn sim_base_refuses_a_duration_that_is_not_a_positive_number() {
+    for duration in ["nan", "-1", "0", "inf"] {
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_motioncue"))
+            .args(["sim-base", "--port", "0", &format!("--duration={duration}")])
+            .output()
+            .expect("motioncue runs");
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{duration}");
+        assert!(
+            stderr.contains(&format!("--duration {}", duration.replace("nan", "NaN")))
+                && stderr.contains("expected a positive number"),
+            "{stderr}"
+        );
+    }
+}
