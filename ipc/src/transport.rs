@@ -38,6 +38,16 @@ pub enum TransportError {
     },
     #[error("instance name `{0}` is not usable: expected 1 to 64 of [A-Za-z0-9_-]")]
     InstanceName(String),
+    /// Another process already publishes this topic on the instance: each topic
+    /// has one publisher, so nothing else can command the platform.
+    #[error(
+        "transport `{topic}` of instance `{instance}` already has its one publisher: \
+         another stage or process publishes it"
+    )]
+    PublisherTaken {
+        topic: &'static str,
+        instance: String,
+    },
 }
 
 /// A pipeline message with its service topic.
@@ -220,7 +230,8 @@ impl Iceoryx {
             .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
             .history_size(0)
             .enable_safe_overflow(true)
-            .max_publishers(4)
+            // One publisher per topic: only the stage that owns a topic can publish it.
+            .max_publishers(1)
             .max_subscribers(8)
             .open_or_create()
             .map_err(|e| port_error(M::TOPIC, "open or create service", e))
@@ -308,11 +319,20 @@ impl Transport for Iceoryx {
     type Subscriber<M: Message> = IceoryxSubscriber<M>;
 
     fn publisher<M: Message>(&self) -> Result<IceoryxPublisher<M>, TransportError> {
+        use iceoryx2::port::publisher::PublisherCreateError;
         let port = self
             .service::<M>()?
             .publisher_builder()
             .create()
-            .map_err(|e| port_error(M::TOPIC, "create publisher", e))?;
+            .map_err(|e| match e {
+                PublisherCreateError::ExceedsMaxSupportedPublishers => {
+                    TransportError::PublisherTaken {
+                        topic: M::TOPIC,
+                        instance: self.instance.clone(),
+                    }
+                }
+                e => port_error(M::TOPIC, "create publisher", e),
+            })?;
         Ok(IceoryxPublisher { port })
     }
 

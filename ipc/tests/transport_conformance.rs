@@ -2,7 +2,7 @@
 
 use std::sync::atomic::{AtomicU32, Ordering};
 
-use ipc::transport::{Iceoryx, InProcess, Publish, Subscribe, Transport};
+use ipc::transport::{Iceoryx, InProcess, Message, Publish, Subscribe, Transport, TransportError};
 use ipc::{ActuatorCommand, LegFeedback, PlatformReference};
 
 /// An instance name no other test or process uses.
@@ -272,4 +272,34 @@ fn iceoryx2_publish_copy_mixes_with_loans() {
 fn instance_names_are_checked() {
     let error = Iceoryx::new("bad name/with slash").err().expect("rejected");
     assert!(error.to_string().contains("bad name/with slash"));
+}
+
+#[test]
+fn a_topic_has_one_publisher_over_iceoryx2() {
+    let instance = format!("one-pub-{}", std::process::id());
+    let controller = Iceoryx::for_stage(&instance, "controller").expect("node");
+    let rogue = Iceoryx::new(&instance).expect("node");
+    let _commands = controller
+        .publisher::<ActuatorCommand>()
+        .expect("the controller publishes commands");
+    let error = rogue
+        .publisher::<ActuatorCommand>()
+        .map(|_| ())
+        .expect_err("a second publisher is refused");
+    assert_eq!(
+        error,
+        TransportError::PublisherTaken {
+            topic: ActuatorCommand::TOPIC,
+            instance: instance.clone(),
+        }
+    );
+    assert!(
+        error.to_string().contains("already has its one publisher"),
+        "{error}"
+    );
+    // Subscribers are not limited that way.
+    let _one = rogue.subscriber::<ActuatorCommand>().expect("subscriber");
+    let _two = controller
+        .subscriber::<ActuatorCommand>()
+        .expect("subscriber");
 }
