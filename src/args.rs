@@ -26,4 +26,30 @@ pub struct LogArg {
     /// `replay`, `export` and `plot`.
     #[arg(long, value_name = "FILE")]
     pub log: Option<PathBuf>,
+    /// Let `--log` replace an existing file.
+    #[arg(long, requires = "log")]
+    pub overwrite: bool,
+}
+
+impl LogArg {
+    /// The log asked for, created with `header`.
+    pub fn create(
+        &self,
+        header: &pipeline::run_log::RunHeader,
+    ) -> anyhow::Result<Option<pipeline::run_log::RunLog>> {
+        pipeline::run_log::RunLog::create(self.log.as_deref(), header, self.overwrite)
+    }
+}
+
+/// Reads a run log; says on stderr when only its first frames could be read.
+pub fn read_log(path: &std::path::Path) -> anyhow::Result<pipeline::run_log::LoadedLog> {
+    let log = pipeline::run_log::LoadedLog::read(path)?;
+    if let Some(reason) = &log.stopped_early {
+        eprintln!(
+            "warning: log {}: {reason}; using the {} frames before it",
+            path.display(),
+            log.frames.len()
+        );
+    }
+    Ok(log)
 }

@@ -14,7 +14,7 @@ use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 use cueing::AircraftInput;
 use pipeline::input::cue_input;
 use pipeline::lockstep::Pipeline;
-use pipeline::run_log::{RunHeader, RunLog};
+use pipeline::run_log::RunHeader;
 use report::batch_channel::{BatchReceiver, batch_channel};
 use report::flight::{Recorder, RunInfo, print_summary};
 
@@ -91,16 +91,13 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         });
 
     let mut pipeline = Pipeline::new(&loaded, args.scheme)?;
-    let mut log = RunLog::create(
-        args.log.log.as_deref(),
-        &RunHeader {
-            command: "fly".into(),
-            source: source.clone(),
-            scheme: args.scheme.name().into(),
-            input_timeout_s: None,
-            config: loaded.text.clone(),
-        },
-    )?;
+    let mut log = args.log.create(&RunHeader {
+        command: "fly".into(),
+        source: source.clone(),
+        scheme: args.scheme.name().into(),
+        input_timeout_s: None,
+        config: loaded.text.clone(),
+    })?;
     let fdm_dt = 1.0 / args.fdm_rate;
     let progress = progress_bar(duration_s);
     let started = Instant::now();

@@ -25,7 +25,7 @@ use crate::sources::SourceArgs;
 use ipc::nanos_from_seconds;
 use pipeline::input::{Latest, aircraft_input};
 use pipeline::lockstep::Pipeline;
-use pipeline::run_log::{RunHeader, RunLog};
+use pipeline::run_log::RunHeader;
 use report::flight::{InputCounts, Recorder, RunInfo, print_summary};
 use sources::{Counters, describe, start_sources};
 
@@ -80,16 +80,13 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let running = start_sources(&settings, counters.clone(), out)?;
     let source = describe(&running.bound);
     let mut pipeline = Pipeline::new(&loaded, args.scheme)?;
-    let mut log = RunLog::create(
-        args.log.log.as_deref(),
-        &RunHeader {
-            command: "listen".into(),
-            source: source.clone(),
-            scheme: args.scheme.name().into(),
-            input_timeout_s: Some(args.input_timeout),
-            config: loaded.text.clone(),
-        },
-    )?;
+    let mut log = args.log.create(&RunHeader {
+        command: "listen".into(),
+        source: source.clone(),
+        scheme: args.scheme.name().into(),
+        input_timeout_s: Some(args.input_timeout),
+        config: loaded.text.clone(),
+    })?;
     let mut recorder = Recorder::new();
     let started = Instant::now();
     let mut latest = Latest::default();

@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Args;
 use pipeline::replay::Replay;
-use pipeline::run_log::{LoadedLog, RunHeader, RunLog};
+use pipeline::run_log::RunHeader;
 use report::flight::{Recorder, RunInfo, print_summary};
 use report::log::ReplayReport;
 
@@ -31,20 +31,17 @@ pub struct ReplayArgs {
 /// Re-runs cueing, controller and plant on the log's aircraft motion, each
 /// sample taken up on the tick it was in the original run.
 pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
-    let log = LoadedLog::read(&args.input)?;
+    let log = crate::args::read_log(&args.input)?;
     let loaded = log.header.config(&args.input)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
 
     let source = format!("replay of {} ({})", args.input.display(), log.header.source);
-    let mut relog = RunLog::create(
-        args.log_out.log.as_deref(),
-        &RunHeader {
-            command: "replay".into(),
-            source: source.clone(),
-            ..log.header.clone()
-        },
-    )?;
+    let mut relog = args.log_out.create(&RunHeader {
+        command: "replay".into(),
+        source: source.clone(),
+        ..log.header.clone()
+    })?;
     let mut replay = Replay::new(&log, &loaded, &args.input)?;
     let mut recorder = Recorder::new();
     let started = Instant::now();
@@ -112,7 +109,7 @@ pub struct ExportArgs {
 
 /// One CSV per message type, and the run's header.
 pub fn export(args: ExportArgs, out: &mut impl Write) -> anyhow::Result<()> {
-    let log = LoadedLog::read(&args.log)?;
+    let log = crate::args::read_log(&args.log)?;
     report::log::export(&log, &args.csv)?;
     std::fs::write(
         args.csv.join("run.toml"),
@@ -141,7 +138,7 @@ pub struct PlotArgs {
 
 /// PNG plots of any log: aircraft motion, poses, leg lengths and forces.
 pub fn plot(args: PlotArgs, out: &mut impl Write) -> anyhow::Result<()> {
-    let log = LoadedLog::read(&args.log)?;
+    let log = crate::args::read_log(&args.log)?;
     let loaded = log.header.config(&args.log)?;
     let written = report::log::plot(&log, &loaded.model, &args.out)?;
     writeln!(

@@ -31,7 +31,7 @@ use motion_base::moog::MoogUdpDriver;
 use pipeline::LoadedConfig;
 use pipeline::clock::{Clock, StopRequest, Ticker, WallClock};
 use pipeline::peers::{StageName, watch_iceoryx};
-use pipeline::run_log::{RunHeader, RunLog};
+use pipeline::run_log::RunHeader;
 use pipeline::serve::{
     ControllerLoop, CueingLoop, DriverLoop, LoopContext, Periodic, PlantLoop, say,
 };
@@ -286,16 +286,13 @@ pub fn stage(args: StageArgs, out: &mut impl Write) -> anyhow::Result<()> {
         StageName::Input => return run_input(&context, options, &clock, &stop, out),
         StageName::Cueing => Box::new(CueingLoop::new(&context)?),
         StageName::Controller => {
-            let log = RunLog::create(
-                options.log.log.as_deref(),
-                &RunHeader {
-                    command: "serve".into(),
-                    source: format!("serve instance {}", options.instance),
-                    scheme: options.scheme.name().into(),
-                    input_timeout_s: Some(options.input_timeout),
-                    config: loaded.text.clone(),
-                },
-            )?;
+            let log = options.log.create(&RunHeader {
+                command: "serve".into(),
+                source: format!("serve instance {}", options.instance),
+                scheme: options.scheme.name().into(),
+                input_timeout_s: Some(options.input_timeout),
+                config: loaded.text.clone(),
+            })?;
             say(
                 out,
                 StageName::Controller,

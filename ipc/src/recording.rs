@@ -5,6 +5,7 @@
 //! header  "MCUELOG\0" | u16 format version | u16 minimum reader version | u32 0
 //!         | u32 config length | config (UTF-8 TOML)
 //! frame   u8 kind | 3 bytes 0 | u64 time_ns | u32 payload length | payload
+//!         | u32 CRC-32 of everything before it in the frame (format 4 on)
 //! ```
 //!
 //! Integers are little-endian; payloads are fixed-int bincode of the message. The
@@ -14,7 +15,8 @@
 //!
 //! Format 3 added `source_state` and `reserved` to the end of `AircraftMotion`
 //! (128 bytes); format 2 files, whose motion frames are 120 bytes, read as a
-//! running source.
+//! running source. Format 4 added the checksum per frame (CRC-32, the IEEE
+//! polynomial of zlib and PNG), so a flipped bit is found, not read.
 
 use std::io::{Read, Write};
 
@@ -23,9 +25,9 @@ use crate::{ActuatorCommand, AircraftMotion, LegFeedback, PlatformReference, Tel
 /// The file's first eight bytes.
 pub const MAGIC: [u8; 8] = *b"MCUELOG\0";
 /// The format this code writes.
-pub const FORMAT_VERSION: u16 = 3;
+pub const FORMAT_VERSION: u16 = 4;
 /// The oldest reader that can read what this code writes.
-pub const MIN_READER_VERSION: u16 = 3;
+pub const MIN_READER_VERSION: u16 = 4;
 /// The oldest format this code reads (version 1 had a shorter `PlatformReference`).
 pub const OLDEST_READABLE: u16 = 2;
 /// Largest config or payload accepted (bytes), so a corrupt length cannot
@@ -161,10 +163,14 @@ impl<W: Write> RecordingWriter<W> {
                 offset: 0,
                 reason: e.to_string(),
             })?;
-        self.out.write_all(&[frame.kind(), 0, 0, 0])?;
-        self.out.write_all(&time_ns.to_le_bytes())?;
-        self.out.write_all(&(length as u32).to_le_bytes())?;
+        let mut head = [0u8; 16];
+        head[0] = frame.kind();
+        head[4..12].copy_from_slice(&time_ns.to_le_bytes());
+        head[12..16].copy_from_slice(&(length as u32).to_le_bytes());
+        let checksum = frame_checksum(&head, &payload[..length]);
+        self.out.write_all(&head)?;
         self.out.write_all(&payload[..length])?;
+        self.out.write_all(&checksum.to_le_bytes())?;
         Ok(())
     }
 
@@ -173,6 +179,14 @@ impl<W: Write> RecordingWriter<W> {
         self.out.flush()?;
         Ok(self.out)
     }
+}
+
+/// The CRC-32 of a frame's head and payload.
+fn frame_checksum(head: &[u8; 16], payload: &[u8]) -> u32 {
+    let mut hasher = crc32fast::Hasher::new();
+    hasher.update(head);
+    hasher.update(payload);
+    hasher.finalize()
 }
 
 /// Reads a recording frame by frame.
@@ -279,13 +293,34 @@ impl<R: Read> RecordingReader<R> {
                 offset: start,
                 frames: self.frames,
             })?;
+        let mut checksum_length = 0;
+        if self.version >= 4 {
+            let mut stored = [0u8; 4];
+            self.input
+                .read_exact(&mut stored)
+                .map_err(|_| RecordingError::Truncated {
+                    offset: start,
+                    frames: self.frames,
+                })?;
+            let stored = u32::from_le_bytes(stored);
+            let computed = frame_checksum(&head, &payload);
+            if stored != computed {
+                return Err(RecordingError::Corrupt {
+                    offset: start,
+                    reason: format!(
+                        "frame checksum {stored:08x} does not match its contents ({computed:08x})"
+                    ),
+                });
+            }
+            checksum_length = 4;
+        }
         let frame = Frame::decode(kind, &payload, self.version).map_err(|reason| {
             RecordingError::Corrupt {
                 offset: start,
                 reason,
             }
         })?;
-        self.offset = start + 16 + u64::from(length);
+        self.offset = start + 16 + u64::from(length) + checksum_length;
         self.frames += 1;
         Ok(Some((time_ns, frame)))
     }

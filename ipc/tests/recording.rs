@@ -128,15 +128,71 @@ fn bad_files_are_clear_errors() {
     );
     assert!(error.to_string().contains("4 whole frames"));
 
+    // A frame of an unknown kind, with a checksum that matches it.
     let mut unknown = recorded();
     let first_frame = 20 + "name = \"test rig\"\n".len();
+    let length = frame_length(&unknown, first_frame);
     unknown[first_frame] = 99;
+    let checksum = crc32(&unknown[first_frame..first_frame + 16 + length]);
+    unknown[first_frame + 16 + length..first_frame + 20 + length]
+        .copy_from_slice(&checksum.to_le_bytes());
     let mut reader = RecordingReader::open(unknown.as_slice()).expect("header");
     let error = reader.next_frame().unwrap_err();
     assert!(
         error.to_string().contains("unknown frame kind 99"),
         "{error}"
     );
+}
+
+/// CRC-32 as zlib and PNG define it (IEEE 802.3, reflected, 0xEDB88320), bit
+/// by bit: written from the definition, not from the crate the writer uses.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut crc = 0xFFFF_FFFFu32;
+    for &byte in bytes {
+        crc ^= u32::from(byte);
+        for _ in 0..8 {
+            crc = if crc & 1 == 1 {
+                (crc >> 1) ^ 0xEDB8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
+}
+
+/// The payload length of the frame at `offset`.
+fn frame_length(bytes: &[u8], offset: usize) -> usize {
+    u32::from_le_bytes(bytes[offset + 12..offset + 16].try_into().expect("4 bytes")) as usize
+}
+
+#[test]
+fn every_frame_carries_the_crc32_of_its_bytes_and_any_flipped_bit_is_found() {
+    // The standard check value of CRC-32 (zlib's crc32 of "123456789").
+    assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
+    let bytes = recorded();
+    let first_frame = 20 + "name = \"test rig\"\n".len();
+    let length = frame_length(&bytes, first_frame);
+    let end = first_frame + 16 + length;
+    let stored = u32::from_le_bytes(bytes[end..end + 4].try_into().expect("4 bytes"));
+    assert_eq!(stored, crc32(&bytes[first_frame..end]));
+    // Flip one bit anywhere in the first frame: reading it fails, never succeeds
+    // with other values.
+    for index in first_frame..end + 4 {
+        for bit in 0..8 {
+            let mut flipped = bytes.clone();
+            flipped[index] ^= 1 << bit;
+            let mut reader = RecordingReader::open(flipped.as_slice()).expect("header");
+            let result = reader.next_frame();
+            assert!(
+                matches!(
+                    result,
+                    Err(RecordingError::Corrupt { .. } | RecordingError::Truncated { .. })
+                ),
+                "byte {index} bit {bit}: {result:?}"
+            );
+        }
+    }
 }
 
 /// Format 2, as the golden log and every log before pause handling were written:

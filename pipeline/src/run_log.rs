@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use controller::Scheme;
 use ipc::AircraftMotion;
-use ipc::recording::{Frame, RecordingReader, RecordingWriter};
+use ipc::recording::{Frame, RecordingError, RecordingReader, RecordingWriter};
 use serde::{Deserialize, Serialize};
 
 use crate::lockstep::Tick;
@@ -55,8 +55,13 @@ pub struct RunLog {
 }
 
 impl RunLog {
-    /// Creates `path` (and its directory) with `header`; `None` when no log was asked for.
-    pub fn create(path: Option<&Path>, header: &RunHeader) -> anyhow::Result<Option<Self>> {
+    /// Creates `path` (and its directory) with `header`; `None` when no log was
+    /// asked for. An existing file is an error unless `overwrite`.
+    pub fn create(
+        path: Option<&Path>,
+        header: &RunHeader,
+        overwrite: bool,
+    ) -> anyhow::Result<Option<Self>> {
         let Some(path) = path else {
             return Ok(None);
         };
@@ -64,8 +69,19 @@ impl RunLog {
             std::fs::create_dir_all(parent)
                 .with_context(|| format!("cannot create {}", parent.display()))?;
         }
-        let file =
-            File::create(path).with_context(|| format!("cannot create log {}", path.display()))?;
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(!overwrite)
+            .create(true)
+            .truncate(true)
+            .open(path)
+            .map_err(|error| match error.kind() {
+                std::io::ErrorKind::AlreadyExists => anyhow::anyhow!(
+                    "log {} already exists: give another path, or --overwrite",
+                    path.display()
+                ),
+                _ => anyhow::anyhow!("cannot create log {}: {error}", path.display()),
+            })?;
         let text = toml::to_string(header).context("log header")?;
         let writer = RecordingWriter::new(BufWriter::new(file), &text)
             .with_context(|| format!("log {}", path.display()))?;
@@ -121,6 +137,9 @@ impl RunLog {
 pub struct LoadedLog {
     pub header: RunHeader,
     pub frames: Vec<(u64, Frame)>,
+    /// Why reading stopped before the end of the file (a run cut short by a
+    /// crash, a corrupt frame), when it did: the frames are those before it.
+    pub stopped_early: Option<String>,
 }
 
 impl LoadedLog {
@@ -133,12 +152,20 @@ impl LoadedLog {
             format!("log {}: the header is not a motioncue run", path.display())
         })?;
         let mut frames = Vec::new();
-        while let Some(frame) = reader
-            .next_frame()
-            .with_context(|| format!("log {}", path.display()))?
-        {
-            frames.push(frame);
-        }
-        Ok(Self { header, frames })
+        let stopped_early = loop {
+            match reader.next_frame() {
+                Ok(Some(frame)) => frames.push(frame),
+                Ok(None) => break None,
+                Err(RecordingError::Io(error)) => {
+                    return Err(error).with_context(|| format!("log {}", path.display()));
+                }
+                Err(error) => break Some(error.to_string()),
+            }
+        };
+        Ok(Self {
+            header,
+            frames,
+            stopped_early,
+        })
     }
 }

@@ -127,6 +127,47 @@ fn the_golden_log_replays_to_the_committed_outputs() {
 }
 
 #[test]
+fn a_log_is_never_written_over_unless_asked() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    std::fs::copy(
+        golden().join("c172x-glide-1s.mclog"),
+        dir.path().join("in.mclog"),
+    )
+    .expect("copy");
+    std::fs::write(dir.path().join("taken.mclog"), b"precious").expect("write");
+    let replay = |extra: &[&str]| {
+        let args = [
+            &["replay", "in.mclog", "--out", "out", "--log", "taken.mclog"],
+            extra,
+        ]
+        .concat();
+        motioncue(&args, dir.path())
+    };
+    let refused = replay(&[]);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success());
+    assert!(
+        stderr.contains("log taken.mclog already exists: give another path, or --overwrite"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read(dir.path().join("taken.mclog")).expect("read"),
+        b"precious"
+    );
+    let replaced = replay(&["--overwrite"]);
+    assert!(
+        replaced.status.success(),
+        "{}",
+        String::from_utf8_lossy(&replaced.stderr)
+    );
+    assert!(
+        std::fs::read(dir.path().join("taken.mclog"))
+            .expect("read")
+            .starts_with(b"MCUELOG\0")
+    );
+}
+
+#[test]
 fn a_tampered_or_corrupt_log_is_a_clear_error() {
     let dir = tempfile::tempdir().expect("temp dir");
     let mut bytes = std::fs::read(golden().join("c172x-glide-1s.mclog")).expect("golden log");
@@ -147,13 +188,23 @@ fn a_tampered_or_corrupt_log_is_a_clear_error() {
         "{stderr}"
     );
 
+    // A log cut short (a crash mid-write) is read up to its last whole frame,
+    // with a warning that says where it stopped and how much was read.
     std::fs::write(dir.path().join("cut.mclog"), &bytes[..bytes.len() - 3]).expect("write");
     let output = motioncue(&["export", "cut.mclog", "--csv", "csv"], dir.path());
     let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(output.status.success(), "{stderr}");
     assert!(
-        stderr.contains("recording ends inside the frame"),
+        stderr.contains("warning: log cut.mclog: recording ends inside the frame starting at byte")
+            && stderr.contains("whole frames read); using the"),
         "{stderr}"
+    );
+    let commands =
+        std::fs::read_to_string(dir.path().join("csv/actuator_command.csv")).expect("exported");
+    assert_eq!(
+        commands.lines().count(),
+        1 + 999,
+        "all but the cut last command"
     );
     assert!(!stderr.contains("panicked"), "{stderr}");
 
