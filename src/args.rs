@@ -5,6 +5,18 @@ use std::path::PathBuf;
 use clap::Args;
 use pipeline::LoadedConfig;
 
+/// Counts Ctrl-C and SIGTERM from now on.
+pub fn stop_signals() -> anyhow::Result<std::sync::Arc<std::sync::atomic::AtomicU32>> {
+    use anyhow::Context;
+    let count = std::sync::Arc::new(std::sync::atomic::AtomicU32::new(0));
+    let counter = count.clone();
+    ctrlc::set_handler(move || {
+        counter.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    })
+    .context("cannot install the Ctrl-C and SIGTERM handler")?;
+    Ok(count)
+}
+
 /// The `--config` option every command shares.
 #[derive(Debug, Args)]
 pub struct ConfigArg {

@@ -105,13 +105,15 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let mut recorder = Recorder::new();
     let mut fdm_steps: u64 = 0;
     let mut script_running = true;
+    // Ctrl-C or SIGTERM ends the flight early; the outputs and the log are finished.
+    let stop = crate::args::stop_signals()?;
     recorder.aircraft(&motion);
     if let Some(log) = log.as_mut() {
         log.aircraft(0.0, &motion)?;
     }
     loop {
         let time_s = pipeline.time_s();
-        if time_s >= duration_s {
+        if time_s >= duration_s || stop.load(std::sync::atomic::Ordering::Relaxed) > 0 {
             break;
         }
         // Step the FDM to the control clock.

@@ -12,7 +12,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -72,10 +72,7 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
 
-    let stop = Arc::new(AtomicBool::new(false));
-    let stop_flag = stop.clone();
-    ctrlc::set_handler(move || stop_flag.store(true, Ordering::Relaxed))
-        .context("cannot install the Ctrl-C and SIGTERM handler")?;
+    let stop = crate::args::stop_signals()?;
     let counters = Arc::new(Counters::default());
     let running = start_sources(&settings, counters.clone(), out)?;
     let source = describe(&running.bound);
@@ -94,7 +91,7 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let mut next_report_s = 5.0;
     loop {
         let time_s = pipeline.time_s();
-        if time_s >= duration_s || stop.load(Ordering::Relaxed) {
+        if time_s >= duration_s || stop.load(Ordering::Relaxed) > 0 {
             break;
         }
         // Pace to the wall clock.

@@ -15,7 +15,7 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::{Child, Command};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use anyhow::Context;
@@ -38,7 +38,7 @@ use pipeline::serve::{
 use pipeline::simulated_base::SimulatedBase;
 use sources::{Counters, describe, start_sources};
 
-use crate::args::{ConfigArg, LogArg};
+use crate::args::{ConfigArg, LogArg, stop_signals};
 use crate::sources::SourceArgs;
 
 /// Options every stage shares; `serve` passes its own to each stage.
@@ -165,17 +165,6 @@ fn stage_names() -> impl clap::builder::TypedValueParser<Value = StageName> {
     use clap::builder::TypedValueParser;
     clap::builder::PossibleValuesParser::new(StageName::ALL.map(StageName::name))
         .try_map(|name| name.parse::<StageName>())
-}
-
-/// Counts Ctrl-C and SIGTERM.
-fn stop_signals() -> anyhow::Result<Arc<AtomicU32>> {
-    let count = Arc::new(AtomicU32::new(0));
-    let counter = count.clone();
-    ctrlc::set_handler(move || {
-        counter.fetch_add(1, Ordering::SeqCst);
-    })
-    .context("cannot install the Ctrl-C and SIGTERM handler")?;
-    Ok(count)
 }
 
 /// Starts every stage as a child process and waits for them. Ctrl-C or SIGTERM

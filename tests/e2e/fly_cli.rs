@@ -78,3 +78,37 @@ fn a_bad_aircraft_is_a_clear_error() {
     assert!(stderr.contains("no_such_plane"), "{stderr}");
     assert!(!stderr.contains("panicked"));
 }
+
+#[test]
+fn sigterm_ends_a_realtime_flight_with_its_outputs_and_a_whole_log() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out");
+    let log = dir.path().join("run.mclog");
+    let mut fly = crate::support::Process::start(&[
+        "fly",
+        "--realtime",
+        "--duration",
+        "60",
+        "--out",
+        out.to_str().expect("utf-8 path"),
+        "--log",
+        log.to_str().expect("utf-8 path"),
+    ]);
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    let (succeeded, lines) = fly.terminate();
+    assert!(succeeded, "{lines:#?}");
+    let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary written");
+    let summary: serde_json::Value = serde_json::from_str(&summary).expect("JSON");
+    let flown = summary["duration_s"].as_f64().expect("duration_s");
+    assert!(flown > 0.5 && flown < 30.0, "stopped early: {flown} s");
+    let export = std::process::Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .arg("export")
+        .arg(&log)
+        .arg("--csv")
+        .arg(dir.path().join("csv"))
+        .output()
+        .expect("motioncue runs");
+    let stderr = String::from_utf8_lossy(&export.stderr);
+    assert!(export.status.success(), "{stderr}");
+    assert!(!stderr.contains("warning"), "the log is whole: {stderr}");
+}

@@ -56,6 +56,28 @@ fn a_misspelt_key_is_an_error_naming_it() {
 }
 
 #[test]
+fn arrays_have_their_exact_length() {
+    for (from, to, key) in [
+        (
+            "centre_of_mass_m = [0.0, 0.0, -0.25]",
+            "centre_of_mass_m = [0.0, 0.0, -0.25, 7.0]",
+            "centre_of_mass_m",
+        ),
+        (
+            "centre_of_mass_m = [0.0, 0.0, -0.25]",
+            "centre_of_mass_m = [0.0, 0.0]",
+            "centre_of_mass_m",
+        ),
+    ] {
+        let message = error_of(&with(from, to)).to_string();
+        assert!(
+            message.contains(key) && message.contains("length"),
+            "{message}"
+        );
+    }
+}
+
+#[test]
 fn a_missing_key_is_an_error_naming_it() {
     let error = error_of(&with("force_limit_n = 2000.0", ""));
     assert!(error.to_string().contains("force_limit_n"), "{error}");
