@@ -38,6 +38,9 @@ pub enum TransportError {
     },
     #[error("instance name `{0}` is not usable: expected 1 to 64 of [A-Za-z0-9_-]")]
     InstanceName(String),
+    /// The directory for iceoryx2's files is missing, shared or someone else's.
+    #[error("iceoryx2 directory {path}: {reason}")]
+    Directory { path: String, reason: String },
     /// Another process already publishes this topic on the instance: each topic
     /// has one publisher, so nothing else can command the platform.
     #[error(
@@ -116,6 +119,85 @@ pub trait Transport {
     fn subscriber<M: Message>(&self) -> Result<Self::Subscriber<M>, TransportError>;
 }
 
+/// Where this user's iceoryx2 files live: `$XDG_RUNTIME_DIR/motioncue-iceoryx2`,
+/// or `/tmp/motioncue-iceoryx2-<uid>` without one. Created owner-only; refused
+/// when it is a symlink, someone else's, or open to group or others, so another
+/// local user can neither read nor squat on a server's files.
+pub fn private_directory() -> Result<std::path::PathBuf, TransportError> {
+    // SAFETY: geteuid has no preconditions.
+    let uid = unsafe { libc::geteuid() };
+    let path = match std::env::var_os("XDG_RUNTIME_DIR").filter(|dir| !dir.is_empty()) {
+        Some(runtime) => std::path::Path::new(&runtime).join("motioncue-iceoryx2"),
+        None => std::path::PathBuf::from(format!("/tmp/motioncue-iceoryx2-{uid}")),
+    };
+    ensure_private_directory(&path)?;
+    Ok(path)
+}
+
+/// Creates `path` owner-only if it is missing; checks that it is a directory of
+/// this user that nobody else can use.
+pub fn ensure_private_directory(path: &std::path::Path) -> Result<(), TransportError> {
+    use std::os::unix::fs::{DirBuilderExt, MetadataExt};
+    // SAFETY: geteuid has no preconditions.
+    let uid = unsafe { libc::geteuid() };
+    let refuse = |reason: String| TransportError::Directory {
+        path: path.display().to_string(),
+        reason,
+    };
+    match std::fs::DirBuilder::new().mode(0o700).create(path) {
+        Ok(()) => {}
+        Err(error) if error.kind() == std::io::ErrorKind::AlreadyExists => {}
+        Err(error) => return Err(refuse(format!("cannot create it: {error}"))),
+    }
+    let metadata = std::fs::symlink_metadata(path)
+        .map_err(|error| refuse(format!("cannot read it: {error}")))?;
+    if !metadata.is_dir() {
+        return Err(refuse("is not a directory (a symlink or a file)".into()));
+    }
+    if metadata.uid() != uid {
+        return Err(refuse(format!(
+            "belongs to user {}, not to this user ({uid})",
+            metadata.uid()
+        )));
+    }
+    if metadata.mode() & 0o077 != 0 {
+        return Err(refuse(format!(
+            "has mode {:o}: expected access for its owner only (700)",
+            metadata.mode() & 0o777
+        )));
+    }
+    Ok(())
+}
+
+/// iceoryx2's settings for every node of this user: files in
+/// [`private_directory`], shared memory named per user.
+fn iceoryx_config() -> Result<&'static iceoryx2::config::Config, TransportError> {
+    static CONFIG: std::sync::OnceLock<Result<iceoryx2::config::Config, TransportError>> =
+        std::sync::OnceLock::new();
+    CONFIG
+        .get_or_init(|| {
+            use iceoryx2::prelude::SemanticString;
+            let directory = private_directory()?;
+            let text = format!("{}/", directory.display());
+            let unusable = |reason: String| TransportError::Directory {
+                path: text.clone(),
+                reason,
+            };
+            let root = iceoryx2_bb_system_types::path::Path::new(text.as_bytes())
+                .map_err(|error| unusable(format!("not usable by iceoryx2: {error:?}")))?;
+            // SAFETY: geteuid has no preconditions.
+            let prefix = format!("mc{}_", unsafe { libc::geteuid() });
+            let prefix = iceoryx2_bb_system_types::file_name::FileName::new(prefix.as_bytes())
+                .map_err(|error| unusable(format!("prefix not usable: {error:?}")))?;
+            let mut config = iceoryx2::config::Config::default();
+            config.global.set_root_path(&root);
+            config.global.prefix = prefix;
+            Ok(config)
+        })
+        .as_ref()
+        .map_err(Clone::clone)
+}
+
 fn check_instance(instance: &str) -> Result<(), TransportError> {
     let valid = !instance.is_empty()
         && instance.len() <= 64
@@ -166,6 +248,7 @@ impl Iceoryx {
             .map_err(|e| port_error("node", "name node", e))?;
         let node = iceoryx2::prelude::NodeBuilder::new()
             .name(&name)
+            .config(iceoryx_config()?)
             .create::<iceoryx2::service::ipc::Service>()
             .map_err(|e| port_error("node", "create node", e))?;
         Ok(Self {

@@ -303,3 +303,43 @@ fn a_topic_has_one_publisher_over_iceoryx2() {
         .subscriber::<ActuatorCommand>()
         .expect("subscriber");
 }
+
+#[test]
+fn iceoryx2_files_live_in_a_directory_only_its_owner_can_use() {
+    use ipc::transport::ensure_private_directory;
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().expect("temp dir");
+    let fresh = dir.path().join("fresh");
+    ensure_private_directory(&fresh).expect("created");
+    let mode = std::fs::metadata(&fresh)
+        .expect("exists")
+        .permissions()
+        .mode()
+        & 0o777;
+    assert_eq!(mode, 0o700);
+    ensure_private_directory(&fresh).expect("and accepted again");
+    // Open to others (another user could have made it, or loosened it): refused.
+    let shared = dir.path().join("shared");
+    std::fs::create_dir(&shared).expect("create");
+    std::fs::set_permissions(&shared, std::fs::Permissions::from_mode(0o777)).expect("chmod");
+    let error = ensure_private_directory(&shared).unwrap_err().to_string();
+    assert!(
+        error.contains("has mode 777: expected access for its owner only"),
+        "{error}"
+    );
+    // A symlink planted where the directory should be: refused, not followed.
+    let planted = dir.path().join("planted");
+    std::os::unix::fs::symlink(&fresh, &planted).expect("symlink");
+    let error = ensure_private_directory(&planted).unwrap_err().to_string();
+    assert!(error.contains("is not a directory"), "{error}");
+    // The directory this user's servers use passes the same checks.
+    let used = ipc::transport::private_directory().expect("usable");
+    assert_eq!(
+        std::fs::metadata(&used)
+            .expect("exists")
+            .permissions()
+            .mode()
+            & 0o077,
+        0
+    );
+}
