@@ -261,6 +261,16 @@ impl JsbsimCsv {
         Self::default()
     }
 
+    /// Where the time, the accelerations and p, q, r are, once a header came.
+    pub fn columns(&self) -> Option<[usize; 7]> {
+        self.columns
+    }
+
+    /// Whether `bytes` is a `<LABELS>` header.
+    pub fn is_header(bytes: &[u8]) -> bool {
+        bytes.trim_ascii_start().starts_with(b"<LABELS>")
+    }
+
     /// A header datagram gives `Ok(None)`; a data line gives the motion.
     pub fn parse(&mut self, bytes: &[u8]) -> Result<Option<AircraftMotion>, InputError> {
         if bytes.len() > MAX_DATAGRAM {

@@ -12,6 +12,7 @@ use crate::Format;
 pub struct Counters {
     accepted: AtomicU64,
     dropped: [AtomicU64; DropReason::COUNT],
+    labels_changed: AtomicU64,
 }
 
 impl Counters {
@@ -25,6 +26,16 @@ impl Counters {
                 self.dropped_one(error.reason);
             }
         }
+    }
+
+    /// A JSBSim stream named other columns than before.
+    pub(crate) fn labels_changed_once(&self) {
+        self.labels_changed.fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// How often a JSBSim stream's `<LABELS>` changed its columns.
+    pub fn labels_changed(&self) -> u64 {
+        self.labels_changed.load(Ordering::Relaxed)
     }
 
     pub(crate) fn dropped_one(&self, reason: DropReason) {

@@ -275,4 +275,59 @@ mod tests {
         assert_eq!(status.accepted, 0);
         running.stop();
     }
+
+    #[test]
+    fn a_jsbsim_stream_takes_labels_only_from_its_sender_and_counts_changes() {
+        let settings = SourceSettings {
+            jsbsim_csv: Some("127.0.0.1:0".parse().unwrap()),
+            ..no_sources()
+        };
+        let counters = Arc::new(Counters::default());
+        let running = start_sources(&settings, counters.clone(), &mut Vec::new()).unwrap();
+        let [(Format::JsbsimCsv, address)] = running.bound[..] else {
+            panic!("bound {:?}", running.bound);
+        };
+        // Written as JSBSim's socket output lays it out (FGOutputSocket: a
+        // `<LABELS>` line, then comma-separated values).
+        let labels = "<LABELS>Time,a-pilot-x-ft_sec2,a-pilot-y-ft_sec2,a-pilot-z-ft_sec2,p-rad_sec,q-rad_sec,r-rad_sec";
+        let swapped = "<LABELS>Time,a-pilot-z-ft_sec2,a-pilot-y-ft_sec2,a-pilot-x-ft_sec2,p-rad_sec,q-rad_sec,r-rad_sec";
+        let jsbsim = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let stranger = UdpSocket::bind("127.0.0.1:0").unwrap();
+        jsbsim.send_to(labels.as_bytes(), address).unwrap();
+        jsbsim.send_to(b"1.0,3.0,0,-32.174,0,0,0", address).unwrap();
+        let first = running
+            .samples
+            .recv_timeout(Duration::from_secs(5))
+            .unwrap();
+        // Another local process's header is refused: the columns stay JSBSim's.
+        stranger.send_to(swapped.as_bytes(), address).unwrap();
+        stranger
+            .send_to(b"1.1,3.0,0,-32.174,0,0,0", address)
+            .unwrap();
+        let status = wait_for(&counters, |_, dropped| {
+            dropped[DropReason::UnexpectedSender as usize] == 2
+        });
+        assert_eq!(status.dropped[DropReason::UnexpectedSender as usize], 2);
+        jsbsim.send_to(b"1.2,3.0,0,-32.174,0,0,0", address).unwrap();
+        let second = running
+            .samples
+            .recv_timeout(Duration::from_secs(5))
+            .unwrap();
+        assert_eq!(
+            first.specific_force_body_mps2,
+            second.specific_force_body_mps2
+        );
+        assert!((second.specific_force_body_mps2[0] - 3.0 * 0.3048).abs() < 1e-9);
+        // The stream's own sender may change its columns: counted, and applied.
+        assert_eq!(counters.labels_changed(), 0);
+        jsbsim.send_to(swapped.as_bytes(), address).unwrap();
+        jsbsim.send_to(b"1.3,3.0,0,-32.174,0,0,0", address).unwrap();
+        let third = running
+            .samples
+            .recv_timeout(Duration::from_secs(5))
+            .unwrap();
+        assert_eq!(counters.labels_changed(), 1);
+        assert!((third.specific_force_body_mps2[2] - 3.0 * 0.3048).abs() < 1e-9);
+        running.stop();
+    }
 }
