@@ -78,6 +78,16 @@ pub fn load_text(text: &str, source: &str) -> anyhow::Result<LoadedConfig> {
     // Every pose the envelope allows must be one the legs can reach.
     cueing::workspace::check_pose_box(&model, &envelope.pose, 0.0, "envelope.pose")
         .with_context(invalid)?;
+    // ... and one where the payload's weight leaves the legs force to move it.
+    let corners = (0..64u32).map(|corner| {
+        platform::Pose::from_fn(|axis, _| {
+            let sign = if corner >> axis & 1 == 1 { 1.0 } else { -1.0 };
+            sign * envelope.pose[axis]
+        })
+    });
+    model
+        .check_static_load(corners, "envelope.pose")
+        .with_context(invalid)?;
     let moog: BridgeConfig = platform::table_from_toml(text, "moog").with_context(invalid)?;
     moog.validate().with_context(invalid)?;
     Ok(LoadedConfig {

@@ -284,6 +284,7 @@ impl PlatformConfig {
                 key: "geometry".into(),
                 reason,
             })?;
+        model.check_static_load([crate::Pose::zeros()], "payload.mass_kg")?;
         Ok(model)
     }
 }

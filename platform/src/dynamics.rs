@@ -5,7 +5,10 @@ use nalgebra::{Matrix3, Matrix6, Vector3};
 
 use crate::kinematics::{KinematicsError, LegKinematics};
 use crate::lu6::Lu6;
-use crate::model::{LegVector, PlatformModel, Twist, skew};
+use crate::model::{LegVector, PlatformModel, Pose, Twist, skew};
+
+/// The share of a leg's force limit that holding the payload still may take.
+pub const STATIC_LOAD_SHARE: f64 = 0.5;
 
 /// Task-space dynamics `M(X) Xddot + H(X, Xdot) = J^T F + D` (eq. 1), with `Xddot`
 /// the twist rate `[vdot; omegadot]`.
@@ -212,6 +215,43 @@ impl PlatformModel {
         let inverse_jacobian = inverse_jacobian(legs)?;
         let twist = inverse_jacobian * leg_velocity_mps;
         Ok(self.joint_space_dynamics_with(legs, &twist, inverse_jacobian))
+    }
+
+    /// Refuses a payload whose weight alone takes more than
+    /// [`STATIC_LOAD_SHARE`] of a leg's force limit at any of `poses`: the
+    /// controller would have too little force left to move it, or none.
+    pub fn check_static_load(
+        &self,
+        poses: impl IntoIterator<Item = Pose>,
+        key: &str,
+    ) -> Result<(), crate::ConfigError> {
+        let budget_n = STATIC_LOAD_SHARE * self.force_limit_n;
+        for pose in poses {
+            let forces = self.static_leg_forces(&self.legs(&pose)).map_err(|error| {
+                crate::ConfigError::Inconsistent {
+                    key: key.into(),
+                    reason: format!("at pose {:?}: {error}", pose.as_slice()),
+                }
+            })?;
+            let leg = forces.iamax();
+            let force_n = forces[leg];
+            if force_n.abs() > budget_n {
+                return Err(crate::ConfigError::Inconsistent {
+                    key: key.into(),
+                    reason: format!(
+                        "holding the payload still at pose {:?} takes {:.0} N on leg {}, over \
+                         {:.0}% of the {:.0} N force limit: too little is left to move it \
+                         (lighten payload.mass_kg or raise actuators.force_limit_n)",
+                        pose.as_slice(),
+                        force_n.abs(),
+                        leg + 1,
+                        STATIC_LOAD_SHARE * 100.0,
+                        self.force_limit_n
+                    ),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// The leg forces `(J^-T M a, J^-T H)` that an acceleration `a` needs at the pose

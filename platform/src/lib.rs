@@ -28,7 +28,9 @@ pub use config::{
     PayloadConfig, PlatformConfig, REFERENCE_HEXAPOD_TOML, check_range, parse_file,
     table_from_toml,
 };
-pub use dynamics::{FactoredJointDynamics, JointSpaceDynamics, TaskSpaceDynamics};
+pub use dynamics::{
+    FactoredJointDynamics, JointSpaceDynamics, STATIC_LOAD_SHARE, TaskSpaceDynamics,
+};
 pub use kinematics::{
     ForwardKinematics, KinematicsError, LEG_ELEMENTS, LegGeometry, LegKinematics, POSE_ELEMENTS,
     TWIST_ELEMENTS, check_finite, pose_from_frame,

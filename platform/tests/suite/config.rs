@@ -56,6 +56,26 @@ fn a_misspelt_key_is_an_error_naming_it() {
 }
 
 #[test]
+fn a_payload_the_legs_can_barely_hold_is_refused() {
+    // 900 kg on the reference hexapod's 2000 N legs: about 1500 N each at rest.
+    let message = error_of(&with("mass_kg = 45.2", "mass_kg = 900.0")).to_string();
+    assert!(
+        message.contains("payload.mass_kg")
+            && message.contains("over 50% of the 2000 N force limit"),
+        "{message}"
+    );
+    // A heavier but holdable payload passes.
+    let model = PlatformConfig::from_toml(&with("mass_kg = 45.2", "mass_kg = 300.0"))
+        .expect("parses")
+        .validate()
+        .expect("300 kg is holdable");
+    let holding = model
+        .static_leg_forces(&model.legs(&platform::Pose::zeros()))
+        .expect("regular");
+    assert!(holding.amax() < 0.5 * model.force_limit_n());
+}
+
+#[test]
 fn arrays_have_their_exact_length() {
     for (from, to, key) in [
         (
