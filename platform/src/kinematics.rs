@@ -16,6 +16,14 @@ pub enum KinematicsError {
         element: &'static str,
         value: f64,
     },
+    #[error(
+        "pose: {element} = {value_rad} rad is out of range: expected a magnitude below {limit_rad:.4} rad"
+    )]
+    RotationOutOfRange {
+        element: &'static str,
+        value_rad: f64,
+        limit_rad: f64,
+    },
     #[error("leg {leg} would be {length_m:.6} m long, outside the stroke [{min_m}, {max_m}] m")]
     OutOfStroke {
         /// 1-based leg number.
@@ -211,6 +219,7 @@ impl PlatformModel {
     /// Checked inverse kinematics: the pose must be finite and every leg inside the stroke.
     pub fn inverse_kinematics(&self, pose: &Pose) -> Result<LegKinematics, KinematicsError> {
         check_finite("pose", &POSE_ELEMENTS, pose.as_slice())?;
+        check_rotation(pose)?;
         let legs = self.legs(pose);
         self.check_stroke(&legs.lengths_m, 0.0)?;
         Ok(legs)
@@ -235,6 +244,30 @@ impl PlatformModel {
         }
         Ok(())
     }
+}
+
+/// The largest roll and pitch a pose may have (rad): short of 90 deg, where the
+/// ZYX Euler angles are singular and a platform would stand on its side.
+pub const MAX_TILT_RAD: f64 = std::f64::consts::FRAC_PI_2 - 1e-3;
+
+/// Refuses roll or pitch at or beyond [`MAX_TILT_RAD`], and a yaw beyond half a
+/// turn: such a pose may put every leg inside its stroke and still be one no
+/// platform reaches (upside down).
+pub fn check_rotation(pose: &Pose) -> Result<(), KinematicsError> {
+    for (axis, limit_rad) in [
+        (3, MAX_TILT_RAD),
+        (4, MAX_TILT_RAD),
+        (5, std::f64::consts::PI),
+    ] {
+        if pose[axis].abs() > limit_rad {
+            return Err(KinematicsError::RotationOutOfRange {
+                element: POSE_ELEMENTS[axis],
+                value_rad: pose[axis],
+                limit_rad,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Names of pose elements, in order.

@@ -32,8 +32,8 @@ pub use dynamics::{
     FactoredJointDynamics, JointSpaceDynamics, STATIC_LOAD_SHARE, TaskSpaceDynamics,
 };
 pub use kinematics::{
-    ForwardKinematics, KinematicsError, LEG_ELEMENTS, LegGeometry, LegKinematics, POSE_ELEMENTS,
-    TWIST_ELEMENTS, check_finite, pose_from_frame,
+    ForwardKinematics, KinematicsError, LEG_ELEMENTS, LegGeometry, LegKinematics, MAX_TILT_RAD,
+    POSE_ELEMENTS, TWIST_ELEMENTS, check_finite, check_rotation, pose_from_frame,
 };
 pub use lu6::Lu6;
 

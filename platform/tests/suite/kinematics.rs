@@ -246,3 +246,31 @@ proptest! {
         prop_assert!((geometry.wrench_from_leg_forces(&forces) - legs.wrench_from_leg_forces(&forces)).amax() < 1e-9);
     }
 }
+
+#[test]
+fn poses_past_the_euler_singularity_or_half_a_turn_are_refused() {
+    let model = reference();
+    for (pose, element) in [
+        (
+            Pose::new(0.0, 0.0, 0.0, 0.0, std::f64::consts::PI, 0.0),
+            "pitch",
+        ),
+        (Pose::new(0.0, 0.0, 0.0, -1.6, 0.0, 0.0), "roll"),
+        (Pose::new(0.0, 0.0, 0.0, 0.0, 0.0, 100.0), "yaw"),
+    ] {
+        let error = model.inverse_kinematics(&pose).unwrap_err();
+        assert!(
+            matches!(error, KinematicsError::RotationOutOfRange { element: e, .. } if e == element),
+            "{error}"
+        );
+        assert!(error.to_string().contains(element), "{error}");
+    }
+    model
+        .inverse_kinematics(&Pose::new(0.0, 0.0, 0.0, 0.1, -0.1, 3.0))
+        .map(|_| ())
+        .or_else(|error| match error {
+            KinematicsError::OutOfStroke { .. } => Ok(()),
+            other => Err(other),
+        })
+        .expect("inside the angle limits, only the stroke decides");
+}
