@@ -36,6 +36,20 @@ fn context<'a, T: Transport>(
     }
 }
 
+/// The controller loop with the default scheme and no log.
+fn controller_loop<T: Transport>(context: &LoopContext<'_, T>) -> ControllerLoop<T> {
+    ControllerLoop::new(context, controller::Scheme::FdoRtsDirectionPreserving, None)
+        .expect("controller")
+}
+
+/// A live reference at neutral.
+fn engaged_at_neutral() -> PlatformReference {
+    PlatformReference {
+        engaged: 1,
+        ..PlatformReference::default()
+    }
+}
+
 /// An iceoryx2 instance no other test uses.
 fn iceoryx() -> Iceoryx {
     static NEXT: AtomicU64 = AtomicU64::new(0);
@@ -188,12 +202,7 @@ fn fades_to_neutral_when_input_stops<T: Transport>(transport: T) {
         .expect("subscriber");
     let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
     let mut cueing = CueingLoop::new(&context).expect("cueing");
-    let mut controller = ControllerLoop::new(
-        &context,
-        controller::Scheme::FdoRtsDirectionPreserving,
-        None,
-    )
-    .expect("controller");
+    let mut controller = controller_loop(&context);
     let mut plant = PlantLoop::new(&context).expect("plant");
     peers.set(StageName::Controller, PeerState::Alive);
     let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller, &mut cueing]);
@@ -259,12 +268,7 @@ fn plant_parks_when_the_controller_dies<T: Transport>(transport: T) {
     let mut motions = transport.publisher::<AircraftMotion>().expect("publisher");
     let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
     let mut cueing = CueingLoop::new(&context).expect("cueing");
-    let mut controller = ControllerLoop::new(
-        &context,
-        controller::Scheme::FdoRtsDirectionPreserving,
-        None,
-    )
-    .expect("controller");
+    let mut controller = controller_loop(&context);
     let mut plant = PlantLoop::new(&context).expect("plant");
     peers.set(StageName::Controller, PeerState::Alive);
     let mut sequence = 0;
@@ -328,12 +332,7 @@ fn engages_only_at_neutral_and_fades_on_a_lost_stage<T: Transport>(transport: T)
     let mut commands_seen = transport
         .subscriber::<ActuatorCommand>()
         .expect("subscriber");
-    let mut controller = ControllerLoop::new(
-        &context,
-        controller::Scheme::FdoRtsDirectionPreserving,
-        None,
-    )
-    .expect("controller");
+    let mut controller = controller_loop(&context);
     let mut plant = PlantLoop::new(&context).expect("plant");
     peers.set(StageName::Controller, PeerState::Alive);
     peers.set(StageName::Cueing, PeerState::Alive);
@@ -491,19 +490,11 @@ fn the_controller_stops_on_a_lost_or_frozen_plant<T: Transport>(transport: T, fr
     let mut references = transport
         .publisher::<PlatformReference>()
         .expect("publisher");
-    let mut controller = ControllerLoop::new(
-        &context,
-        controller::Scheme::FdoRtsDirectionPreserving,
-        None,
-    )
-    .expect("controller");
+    let mut controller = controller_loop(&context);
     let mut plant = PlantLoop::new(&context).expect("plant");
     peers.set(StageName::Controller, PeerState::Alive);
     peers.set(StageName::Plant, PeerState::Alive);
-    let reference = PlatformReference {
-        engaged: 1,
-        ..PlatformReference::default()
-    };
+    let reference = engaged_at_neutral();
     {
         let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller]);
         lockstep.run(1.0, |_| references.publish(&reference).expect("publish"));
@@ -543,18 +534,10 @@ fn parked_is_said_only_at_neutral<T: Transport>(transport: T) {
         .expect("publisher");
     let mut rogue = transport.publisher::<ActuatorCommand>().expect("publisher");
     let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
-    let mut controller = ControllerLoop::new(
-        &context,
-        controller::Scheme::FdoRtsDirectionPreserving,
-        None,
-    )
-    .expect("controller");
+    let mut controller = controller_loop(&context);
     let mut plant = PlantLoop::new(&context).expect("plant");
     peers.set(StageName::Controller, PeerState::Alive);
-    let reference = PlatformReference {
-        engaged: 1,
-        ..PlatformReference::default()
-    };
+    let reference = engaged_at_neutral();
     let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller]);
     lockstep.run(3.0, |_| references.publish(&reference).expect("publish"));
     lockstep.stopping = true;
