@@ -17,6 +17,25 @@ pub fn stop_signals() -> anyhow::Result<std::sync::Arc<std::sync::atomic::Atomic
     Ok(count)
 }
 
+/// `--duration`, when given, must be a positive finite number of seconds.
+pub fn check_duration(duration: Option<f64>) -> anyhow::Result<()> {
+    if let Some(duration) = duration
+        && !(duration.is_finite() && duration > 0.0)
+    {
+        anyhow::bail!("--duration {duration} is out of range: expected a positive number");
+    }
+    Ok(())
+}
+
+/// `--input-timeout` must be a positive finite number of seconds.
+pub fn check_input_timeout(timeout_s: f64) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        timeout_s.is_finite() && timeout_s > 0.0,
+        "--input-timeout {timeout_s} is out of range: expected a positive number of seconds"
+    );
+    Ok(())
+}
+
 /// The `--config` option every command shares.
 #[derive(Debug, Args)]
 pub struct ConfigArg {

@@ -58,17 +58,9 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
         !settings.list().is_empty(),
         "give at least one of --xplane, --xplane-rref, --flightgear, --jsbsim-csv or --native"
     );
-    if !(args.input_timeout.is_finite() && args.input_timeout > 0.0) {
-        anyhow::bail!(
-            "--input-timeout {} is out of range: expected a positive number of seconds",
-            args.input_timeout
-        );
-    }
+    crate::args::check_input_timeout(args.input_timeout)?;
+    crate::args::check_duration(args.duration)?;
     let duration_s = args.duration.unwrap_or(f64::INFINITY);
-    anyhow::ensure!(
-        duration_s > 0.0,
-        "--duration {duration_s} is out of range: expected a positive number"
-    );
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
 

@@ -94,18 +94,8 @@ pub struct StageOptions {
 impl StageOptions {
     fn validate(&self) -> anyhow::Result<()> {
         self.sources.settings().validate()?;
-        if !(self.input_timeout.is_finite() && self.input_timeout > 0.0) {
-            anyhow::bail!(
-                "--input-timeout {} is out of range: expected a positive number of seconds",
-                self.input_timeout
-            );
-        }
-        if let Some(duration) = self.duration
-            && !(duration.is_finite() && duration > 0.0)
-        {
-            anyhow::bail!("--duration {duration} is out of range: expected a positive number");
-        }
-        Ok(())
+        crate::args::check_input_timeout(self.input_timeout)?;
+        crate::args::check_duration(self.duration)
     }
 }
 

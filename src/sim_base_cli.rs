@@ -30,11 +30,7 @@ pub struct SimBaseArgs {
 }
 
 pub fn run(args: SimBaseArgs, out: &mut impl Write) -> anyhow::Result<()> {
-    if let Some(duration) = args.duration
-        && !(duration.is_finite() && duration > 0.0)
-    {
-        anyhow::bail!("--duration {duration} is out of range: expected a positive number");
-    }
+    crate::args::check_duration(args.duration)?;
     let mut config = SimBaseConfig {
         time_constant_s: args.time_constant,
         ..SimBaseConfig::default()
