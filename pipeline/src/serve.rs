@@ -39,8 +39,6 @@ use crate::stages::{
     telemetry,
 };
 
-/// A reference within this of neutral in every axis (m, rad) may engage the platform.
-pub const ENGAGE_AT_NEUTRAL: f64 = 1e-3;
 /// Commands to a motion base within this of neutral (m, rad) ...
 pub const PARK_POSE_AT_NEUTRAL: f64 = 1e-4;
 /// ... and moving slower than this (m/s, rad/s) let it park.
@@ -199,9 +197,12 @@ impl<T: Transport> Periodic for CueingLoop<T> {
 }
 
 /// The 1 kHz controller: newest reference and feedback in, a command out. It
-/// waits for the plant's first feedback, engages only once live input has given
-/// a reference at neutral, and fades to neutral when input or an upstream stage
-/// is lost, or a stop is asked for; it is done once parked.
+/// waits for the plant's first feedback, engages whenever input is live (the
+/// engagement level blends from the neutral it holds, so a late start or a
+/// return of input engages smoothly), and fades to neutral when input or an
+/// upstream stage is lost, or a stop is asked for; it is done once parked. A
+/// base that reports a fault is parked and never engaged again. Each time it
+/// holds instead of engaging, it says why.
 pub struct ControllerLoop<T: Transport> {
     references: T::Subscriber<PlatformReference>,
     feedback_in: T::Subscriber<LegFeedback>,
@@ -223,7 +224,10 @@ pub struct ControllerLoop<T: Transport> {
     idle_off_neutral_since: Option<f64>,
     input_counts: InputStatus,
     status: ControllerStatus,
-    ready: bool,
+    /// The first fault mask the feedback reported: it never engages again.
+    fault_mask: u32,
+    /// Why it last held instead of engaging, as said.
+    holding_because: Option<&'static str>,
     ticks: u64,
     telemetry_sequence: u64,
 }
@@ -257,7 +261,8 @@ impl<T: Transport> ControllerLoop<T> {
             idle_off_neutral_since: None,
             input_counts: InputStatus::default(),
             status: ControllerStatus::Idle,
-            ready: false,
+            fault_mask: 0,
+            holding_because: None,
             ticks: 0,
             telemetry_sequence: 0,
         })
@@ -306,16 +311,34 @@ impl<T: Transport> Periodic for ControllerLoop<T> {
         let upstream_lost = self.peers.any_lost(&StageName::UPSTREAM)
             || self.latest.stale(now_s, self.input_timeout_s);
         let reference = self.latest.get().filter(|_| !upstream_lost);
-        // Engage only once live input has given a reference at neutral.
-        self.ready = !upstream_lost
-            && (self.ready
-                || reference.is_some_and(|reference| {
-                    reference.engaged != 0 && at_neutral(&reference.pose, ENGAGE_AT_NEUTRAL)
-                }));
+        if self.fault_mask == 0 && feedback.fault_mask != 0 {
+            self.fault_mask = feedback.fault_mask;
+        }
+        let holding_because = if self.fault_mask != 0 {
+            Some("the base reported a fault: parked until the server is restarted")
+        } else if stopping {
+            Some("stop asked for: parking")
+        } else if self.peers.any_lost(&StageName::UPSTREAM) {
+            Some("an upstream stage is lost: holding neutral")
+        } else if reference.is_none() {
+            Some("no fresh reference from the cueing stage: holding neutral")
+        } else if reference.is_some_and(|reference| reference.engaged == 0) {
+            Some("no valid input at the cueing stage: holding neutral")
+        } else {
+            None
+        };
+        if holding_because != self.holding_because {
+            let text = match holding_because {
+                Some(why) => format!("not engaged: {why}"),
+                None => "input live: engaging".to_string(),
+            };
+            say(out, StageName::Controller, now_s, &text)?;
+            self.holding_because = holding_because;
+        }
         let input = ControllerInput {
             reference,
             feedback,
-            park: stopping || !self.ready,
+            park: holding_because.is_some(),
         };
         let (command, control) = publish_step(stage, now_s, input, &mut self.commands)?;
         if let Some(log) = self.log.as_mut() {
@@ -524,9 +547,10 @@ impl<T: Transport> Periodic for PlantLoop<T> {
 
 /// Drives a motion base (a Moog-style base, a DIY rig, or the simulated base)
 /// through [`Driver`]. The newest reference goes through the envelope to the
-/// base at the driver's rate. It engages only once input is live and the first
-/// reference is at neutral, ramps in along the envelope, and on a stop, input
-/// loss or a dead upstream stage fades to neutral and parks.
+/// base at the driver's rate. It engages whenever input is live and the base is
+/// idle (again after an input gap, never after a fault), ramps in along the
+/// envelope from neutral, and on a stop, input loss or a dead upstream stage
+/// fades to neutral and parks. Each time live input does not engage it, it says why.
 pub struct DriverLoop<T: Transport> {
     references: T::Subscriber<PlatformReference>,
     feedback_out: T::Publisher<LegFeedback>,
@@ -541,6 +565,8 @@ pub struct DriverLoop<T: Transport> {
     reported_fault: bool,
     engage_requested: bool,
     parking_since: Option<f64>,
+    /// Why live input last did not engage the base, as said.
+    waiting_because: Option<&'static str>,
     sequence: u64,
 }
 
@@ -565,6 +591,7 @@ impl<T: Transport> DriverLoop<T> {
             reported_fault: false,
             engage_requested: false,
             parking_since: None,
+            waiting_because: None,
             sequence: 0,
         })
     }
@@ -606,18 +633,25 @@ impl<T: Transport> Periodic for DriverLoop<T> {
             self.engage_requested = false;
             self.parking_since = Some(now_s);
         }
-        // Engage only on live input whose reference is at neutral, never after a fault.
-        let reference_at_neutral = self
-            .latest
-            .get()
-            .is_some_and(|reference| at_neutral(&reference.pose, ENGAGE_AT_NEUTRAL));
-        if !stopping
-            && live
-            && !self.engage_requested
-            && !self.reported_fault
-            && self.state == DriveState::Idle
-            && reference_at_neutral
-        {
+        // Engage on live input from an idle base, never after a fault.
+        let waiting_because = if !live || stopping || self.engage_requested {
+            None
+        } else if self.reported_fault {
+            Some("the base faulted: not engaging until the server is restarted")
+        } else if self.state != DriveState::Idle {
+            Some("waiting for the base to be idle before engaging")
+        } else if !at_rest {
+            Some("waiting for the envelope to settle at neutral")
+        } else {
+            None
+        };
+        if waiting_because != self.waiting_because {
+            if let Some(why) = waiting_because {
+                say(out, StageName::Driver, now_s, &format!("input live, {why}"))?;
+            }
+            self.waiting_because = waiting_because;
+        }
+        if live && !stopping && !self.engage_requested && waiting_because.is_none() {
             self.driver.engage();
             self.engage_requested = true;
             self.parking_since = None;

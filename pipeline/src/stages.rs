@@ -152,11 +152,16 @@ impl Engagement {
         }
     }
 
+    /// Faded out and at rest: the platform is held at neutral.
+    fn parked(&self) -> bool {
+        self.level < 1e-3 && self.rate.abs() < 1e-3
+    }
+
     fn status(&self, engaged: bool) -> ControllerStatus {
         match (engaged, self.level) {
             (true, level) if level > 0.999 => ControllerStatus::Active,
             (true, _) => ControllerStatus::Engaging,
-            (false, level) if level < 1e-3 && self.rate.abs() < 1e-3 => ControllerStatus::Idle,
+            (false, _) if self.parked() => ControllerStatus::Idle,
             (false, _) => ControllerStatus::FadingToNeutral,
         }
     }
@@ -182,6 +187,8 @@ pub struct ControllerStage {
     sequence: u64,
     /// The last reference followed, held still when references stop.
     last_target: TaskTrajectory,
+    /// Whether the last step followed references.
+    was_engaged: bool,
 }
 
 impl ControllerStage {
@@ -210,6 +217,7 @@ impl ControllerStage {
             control_dt_s: config.control_period_s(),
             sequence: 0,
             last_target: TaskTrajectory::default(),
+            was_engaged: false,
         })
     }
 }
@@ -227,6 +235,12 @@ impl Stage for ControllerStage {
     ) -> Result<ControlOutput, StageError> {
         let reference = input.reference;
         let engaged = !input.park && reference.is_some_and(|reference| reference.engaged != 0);
+        // Whatever the estimate learnt before the platform was parked (a fault,
+        // a push) is not carried into a new engagement.
+        if engaged && !self.was_engaged && self.engagement.parked() {
+            self.controller.reset_disturbance_estimate();
+        }
+        self.was_engaged = engaged;
         self.engagement
             .advance(engaged, 6.0 / FADE_S, self.control_dt_s);
         let target = match reference {

@@ -320,9 +320,11 @@ fn plant_parks_when_the_controller_dies<T: Transport>(transport: T) {
     legs.assert_smooth();
 }
 
-/// References away from neutral never engage the platform; the first one at
-/// neutral does. A lost cueing stage then fades it although references still come.
-fn engages_only_at_neutral_and_fades_on_a_lost_stage<T: Transport>(transport: T) {
+/// A controller that starts late sees references already away from neutral:
+/// unengaged ones hold it parked and it says why, engaged ones engage it
+/// smoothly from neutral onto the reference. A lost cueing stage then fades it
+/// although references still come.
+fn engages_late_and_smoothly_and_fades_on_a_lost_stage<T: Transport>(transport: T) {
     let config = config();
     let peers = PeerStates::new();
     let context = context(&transport, &config, &peers);
@@ -332,33 +334,60 @@ fn engages_only_at_neutral_and_fades_on_a_lost_stage<T: Transport>(transport: T)
     let mut commands_seen = transport
         .subscriber::<ActuatorCommand>()
         .expect("subscriber");
+    let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
     let mut controller = controller_loop(&context);
     let mut plant = PlantLoop::new(&context).expect("plant");
     peers.set(StageName::Controller, PeerState::Alive);
     peers.set(StageName::Cueing, PeerState::Alive);
     peers.set(StageName::Input, PeerState::Alive);
-    let reference = |pose: [f64; 6]| PlatformReference {
-        pose,
-        engaged: 1,
+    let displaced = [0.05, 0.0, 0.0, 0.0, 0.02, 0.0];
+    let reference = |engaged: u32| PlatformReference {
+        pose: displaced,
+        engaged,
         ..PlatformReference::default()
     };
+    let target = offset_from_neutral(
+        &config,
+        &LegFeedback {
+            leg_length_m: pipeline::stages::array6(
+                config
+                    .model
+                    .legs(&platform::Pose::from(displaced))
+                    .lengths_m
+                    .as_slice(),
+            ),
+            ..LegFeedback::default()
+        },
+    );
     let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller]);
-    let mut commands = Vec::new();
-    let mut drain = |commands: &mut Vec<ActuatorCommand>| {
+    let (mut commands, mut legs, mut offset) = (Vec::new(), LegMotion::default(), 0.0);
+    let mut drain = |commands: &mut Vec<ActuatorCommand>,
+                     legs: &mut LegMotion,
+                     offset: &mut f64,
+                     now_s: f64| {
         while let Some(command) = commands_seen.receive().expect("receive") {
             commands.push(command);
         }
+        while let Some(feedback) = feedback_seen.receive().expect("receive") {
+            legs.see(&feedback, now_s);
+            *offset = offset_from_neutral(&config, &feedback);
+        }
     };
-    lockstep.run(2.0, |_| {
-        references
-            .publish(&reference([0.05, 0.0, 0.0, 0.0, 0.02, 0.0]))
-            .expect("publish");
-        drain(&mut commands);
+    lockstep.run(2.0, |now_s| {
+        references.publish(&reference(0)).expect("publish");
+        drain(&mut commands, &mut legs, &mut offset, now_s);
     });
     assert_eq!(statuses_seen(&commands), [ControllerStatus::Idle]);
-    lockstep.run(6.0, |_| {
-        references.publish(&reference([0.0; 6])).expect("publish");
-        drain(&mut commands);
+    assert!(
+        lockstep
+            .said()
+            .contains("not engaged: no valid input at the cueing stage: holding neutral"),
+        "{}",
+        lockstep.said()
+    );
+    lockstep.run(6.0, |now_s| {
+        references.publish(&reference(1)).expect("publish");
+        drain(&mut commands, &mut legs, &mut offset, now_s);
     });
     assert_eq!(
         statuses_seen(&commands),
@@ -368,12 +397,19 @@ fn engages_only_at_neutral_and_fades_on_a_lost_stage<T: Transport>(transport: T)
             ControllerStatus::Active
         ]
     );
+    assert!(
+        (offset - target).abs() < 2e-3,
+        "on the reference: legs {offset} m from neutral, the reference's {target} m"
+    );
+    assert!(lockstep.said().contains("input live: engaging"));
     peers.set(StageName::Cueing, PeerState::Lost);
     commands.clear();
-    lockstep.run(11.0, |_| {
-        references.publish(&reference([0.0; 6])).expect("publish");
-        drain(&mut commands);
+    lockstep.run(11.0, |now_s| {
+        references.publish(&reference(1)).expect("publish");
+        drain(&mut commands, &mut legs, &mut offset, now_s);
     });
+    let said = lockstep.said();
+    drop(lockstep);
     assert_eq!(
         statuses_seen(&commands),
         [
@@ -381,9 +417,14 @@ fn engages_only_at_neutral_and_fades_on_a_lost_stage<T: Transport>(transport: T)
             ControllerStatus::FadingToNeutral,
             ControllerStatus::Idle
         ],
-        "{}",
-        lockstep.said()
+        "{said}"
     );
+    assert!(
+        said.contains("not engaged: an upstream stage is lost"),
+        "{said}"
+    );
+    assert!(offset < 1e-3, "back at neutral: {offset} m");
+    legs.assert_smooth();
 }
 
 /// A motion base that records what it is told.
@@ -619,13 +660,13 @@ fn park_on_a_dead_controller_over_iceoryx2() {
 }
 
 #[test]
-fn engage_at_neutral_and_dead_peer_in_process() {
-    engages_only_at_neutral_and_fades_on_a_lost_stage(InProcess::new());
+fn late_engage_and_dead_peer_in_process() {
+    engages_late_and_smoothly_and_fades_on_a_lost_stage(InProcess::new());
 }
 
 #[test]
-fn engage_at_neutral_and_dead_peer_over_iceoryx2() {
-    engages_only_at_neutral_and_fades_on_a_lost_stage(iceoryx());
+fn late_engage_and_dead_peer_over_iceoryx2() {
+    engages_late_and_smoothly_and_fades_on_a_lost_stage(iceoryx());
 }
 
 #[test]
@@ -636,4 +677,86 @@ fn envelope_in_process() {
 #[test]
 fn envelope_over_iceoryx2() {
     the_envelope_holds_whatever_the_references(iceoryx());
+}
+
+/// 2000 N on every leg from a rogue publisher for 4 s, while live references
+/// hold the platform at neutral: the legs hit their end stops, and once the
+/// rogue stops the controller brings the platform back to within 5 mm of
+/// neutral within 2 s, for every scheme, without the observer's estimate
+/// winding up. `alternating` flips the push every 0.25 s, into both end stops.
+/// In process only, as above.
+fn recovers_from_injected_forces(scheme: controller::Scheme, alternating: bool) {
+    let transport = InProcess::new();
+    let config = config();
+    let peers = PeerStates::new();
+    let context = context(&transport, &config, &peers);
+    let mut references = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    let mut rogue = transport.publisher::<ActuatorCommand>().expect("publisher");
+    let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
+    let mut controller = ControllerLoop::new(&context, scheme, None).expect("controller");
+    let mut plant = PlantLoop::new(&context).expect("plant");
+    peers.set(StageName::Controller, PeerState::Alive);
+    let reference = engaged_at_neutral();
+    let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller]);
+    let mut offsets = Vec::new();
+    let (start_s, end_s, until_s) = (3.0, 7.0, 12.0);
+    lockstep.run(until_s, |now_s| {
+        references.publish(&reference).expect("publish");
+        if (start_s..end_s).contains(&now_s) {
+            let flipped = alternating && ((now_s - start_s) / 0.25) as u64 % 2 == 1;
+            let push = ActuatorCommand {
+                leg_force_n: [if flipped { -2000.0 } else { 2000.0 }; 6],
+                ..ActuatorCommand::default()
+            };
+            rogue.publish(&push).expect("publish");
+        }
+        while let Some(feedback) = feedback_seen.receive().expect("receive") {
+            offsets.push((now_s, offset_from_neutral(&config, &feedback)));
+        }
+    });
+    let said = lockstep.said();
+    let pushed = offsets
+        .iter()
+        .filter(|(t, _)| (start_s..end_s).contains(t))
+        .fold(0.0f64, |m, (_, offset)| m.max(*offset));
+    let [shortest, longest] = config.model.stroke_m();
+    assert!(
+        pushed > 0.5 * (longest - shortest) - 0.05,
+        "the rogue forces pushed the legs near an end stop: {pushed} m"
+    );
+    let recovered_s = offsets
+        .iter()
+        .filter(|(t, offset)| *t >= end_s && *offset >= 5e-3)
+        .map(|(t, _)| t - end_s)
+        .fold(0.0f64, f64::max);
+    let after = offsets
+        .iter()
+        .filter(|(t, _)| *t >= end_s + 2.0)
+        .fold(0.0f64, |m, (_, offset)| m.max(*offset));
+    println!(
+        "{scheme}{}: legs up to {pushed:.3} m off neutral during the push, within 5 mm \
+         {recovered_s:.3} s after it, then at most {:.2} mm off",
+        if alternating { " (alternating)" } else { "" },
+        after * 1e3
+    );
+    assert!(
+        recovered_s <= 2.0,
+        "{scheme}: {recovered_s} s to come back within 5 mm of neutral: {said}"
+    );
+}
+
+#[test]
+fn recovers_from_injected_forces_every_scheme() {
+    for scheme in controller::Scheme::ALL {
+        recovers_from_injected_forces(scheme, false);
+    }
+}
+
+#[test]
+fn recovers_from_injected_forces_into_both_end_stops_every_scheme() {
+    for scheme in controller::Scheme::ALL {
+        recovers_from_injected_forces(scheme, true);
+    }
 }

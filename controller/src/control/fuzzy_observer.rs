@@ -21,6 +21,14 @@
 //!   normalised), so the estimate never asks for more than the actuators have. The
 //!   paper's law `gamma Xi^T P B xi^T` needs the unmeasurable full error `Xi`; this
 //!   uses only what is measured.
+//! - Anti-windup: while the model cannot explain the legs' motion, because a
+//!   leg's demand is clipped or a leg is at an end stop, the observer is held
+//!   ([`FuzzyDisturbanceObserver::hold`]): the weights do not integrate and leak
+//!   towards zero, and `mu` restarts at `x2^`. Otherwise the estimate would take
+//!   the end stop's force or a force nobody commanded (another publisher, a
+//!   drive's own limit) for a disturbance, reach its bound, and keep pushing
+//!   once the cause is gone. Saturation compensation (`f = sat(u)`) covers the
+//!   clipping the controller knows about; holding covers what it cannot know.
 
 use nalgebra::{Matrix6, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -35,7 +43,7 @@ type Basis = SMatrix<f64, RULES, 6>;
 
 /// FDO settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct FuzzyObserverConfig {
     /// `sigma` of eq. 19 (1/s).
     pub sigma: f64,
@@ -49,6 +57,10 @@ pub struct FuzzyObserverConfig {
     pub position_error_spread_m: f64,
     /// Spread `s` of the velocity-error sets (m/s).
     pub velocity_error_spread_mps: f64,
+    /// Leakage on the weights while the observer is held (1/s).
+    pub hold_leakage_per_s: f64,
+    /// A measured leg this close to a stroke end holds the observer (m).
+    pub end_stop_margin_m: f64,
 }
 
 impl Default for FuzzyObserverConfig {
@@ -60,6 +72,8 @@ impl Default for FuzzyObserverConfig {
             estimate_limit_n: 2000.0,
             position_error_spread_m: 0.05,
             velocity_error_spread_mps: 0.5,
+            hold_leakage_per_s: 2.0,
+            end_stop_margin_m: 0.005,
         }
     }
 }
@@ -104,6 +118,20 @@ impl FuzzyDisturbanceObserver {
     /// `d^` at the basis of the last [`Self::estimate`] (N).
     pub fn current_estimate(&self) -> LegVector {
         LegVector::from_fn(|leg, _| self.weights_n.column(leg).dot(&self.basis.column(leg)))
+    }
+
+    /// Forgets the estimate, as at the start: zero weights and `mu = x2^`.
+    pub fn reset(&mut self, velocity_estimate_mps: &LegVector) {
+        self.weights_n.fill(0.0);
+        self.mu_mps = *velocity_estimate_mps;
+    }
+
+    /// A tick in which the model cannot explain the legs' motion (anti-windup):
+    /// the weights leak towards zero instead of integrating, and `mu` follows
+    /// `x2^`, so adaptation resumes from a zero observation error.
+    pub fn hold(&mut self, velocity_estimate_mps: &LegVector, dt_s: f64) {
+        self.weights_n *= (-self.config.hold_leakage_per_s * dt_s).exp();
+        self.mu_mps = *velocity_estimate_mps;
     }
 
     /// The observation error `zeta = x2^ - mu` (m/s).
@@ -246,5 +274,53 @@ mod tests {
             }
         }
         assert!(worst < 1e-9, "worst relative difference {worst}");
+    }
+
+    /// An observer that has learnt a push of about 500 N on every leg.
+    fn observer_with_an_estimate() -> FuzzyDisturbanceObserver {
+        let mut observer =
+            FuzzyDisturbanceObserver::new(FuzzyObserverConfig::default(), &LegVector::zeros());
+        let mass = Matrix6::identity() * 50.0;
+        for _ in 0..2000 {
+            observer.estimate(&LegVector::zeros(), &LegVector::zeros());
+            // The legs accelerate at 10 m/s^2 more than the model says.
+            let velocity = observer.mu_mps + LegVector::from_element(0.01);
+            observer.step(
+                &velocity,
+                &LegVector::zeros(),
+                &LegVector::zeros(),
+                &mass,
+                1e-3,
+            );
+        }
+        observer
+    }
+
+    #[test]
+    fn holding_stops_integration_leaks_the_weights_and_clears_the_error() {
+        let mut observer = observer_with_an_estimate();
+        let learnt = observer.current_estimate();
+        assert!(learnt.iter().all(|force| *force > 100.0), "{learnt}");
+        // Held for 1 s on a velocity the model cannot explain at all.
+        let velocity = LegVector::from_element(3.0);
+        for _ in 0..1000 {
+            observer.estimate(&LegVector::zeros(), &LegVector::zeros());
+            observer.hold(&velocity, 1e-3);
+        }
+        let held = observer.current_estimate();
+        let leak = (-FuzzyObserverConfig::default().hold_leakage_per_s).exp();
+        for leg in 0..6 {
+            assert!((held[leg] - learnt[leg] * leak).abs() < 1e-6 * learnt[leg].abs());
+        }
+        assert_eq!(observer.observation_error(&velocity), LegVector::zeros());
+    }
+
+    #[test]
+    fn reset_forgets_the_estimate() {
+        let mut observer = observer_with_an_estimate();
+        let velocity = LegVector::from_element(0.2);
+        observer.reset(&velocity);
+        assert_eq!(observer.current_estimate(), LegVector::zeros());
+        assert_eq!(observer.observation_error(&velocity), LegVector::zeros());
     }
 }

@@ -181,6 +181,18 @@ impl ControllerConfig {
             1e7,
         )?;
         range(
+            "disturbance_observer.hold_leakage_per_s",
+            fdo.hold_leakage_per_s,
+            0.0,
+            1e3,
+        )?;
+        range(
+            "disturbance_observer.end_stop_margin_m",
+            fdo.end_stop_margin_m,
+            0.0,
+            0.5,
+        )?;
+        range(
             "disturbance_observer.position_error_spread_m",
             fdo.position_error_spread_m,
             1e-6,
@@ -305,6 +317,23 @@ impl Controller {
         self.features
     }
 
+    /// Forgets the disturbance estimate (after a fault, before engaging again).
+    pub fn reset_disturbance_estimate(&mut self) {
+        let velocity_estimate = *self.velocity_observer.velocity_estimate_mps();
+        if let Some(observer) = self.disturbance_observer.as_mut() {
+            observer.reset(&velocity_estimate);
+        }
+    }
+
+    /// Whether a measured leg is within the FDO's end-stop margin of a stroke end.
+    fn at_end_stop(&self, measured_length_m: &LegVector) -> bool {
+        let [shortest, longest] = self.model.stroke_m();
+        let margin = self.config.disturbance_observer.end_stop_margin_m;
+        measured_length_m
+            .iter()
+            .any(|length| *length < shortest + margin || *length > longest - margin)
+    }
+
     /// One control tick: `reference` is the task-space reference for this tick,
     /// `measured_length_m` the encoder readings.
     pub fn step(
@@ -397,15 +426,21 @@ impl Controller {
             demanded
         };
         let model_acceleration = dynamics.acceleration_under(&applied);
+        let at_end_stop = self.at_end_stop(measured_length_m);
         if let Some(observer) = self.disturbance_observer.as_mut() {
-            let force_error = dynamics.mass_times(&observer.observation_error(&velocity_estimate));
-            observer.step_with_force_error(
-                &velocity_estimate,
-                &model_acceleration,
-                &disturbance_mps2,
-                &force_error,
-                dt,
-            );
+            if saturated_mask != 0 || at_end_stop {
+                observer.hold(&velocity_estimate, dt);
+            } else {
+                let force_error =
+                    dynamics.mass_times(&observer.observation_error(&velocity_estimate));
+                observer.step_with_force_error(
+                    &velocity_estimate,
+                    &model_acceleration,
+                    &disturbance_mps2,
+                    &force_error,
+                    dt,
+                );
+            }
         }
         self.velocity_observer.step(
             measured_length_m,
