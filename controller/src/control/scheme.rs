@@ -411,6 +411,9 @@ impl Controller {
             &disturbance_mps2,
         );
         let demanded = dynamics.forces_for(&acceleration_command);
+        // A demand that overflowed (a runaway shaped trajectory, a singular
+        // pose) stops the controller rather than reach the actuators.
+        check_finite("demanded leg forces", &LEG_ELEMENTS, demanded.as_slice())?;
 
         // 5. Saturate, then advance the observers.
         let command = demanded.map(|force| force.clamp(-limit, limit));
