@@ -103,6 +103,62 @@ fn serve_engages_a_moog_style_base_streams_inside_the_envelope_and_parks_on_sigt
     );
 }
 
+/// Lines of `process` that contain `text`, waiting up to `timeout` for `count` of them.
+fn wait_for_count(process: &Process, text: &str, count: usize, timeout: Duration) -> Vec<String> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let lines = process.lines();
+        if lines.iter().filter(|line| line.contains(text)).count() >= count {
+            return lines;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "{count} x {text:?} not seen in {timeout:?}: {lines:#?}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn the_moog_path_engages_again_after_an_input_gap() {
+    let mut base = Process::start(&["sim-base", "--port", "0"]);
+    let base_address = base.address_after("sim-base listening on ");
+    let mut serve = Process::start(&[
+        "serve",
+        "--instance",
+        &instance("gap"),
+        "--moog",
+        &base_address,
+        "--native",
+        "0",
+        "--input-timeout",
+        "0.3",
+    ]);
+    let input = serve.address_after("listening native on ");
+    for round in 1..=2 {
+        let stop = Arc::new(AtomicBool::new(false));
+        let sender = send_motion(input.clone(), stop.clone());
+        wait_for_count(&serve, "base Engaged", round, Duration::from_secs(20));
+        std::thread::sleep(Duration::from_secs(1));
+        // The gap: the driver fades to neutral and parks the base.
+        stop.store(true, Ordering::Relaxed);
+        sender.join().expect("sender");
+        wait_for_count(&serve, "base Idle", round, Duration::from_secs(20));
+    }
+    let (serve_ok, serve_lines) = serve.terminate();
+    let (_, base_lines) = base.terminate();
+    assert!(serve_ok, "{serve_lines:#?}");
+    let engaged = base_lines
+        .iter()
+        .filter(|line| line.contains("state Engaged"))
+        .count();
+    assert_eq!(engaged, 2, "{base_lines:#?}");
+    assert!(
+        base_lines.iter().all(|line| !line.contains("Fault")),
+        "{base_lines:#?}"
+    );
+}
+
 #[test]
 fn an_envelope_fault_on_the_base_makes_the_driver_park_and_report_it() {
     let mut base = Process::start(&[
