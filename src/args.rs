@@ -5,16 +5,26 @@ use std::path::PathBuf;
 use clap::Args;
 use pipeline::LoadedConfig;
 
-/// Counts Ctrl-C and SIGTERM from now on.
-pub fn stop_signals() -> anyhow::Result<std::sync::Arc<std::sync::atomic::AtomicU32>> {
+/// From now on counts Ctrl-C, SIGTERM and SIGHUP, and notes SIGUSR1 (an
+/// emergency park, from `motioncue park --emergency`).
+pub fn stop_signals() -> anyhow::Result<pipeline::clock::StopSignals> {
     use anyhow::Context;
-    let count = std::sync::Arc::new(std::sync::atomic::AtomicU32::new(0));
-    let counter = count.clone();
-    ctrlc::set_handler(move || {
-        counter.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-    })
-    .context("cannot install the Ctrl-C and SIGTERM handler")?;
-    Ok(count)
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGUSR1};
+    use std::sync::atomic::Ordering;
+    let signals = pipeline::clock::StopSignals::default();
+    for signal in [SIGINT, SIGTERM, SIGHUP] {
+        let count = signals.count.clone();
+        // SAFETY: the action only adds to an atomic, which is async-signal-safe.
+        unsafe {
+            signal_hook::low_level::register(signal, move || {
+                count.fetch_add(1, Ordering::SeqCst);
+            })
+        }
+        .with_context(|| format!("cannot install a handler for signal {signal}"))?;
+    }
+    signal_hook::flag::register(SIGUSR1, signals.emergency.clone())
+        .context("cannot install a handler for SIGUSR1")?;
+    Ok(signals)
 }
 
 /// `--duration`, when given, must be a positive finite number of seconds.

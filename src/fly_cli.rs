@@ -113,7 +113,7 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
     }
     loop {
         let time_s = pipeline.time_s();
-        if time_s >= duration_s || stop.load(std::sync::atomic::Ordering::Relaxed) > 0 {
+        if time_s >= duration_s || stop.any() {
             break;
         }
         // Step the FDM to the control clock.

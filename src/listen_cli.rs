@@ -12,7 +12,6 @@
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -83,7 +82,7 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let mut next_report_s = 5.0;
     loop {
         let time_s = pipeline.time_s();
-        if time_s >= duration_s || stop.load(Ordering::Relaxed) > 0 {
+        if time_s >= duration_s || stop.any() {
             break;
         }
         // Pace to the wall clock.

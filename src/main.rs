@@ -11,6 +11,7 @@ mod fly_cli;
 mod listen_cli;
 mod log_cli;
 mod paper_cli;
+mod park_cli;
 mod platform_cli;
 mod serve_cli;
 mod sim_base_cli;
@@ -52,6 +53,10 @@ enum Command {
     /// Run the pipeline as separate processes joined by iceoryx2: input, cueing,
     /// controller and plant. Ctrl-C or SIGTERM parks the platform, then exits.
     Serve(serve_cli::ServeArgs),
+    /// Ask a running server to park and exit (as Ctrl-C in its terminal would),
+    /// from another terminal or a stop-button script; --emergency parks as
+    /// fast as the envelope allows.
+    Park(park_cli::ParkArgs),
     /// Run one stage of `serve` by itself.
     Stage(serve_cli::StageArgs),
     /// A simulated Moog-style motion base on a UDP port.
@@ -79,6 +84,7 @@ fn main() -> ExitCode {
         Command::Plot(args) => log_cli::plot(args, &mut stdout),
         Command::Serve(args) => serve_cli::serve(args, &mut stdout),
         Command::Stage(args) => serve_cli::stage(args, &mut stdout),
+        Command::Park(args) => park_cli::run(args, &mut stdout),
         Command::SimBase(args) => sim_base_cli::run(args, &mut stdout),
     };
     match result.and_then(|()| stdout.flush().map_err(anyhow::Error::from)) {

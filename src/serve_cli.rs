@@ -194,22 +194,32 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
     }
     out.flush()?;
     let mut forwarded = 0;
+    let mut emergency_forwarded = false;
     let mut failures = Vec::new();
+    let signal_children = |children: &[(StageName, Child)], signal: libc::c_int| {
+        for (_, child) in children {
+            // SAFETY: kill(2) with a child's pid and a valid signal has no
+            // memory effects; a child that already exited just makes it fail.
+            unsafe {
+                libc::kill(child.id() as libc::pid_t, signal);
+            }
+        }
+    };
     while !children.is_empty() {
         // Each signal is passed on once; the stages decide what a second one means.
         // A failed stage stops the server as one signal would: the others park.
         let received = signals
+            .count
             .load(Ordering::SeqCst)
             .max(u32::from(!failures.is_empty()));
         while forwarded < received {
-            for (_, child) in &children {
-                // SAFETY: kill(2) with a child's pid and a valid signal has no
-                // memory effects; a child that already exited just makes it fail.
-                unsafe {
-                    libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
-                }
-            }
+            signal_children(&children, libc::SIGTERM);
             forwarded += 1;
+        }
+        if signals.emergency.load(Ordering::SeqCst) && !emergency_forwarded {
+            writeln!(out, "emergency park: passed on to the stages")?;
+            signal_children(&children, libc::SIGUSR1);
+            emergency_forwarded = true;
         }
         let mut index = 0;
         while index < children.len() {

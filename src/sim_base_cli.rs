@@ -66,10 +66,7 @@ pub fn run(args: SimBaseArgs, out: &mut impl Write) -> anyhow::Result<()> {
         socket.local_addr().context("socket address")?
     )?;
     out.flush()?;
-    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst))
-        .context("cannot install the Ctrl-C and SIGTERM handler")?;
+    let stop = crate::args::stop_signals()?;
     let started = Instant::now();
     let duration_s = args.duration.unwrap_or(f64::INFINITY);
     let mut base = SimBase::new(config);
@@ -82,7 +79,7 @@ pub fn run(args: SimBaseArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let mut buffer = [0u8; 256];
     loop {
         let now_s = started.elapsed().as_secs_f64();
-        if now_s >= duration_s || stop.load(std::sync::atomic::Ordering::SeqCst) {
+        if now_s >= duration_s || stop.any() {
             break;
         }
         match socket.recv_from(&mut buffer) {

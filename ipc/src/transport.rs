@@ -329,6 +329,43 @@ pub struct Peers {
     pub dead: Vec<String>,
 }
 
+/// A live process of a motioncue instance: its node's name after the instance
+/// (`serve`, a stage) and its process id.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct InstanceProcess {
+    pub role: String,
+    pub pid: u32,
+}
+
+/// The live processes of `instance`, from the nodes in this user's private
+/// iceoryx2 directory, without creating a node.
+pub fn instance_processes(instance: &str) -> Result<Vec<InstanceProcess>, TransportError> {
+    use iceoryx2::node::{NodeState, NodeView};
+    check_instance(instance)?;
+    let prefix = format!("{instance}/");
+    let mut processes = Vec::new();
+    iceoryx2::node::Node::<iceoryx2::service::ipc::Service>::list(iceoryx_config()?, |state| {
+        if let NodeState::Alive(view) = state {
+            let role = view
+                .details()
+                .as_ref()
+                .and_then(|details| details.name().as_str().strip_prefix(&prefix))
+                .map(str::to_string);
+            let pid = view
+                .id()
+                .pid::<iceoryx2::service::ipc::Service>()
+                .ok()
+                .and_then(|pid| u32::try_from(pid.value()).ok());
+            if let (Some(role), Some(pid)) = (role, pid) {
+                processes.push(InstanceProcess { role, pid });
+            }
+        }
+        iceoryx2::prelude::CallbackProgression::Continue
+    })
+    .map_err(|e| port_error("node", "list nodes", e))?;
+    Ok(processes)
+}
+
 pub struct IceoryxPublisher<M: Message> {
     port: iceoryx2::port::publisher::Publisher<iceoryx2::service::ipc::Service, M, ()>,
 }

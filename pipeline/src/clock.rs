@@ -2,7 +2,7 @@
 //! tests advance; and when a stage should stop.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 /// Seconds since a stage started, and waiting for a later time.
@@ -107,18 +107,53 @@ impl Ticker {
     }
 }
 
-/// What asks a stage to stop: Ctrl-C and SIGTERM (counted), the end of its
-/// duration, and whether a second signal may cut the park short (`force`).
+/// The stop signals a process has received, as its signal handlers set them:
+/// Ctrl-C and SIGTERM counted, and whether an emergency park was asked for
+/// (SIGUSR1, from `motioncue park --emergency`).
+#[derive(Debug, Clone, Default)]
+pub struct StopSignals {
+    pub count: Arc<AtomicU32>,
+    pub emergency: Arc<AtomicBool>,
+}
+
+impl StopSignals {
+    /// Ctrl-C or SIGTERM came, or an emergency park was asked for.
+    pub fn any(&self) -> bool {
+        self.count.load(Ordering::Relaxed) > 0 || self.emergency.load(Ordering::Relaxed)
+    }
+}
+
+/// Whether a serve loop is asked to stop, and how.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stop {
+    /// Keep going.
+    No,
+    /// Park along the normal fade, then exit.
+    Park,
+    /// Park as fast as the envelope allows, then exit.
+    Emergency,
+}
+
+impl Stop {
+    /// Either kind of stop.
+    pub fn requested(self) -> bool {
+        self != Stop::No
+    }
+}
+
+/// What asks a stage to stop: Ctrl-C and SIGTERM (counted), an emergency park,
+/// the end of its duration, and whether a second signal may cut the park short
+/// (`force`).
 #[derive(Debug, Clone)]
 pub struct StopRequest {
-    signals: Arc<AtomicU32>,
+    signals: StopSignals,
     duration_s: f64,
     force: bool,
 }
 
 impl StopRequest {
-    /// `signals` counts Ctrl-C and SIGTERM; `duration_s` `None` runs until one.
-    pub fn new(signals: Arc<AtomicU32>, duration_s: Option<f64>, force: bool) -> Self {
+    /// `duration_s` `None` runs until a signal.
+    pub fn new(signals: StopSignals, duration_s: Option<f64>, force: bool) -> Self {
         Self {
             signals,
             duration_s: duration_s.unwrap_or(f64::INFINITY),
@@ -128,21 +163,33 @@ impl StopRequest {
 
     /// A stop nobody will ask for but `signal` (tests).
     pub fn never() -> Self {
-        Self::new(Arc::new(AtomicU32::new(0)), None, false)
+        Self::new(StopSignals::default(), None, false)
     }
 
     /// Counts one more stop signal.
     pub fn signal(&self) {
-        self.signals.fetch_add(1, Ordering::SeqCst);
+        self.signals.count.fetch_add(1, Ordering::SeqCst);
+    }
+
+    /// Whether to stop at `now_s`, and how: an emergency park wins over a
+    /// signal or the end of the duration.
+    pub fn at(&self, now_s: f64) -> Stop {
+        if self.signals.emergency.load(Ordering::Relaxed) {
+            Stop::Emergency
+        } else if self.signals.count.load(Ordering::Relaxed) > 0 || now_s >= self.duration_s {
+            Stop::Park
+        } else {
+            Stop::No
+        }
     }
 
     /// A signal came, or `now_s` is past the duration.
     pub fn requested(&self, now_s: f64) -> bool {
-        self.signals.load(Ordering::Relaxed) > 0 || now_s >= self.duration_s
+        self.at(now_s).requested()
     }
 
     /// A second signal with `--force`: exit without finishing the park.
     pub fn forced(&self) -> bool {
-        self.force && self.signals.load(Ordering::Relaxed) >= 2
+        self.force && self.signals.count.load(Ordering::Relaxed) >= 2
     }
 }

@@ -29,7 +29,7 @@ use motion_base::envelope::EnvelopeLimiter;
 use motion_base::{DriveCommand, DriveState, Driver};
 use platform::{ForwardKinematics, LegVector, Pose};
 
-use crate::clock::{Clock, StopRequest, Ticker};
+use crate::clock::{Clock, Stop, StopRequest, Ticker};
 use crate::config::LoadedConfig;
 use crate::input::{Latest, aircraft_input};
 use crate::peers::{PeerStates, StageName};
@@ -64,12 +64,12 @@ pub enum Flow {
     Done,
 }
 
-/// One stage of a server as a periodic task: handed the time and whether a stop
-/// was asked for, it does one period's work and says what it did on `out`.
+/// One stage of a server as a periodic task: handed the time and whether (and
+/// how) a stop was asked for, it does one period's work and says what it did on `out`.
 pub trait Periodic {
     fn stage(&self) -> StageName;
     fn period_s(&self) -> f64;
-    fn tick(&mut self, now_s: f64, stopping: bool, out: &mut dyn Write) -> anyhow::Result<Flow>;
+    fn tick(&mut self, now_s: f64, stop: Stop, out: &mut dyn Write) -> anyhow::Result<Flow>;
 }
 
 /// Says `text` as `stage` at `now_s`.
@@ -89,7 +89,7 @@ pub fn run(
     let mut ticker = Ticker::new(task.period_s(), clock.now_s());
     loop {
         let now_s = ticker.wait(clock);
-        if task.tick(now_s, stop.requested(now_s), out)? == Flow::Done {
+        if task.tick(now_s, stop.at(now_s), out)? == Flow::Done {
             return Ok(());
         }
         if stop.forced() {
@@ -158,7 +158,8 @@ impl<T: Transport> Periodic for CueingLoop<T> {
         self.cueing.dt_s()
     }
 
-    fn tick(&mut self, now_s: f64, stopping: bool, out: &mut dyn Write) -> anyhow::Result<Flow> {
+    fn tick(&mut self, now_s: f64, stop: Stop, out: &mut dyn Write) -> anyhow::Result<Flow> {
+        let stopping = stop.requested();
         if stopping {
             return Ok(Flow::Done);
         }
@@ -278,7 +279,8 @@ impl<T: Transport> Periodic for ControllerLoop<T> {
         self.config.control_period_s()
     }
 
-    fn tick(&mut self, now_s: f64, stopping: bool, out: &mut dyn Write) -> anyhow::Result<Flow> {
+    fn tick(&mut self, now_s: f64, stop: Stop, out: &mut dyn Write) -> anyhow::Result<Flow> {
+        let stopping = stop.requested();
         let newest_feedback = self.feedback_seen.update(self.feedback_in.latest()?, now_s);
         // Commanding a dead or frozen plant would claim what nobody does.
         if self.peers.lost(StageName::Plant) || self.feedback_seen.stale(now_s, FEEDBACK_TIMEOUT_S)
@@ -317,7 +319,12 @@ impl<T: Transport> Periodic for ControllerLoop<T> {
         let holding_because = if self.fault_mask != 0 {
             Some("the base reported a fault: parked until the server is restarted")
         } else if stopping {
-            Some("stop asked for: parking")
+            Some(match stop {
+                Stop::Emergency => {
+                    "emergency park asked for: parking as fast as the envelope allows"
+                }
+                _ => "stop asked for: parking",
+            })
         } else if self.peers.any_lost(&StageName::UPSTREAM) {
             Some("an upstream stage is lost: holding neutral")
         } else if reference.is_none() {
@@ -339,6 +346,7 @@ impl<T: Transport> Periodic for ControllerLoop<T> {
             reference,
             feedback,
             park: holding_because.is_some(),
+            emergency: stop == Stop::Emergency,
         };
         let (command, control) = publish_step(stage, now_s, input, &mut self.commands)?;
         if let Some(log) = self.log.as_mut() {
@@ -468,7 +476,8 @@ impl<T: Transport> Periodic for PlantLoop<T> {
         self.config.control_period_s()
     }
 
-    fn tick(&mut self, now_s: f64, stopping: bool, out: &mut dyn Write) -> anyhow::Result<Flow> {
+    fn tick(&mut self, now_s: f64, stop: Stop, out: &mut dyn Write) -> anyhow::Result<Flow> {
+        let stopping = stop.requested();
         let controller_alive = self.peers.alive(StageName::Controller);
         let arrived = self.last_command.update(self.commands.latest()?, now_s);
         // A new controller's commands take over from the parker or the brakes.
@@ -523,6 +532,7 @@ impl<T: Transport> Periodic for PlantLoop<T> {
                 reference: Some(from),
                 feedback: &feedback,
                 park: true,
+                emergency: false,
             };
             stage.step(now_s, input, &mut command)?;
             if command.status == u32::from(ControllerStatus::Idle) {
@@ -611,7 +621,8 @@ impl<T: Transport> Periodic for DriverLoop<T> {
         self.period_s
     }
 
-    fn tick(&mut self, now_s: f64, stopping: bool, out: &mut dyn Write) -> anyhow::Result<Flow> {
+    fn tick(&mut self, now_s: f64, stop: Stop, out: &mut dyn Write) -> anyhow::Result<Flow> {
+        let stopping = stop.requested();
         self.latest.update(self.references.latest()?, now_s);
         let upstream_lost = self.peers.any_lost(StageName::Driver.watched());
         let live_reference = self

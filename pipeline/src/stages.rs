@@ -20,9 +20,31 @@ use platform::{
 };
 
 use crate::config::LoadedConfig;
+use motion_base::envelope::Envelope;
 
 /// Time over which the platform fades out or in (s).
 pub const FADE_S: f64 = 2.0;
+/// The engagement level's natural frequency in a normal fade (rad/s).
+const FADE_RATE_RAD_S: f64 = 6.0 / FADE_S;
+/// The fastest an emergency fade may be (rad/s).
+const EMERGENCY_RATE_LIMIT_RAD_S: f64 = 30.0;
+
+/// The natural frequency of an emergency fade from `pose` (its offset from
+/// neutral): the fastest at which a critically damped fade from rest keeps every
+/// axis within the envelope's velocity limit (the fade's peak rate is `w/e`) and
+/// acceleration limit (its peak is `w^2`). Never slower than a normal fade.
+fn emergency_rate_rad_s(envelope: &Envelope, pose: &Pose) -> f64 {
+    let mut rate = EMERGENCY_RATE_LIMIT_RAD_S;
+    for axis in 0..6 {
+        let offset = pose[axis].abs();
+        if offset > 1e-9 {
+            rate = rate
+                .min(envelope.velocity[axis] * std::f64::consts::E / offset)
+                .min((envelope.acceleration[axis] / offset).sqrt());
+        }
+    }
+    rate.max(FADE_RATE_RAD_S)
+}
 
 /// One step of a stage at `now_s`: `input` in, `output` written in place (a
 /// sample loaned from the transport, or a local message), and what else the
@@ -168,12 +190,14 @@ impl Engagement {
 }
 
 /// What the controller stage steps on: the newest reference (`None`: none yet,
-/// or its stage died), the newest feedback, and whether to park.
+/// or its stage died), the newest feedback, and whether to park (`emergency`:
+/// as fast as the envelope allows).
 #[derive(Debug, Clone, Copy)]
 pub struct ControllerInput<'a> {
     pub reference: Option<&'a PlatformReference>,
     pub feedback: &'a LegFeedback,
     pub park: bool,
+    pub emergency: bool,
 }
 
 /// The controller as a stage: the newest reference and feedback in, one actuator
@@ -189,6 +213,11 @@ pub struct ControllerStage {
     last_target: TaskTrajectory,
     /// Whether the last step followed references.
     was_engaged: bool,
+    /// The engagement's natural frequency: a normal fade's, or once an
+    /// emergency park is asked for, the emergency's (kept to the end).
+    fade_rate_rad_s: f64,
+    emergency: bool,
+    envelope: Envelope,
 }
 
 impl ControllerStage {
@@ -218,6 +247,9 @@ impl ControllerStage {
             sequence: 0,
             last_target: TaskTrajectory::default(),
             was_engaged: false,
+            fade_rate_rad_s: FADE_RATE_RAD_S,
+            emergency: false,
+            envelope: config.envelope,
         })
     }
 }
@@ -241,8 +273,13 @@ impl Stage for ControllerStage {
             self.controller.reset_disturbance_estimate();
         }
         self.was_engaged = engaged;
+        if input.emergency && !self.emergency {
+            let pose = self.engagement.blend(&self.last_target).pose;
+            self.fade_rate_rad_s = emergency_rate_rad_s(&self.envelope, &pose);
+            self.emergency = true;
+        }
         self.engagement
-            .advance(engaged, 6.0 / FADE_S, self.control_dt_s);
+            .advance(engaged, self.fade_rate_rad_s, self.control_dt_s);
         let target = match reference {
             Some(reference) => extrapolate(
                 &TaskTrajectory {
@@ -402,6 +439,7 @@ impl ControlledPlant {
             reference,
             feedback: &feedback,
             park: false,
+            emergency: false,
         };
         let control = self.controller.step(time_s, input, &mut self.command)?;
         Ok((feedback, self.command, control))

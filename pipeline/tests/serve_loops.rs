@@ -10,7 +10,7 @@ use ipc::transport::{Iceoryx, InProcess, Publish, Subscribe, Transport};
 use ipc::{ActuatorCommand, AircraftMotion, ControllerStatus, LegFeedback, PlatformReference};
 use motion_base::{DriveCommand, DriveFeedback, DriveState, Driver, DriverError};
 use pipeline::LoadedConfig;
-use pipeline::clock::{Clock, ManualClock};
+use pipeline::clock::{Clock, ManualClock, Stop};
 use pipeline::peers::{PeerState, PeerStates, StageName};
 use pipeline::serve::{
     ControllerLoop, CueingLoop, DriverLoop, Flow, LoopContext, Periodic, PlantLoop,
@@ -76,7 +76,7 @@ struct Lockstep<'a> {
     /// Each task, its next tick, and whether it said it was done.
     tasks: Vec<(&'a mut dyn Periodic, u64, bool)>,
     said: Vec<u8>,
-    stopping: bool,
+    stop: Stop,
 }
 
 impl<'a> Lockstep<'a> {
@@ -85,7 +85,7 @@ impl<'a> Lockstep<'a> {
             clock: ManualClock::new(),
             tasks: tasks.into_iter().map(|task| (task, 0, false)).collect(),
             said: Vec::new(),
-            stopping: false,
+            stop: Stop::No,
         }
     }
 
@@ -108,7 +108,7 @@ impl<'a> Lockstep<'a> {
             for (task, tick, done) in &mut self.tasks {
                 let period_s = task.period_s();
                 if !*done && (*tick as f64) * period_s <= now_s + 1e-9 {
-                    *done = task.tick(now_s, self.stopping, &mut self.said)? == Flow::Done;
+                    *done = task.tick(now_s, self.stop, &mut self.said)? == Flow::Done;
                     *tick += 1;
                 }
             }
@@ -490,7 +490,7 @@ fn the_envelope_holds_whatever_the_references<T: Transport>(transport: T) {
             })
             .expect("publish");
     });
-    lockstep.stopping = true;
+    lockstep.stop = Stop::Park;
     let done = lockstep.run(15.0, |_| {});
     let said = lockstep.said();
     drop(lockstep);
@@ -581,7 +581,7 @@ fn parked_is_said_only_at_neutral<T: Transport>(transport: T) {
     let reference = engaged_at_neutral();
     let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller]);
     lockstep.run(3.0, |_| references.publish(&reference).expect("publish"));
-    lockstep.stopping = true;
+    lockstep.stop = Stop::Park;
     let mut offsets = Vec::new();
     let result = lockstep.try_run(20.0, |now_s| {
         if now_s < 3.5 {

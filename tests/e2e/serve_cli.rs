@@ -341,3 +341,78 @@ fn stages_park_and_exit_when_serve_is_killed() {
     stop.store(true, Ordering::Relaxed);
     sender.join().expect("sender");
 }
+
+/// `motioncue park` from another terminal, normal and emergency: the server
+/// parks smoothly at neutral and exits, and the command says where the legs
+/// stopped. The emergency park is the faster of the two.
+#[test]
+fn park_from_another_terminal_normal_and_emergency() {
+    let mut took = Vec::new();
+    for emergency in [false, true] {
+        let instance = unique_instance(if emergency { "estop" } else { "park" });
+        let mut serve = Process::start(&[
+            "serve",
+            "--instance",
+            &instance,
+            "--native",
+            "0",
+            "--input-timeout",
+            "0.3",
+        ]);
+        let address = serve.address_after("listening native on ");
+        let stop = Arc::new(AtomicBool::new(false));
+        let recorder = record_legs(instance.clone(), stop.clone());
+        let sender = send_motion(address, stop.clone());
+        wait_for_line(&serve, "controller Active", Duration::from_secs(20));
+        std::thread::sleep(Duration::from_secs(1));
+        let mut args = vec!["park", "--instance", &instance];
+        if emergency {
+            args.push("--emergency");
+        }
+        let asked = Instant::now();
+        let park = motioncue(&args);
+        let parked_after = asked.elapsed();
+        let said = String::from_utf8_lossy(&park.stdout).into_owned();
+        let stderr = String::from_utf8_lossy(&park.stderr).into_owned();
+        stop.store(true, Ordering::Relaxed);
+        sender.join().expect("sender");
+        let readings = recorder.join().expect("recorder");
+        let (serve_ok, lines) = serve.wait();
+        assert!(park.status.success(), "{said}\n{stderr}\n{lines:#?}");
+        assert!(said.contains("parked: instance"), "{said}");
+        assert!(serve_ok, "{lines:#?}");
+        if emergency {
+            assert!(
+                lines.iter().any(|line| line.contains("emergency park")),
+                "{lines:#?}"
+            );
+        }
+        let asked_s = seconds_from_nanos(readings.last().expect("readings").time_ns)
+            - parked_after.as_secs_f64();
+        let path = path_after(&readings, asked_s);
+        eprintln!(
+            "emergency {emergency}: parked and stopped {parked_after:?} after the request; leg speed at most {:.3} m/s, change {:.4} m/s per 10 ms, final {:.5} m",
+            path.max_speed_mps, path.max_speed_change_mps, path.final_offset_m
+        );
+        assert!(path.largest_excursion_m > 0.005, "the platform had moved");
+        assert!(path.max_speed_mps < 0.5, "{} m/s", path.max_speed_mps);
+        assert!(
+            path.max_speed_change_mps < 0.05,
+            "{} m/s",
+            path.max_speed_change_mps
+        );
+        assert!(path.final_offset_m < 0.002, "{} m", path.final_offset_m);
+        took.push(parked_after);
+    }
+    assert!(
+        took[1] < took[0],
+        "emergency {:?}, normal {:?}",
+        took[1],
+        took[0]
+    );
+    // Nothing to park is said so.
+    let none = motioncue(&["park", "--instance", &unique_instance("none")]);
+    assert!(!none.status.success());
+    let stderr = String::from_utf8_lossy(&none.stderr);
+    assert!(stderr.contains("nothing to park"), "{stderr}");
+}
