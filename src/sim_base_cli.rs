@@ -2,20 +2,20 @@
 //! trying the driver path without hardware and for the end-to-end tests.
 
 use std::io::Write;
-use std::net::{SocketAddr, UdpSocket};
+use std::net::{Ipv4Addr, SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Args;
 use motion_base::moog::{MachineState, decode_command, word};
-use motion_base::sim_base::{SimBase, SimBaseConfig};
+use motion_base::sim_base::{DEFAULT_PORT, SimBase, SimBaseConfig};
 
 use crate::sources::parse_address;
 
 #[derive(Debug, Args)]
 pub struct SimBaseArgs {
     /// Where to listen: PORT or HOST:PORT (127.0.0.1 unless a host is given).
-    #[arg(long, value_name = "ADDR", value_parser = parse_address, default_value = "991")]
+    #[arg(long, value_name = "ADDR", value_parser = parse_address, default_value_t = default_address())]
     port: SocketAddr,
     /// Seconds to run; until Ctrl-C when absent.
     #[arg(long, value_name = "S")]
@@ -27,12 +27,38 @@ pub struct SimBaseArgs {
     /// Time constant of the first-order response (s).
     #[arg(long, default_value_t = 0.05)]
     time_constant: f64,
+    /// Bits above the machine state to set in every status word (hex with 0x, or
+    /// decimal; the low 4 bits must be clear), as a real 6DOF2000E reports its
+    /// command mode and feedback type there: for example 0xa0.
+    #[arg(long, value_name = "BITS", value_parser = parse_state_bits, default_value = "0")]
+    state_bits: u32,
+}
+
+/// Where `sim-base` listens by default: 127.0.0.1 on an unprivileged port.
+pub fn default_address() -> SocketAddr {
+    SocketAddr::from((Ipv4Addr::LOCALHOST, DEFAULT_PORT))
+}
+
+fn parse_state_bits(text: &str) -> Result<u32, String> {
+    let parsed = match text.strip_prefix("0x").or_else(|| text.strip_prefix("0X")) {
+        Some(hex) => u32::from_str_radix(hex, 16),
+        None => text.parse(),
+    };
+    let bits = parsed.map_err(|_| format!("`{text}` is not a 32-bit number (e.g. 0xa0)"))?;
+    if bits & motion_base::moog::STATE_MASK != 0 {
+        return Err(format!(
+            "{bits:#x} sets bits of the machine state (the low 4 bits): expected bits above them, e.g. {:#x}",
+            bits & !motion_base::moog::STATE_MASK
+        ));
+    }
+    Ok(bits)
 }
 
 pub fn run(args: SimBaseArgs, out: &mut impl Write) -> anyhow::Result<()> {
     crate::args::check_duration(args.duration)?;
     let mut config = SimBaseConfig {
         time_constant_s: args.time_constant,
+        other_state_bits: args.state_bits,
         ..SimBaseConfig::default()
     };
     if let Some(envelope) = &args.envelope {

@@ -69,6 +69,12 @@ pub trait Driver {
     fn fault(&self) -> Option<String> {
         None
     }
+
+    /// The base's own last report of its state, for the operator, when it sends
+    /// one (a Moog-style base's status word with the bits above the state).
+    fn base_status(&self) -> Option<String> {
+        None
+    }
 }
 
 /// A driver failure, naming what failed.

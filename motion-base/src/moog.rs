@@ -3,9 +3,15 @@
 //!
 //! ```text
 //! command (32 bytes, big-endian)  u32 word | f32 roll pitch heave surge yaw lateral | u32 spare
-//! status  (40 bytes, big-endian)  u32 faults | u32 io | u32 machine state
+//! status  (40 bytes, big-endian)  u32 faults | u32 io | u32 state word
 //!                                 | f32 roll pitch heave surge yaw lateral | u32 spare
+//! state word                      bits 0-3 machine state | bits 4-31 other bits
 //! ```
+//!
+//! The machine state is the state word's low 4 bits. A real base sets bits above
+//! them too (its command mode and feedback type); they are kept as
+//! [`MoogStatus::other_bits`] and shown with every state change and fault, but
+//! nothing acts on them.
 //!
 //! Axes: roll, pitch and yaw are motioncue's (rad); surge is x (m, forward),
 //! lateral is y (m, right) and heave is up, `-z` (m), measured from the neutral
@@ -26,7 +32,10 @@ pub mod word {
     pub const PARK: u32 = 210;
 }
 
-/// Machine states as the status word carries them.
+/// The bits of the state word that hold the machine state.
+pub const STATE_MASK: u32 = 0x0F;
+
+/// Machine states as the state word's low 4 bits carry them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[repr(u32)]
 pub enum MachineState {
@@ -43,7 +52,7 @@ pub enum MachineState {
 }
 
 impl MachineState {
-    /// The state for a status word's code, if it is one.
+    /// The state for a machine-state code (the state word's low 4 bits), if it is one.
     pub fn from_code(code: u32) -> Option<Self> {
         Some(match code {
             0 => Self::PowerUp,
@@ -64,6 +73,40 @@ impl MachineState {
         matches!(
             self,
             Self::Fault1 | Self::Fault2 | Self::Fault3 | Self::Disabled | Self::Inhibited
+        )
+    }
+}
+
+/// The status datagram's third word as received: the machine state in its low 4
+/// bits ([`STATE_MASK`]) and whatever the base reports above them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct StateWord(pub u32);
+
+impl StateWord {
+    /// The machine-state code: the low 4 bits.
+    pub fn state_code(self) -> u32 {
+        self.0 & STATE_MASK
+    }
+
+    /// Every bit but the machine state's.
+    pub fn other_bits(self) -> u32 {
+        self.0 & !STATE_MASK
+    }
+
+    /// The machine state its low 4 bits name, or the error naming the word.
+    pub fn state(self) -> Result<MachineState, ProtocolError> {
+        MachineState::from_code(self.state_code()).ok_or(ProtocolError::UnknownState(self))
+    }
+}
+
+impl std::fmt::Display for StateWord {
+    fn fmt(&self, formatter: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            formatter,
+            "status word {:#010x}: state {}, other bits {:#x}",
+            self.0,
+            self.state_code(),
+            self.other_bits()
         )
     }
 }
@@ -139,8 +182,14 @@ pub enum ProtocolError {
         found: usize,
         expected: usize,
     },
-    #[error("status machine state {0} is not a known state (0-3, 7-12)")]
-    UnknownState(u32),
+    #[error(
+        "status word {:#010x}: machine state {} (the low 4 bits) is not a known state; expected \
+         0 power-up, 1 idle, 2 standby, 3 engaged, 7 parking, 8-10 fault, 11 disabled or \
+         12 inhibited",
+        .0.0,
+        .0.state_code()
+    )]
+    UnknownState(StateWord),
     #[error("{what} field {field} is not finite")]
     NotFinite {
         what: &'static str,
@@ -201,16 +250,27 @@ pub struct MoogStatus {
     pub faults: u32,
     /// Discrete inputs and outputs.
     pub io: u32,
+    /// The machine state: the state word's low 4 bits.
     pub state: MachineState,
+    /// The state word's other bits, as received, with the low 4 bits clear. A
+    /// real base reports its command mode and feedback type here.
+    pub other_bits: u32,
     /// The base's measured degrees of freedom.
     pub feedback: MoogDof,
+}
+
+impl MoogStatus {
+    /// The state word: the machine state in the low 4 bits, the other bits above.
+    pub fn state_word(&self) -> StateWord {
+        StateWord((self.other_bits & !STATE_MASK) | self.state as u32)
+    }
 }
 
 pub fn encode_status(status: &MoogStatus) -> [u8; STATUS_SIZE] {
     let mut out = [0u8; STATUS_SIZE];
     out[..4].copy_from_slice(&status.faults.to_be_bytes());
     out[4..8].copy_from_slice(&status.io.to_be_bytes());
-    out[8..12].copy_from_slice(&(status.state as u32).to_be_bytes());
+    out[8..12].copy_from_slice(&status.state_word().0.to_be_bytes());
     put_dof(&mut out, 12, &status.feedback);
     out
 }
@@ -223,11 +283,12 @@ pub fn decode_status(bytes: &[u8]) -> Result<MoogStatus, ProtocolError> {
             expected: STATUS_SIZE,
         });
     }
-    let code = u32_at(bytes, 8);
+    let word = StateWord(u32_at(bytes, 8));
     Ok(MoogStatus {
         faults: u32_at(bytes, 0),
         io: u32_at(bytes, 4),
-        state: MachineState::from_code(code).ok_or(ProtocolError::UnknownState(code))?,
+        state: word.state()?,
+        other_bits: word.other_bits(),
         feedback: dof_at(bytes, 12, "status")?,
     })
 }
@@ -240,7 +301,7 @@ pub struct BridgeConfig {
     pub rate_hz: f64,
     /// No status for this long is a fault (s).
     pub status_timeout_s: f64,
-    /// Longest wait for the engaged state (s).
+    /// Longest wait for the engaged state (s); real bases have been seen to take 11 s.
     pub engage_timeout_s: f64,
     /// Added to heave (m): where the base's heave 0 is relative to neutral.
     pub heave_offset_m: f64,
@@ -299,7 +360,7 @@ impl Default for BridgeConfig {
         Self {
             rate_hz: 60.0,
             status_timeout_s: 0.25,
-            engage_timeout_s: 15.0,
+            engage_timeout_s: 20.0,
             heave_offset_m: 0.0,
         }
     }
@@ -310,21 +371,38 @@ impl Default for BridgeConfig {
 pub enum BridgeFault {
     /// No status reply for this long (s).
     StatusTimeout(f64),
-    /// The base reported these fault bits.
-    FaultBits(u32),
-    /// The base went to a fault state.
-    MachineFault(MachineState),
-    /// The base did not reach the engaged state in time.
-    EngageTimeout,
+    /// The base reported these fault bits, in a status with this state word.
+    FaultBits { bits: u32, word: StateWord },
+    /// The base went to a fault state (codes 8 to 12), with this state word.
+    MachineFault {
+        state: MachineState,
+        word: StateWord,
+    },
+    /// The base did not reach the engaged state within this many seconds; the
+    /// last state word it sent, if any.
+    EngageTimeout {
+        timeout_s: f64,
+        last: Option<StateWord>,
+    },
 }
 
 impl std::fmt::Display for BridgeFault {
     fn fmt(&self, formatter: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             BridgeFault::StatusTimeout(s) => write!(formatter, "no status reply for {s:.3} s"),
-            BridgeFault::FaultBits(bits) => write!(formatter, "fault bits {bits:#010x}"),
-            BridgeFault::MachineFault(state) => write!(formatter, "machine state {state:?}"),
-            BridgeFault::EngageTimeout => write!(formatter, "the base did not engage in time"),
+            BridgeFault::FaultBits { bits, word } => {
+                write!(formatter, "fault bits {bits:#010x} ({word})")
+            }
+            BridgeFault::MachineFault { state, word } => {
+                write!(formatter, "machine state {state:?} ({word})")
+            }
+            BridgeFault::EngageTimeout { timeout_s, last } => {
+                write!(formatter, "the base did not engage within {timeout_s} s")?;
+                match last {
+                    Some(word) => write!(formatter, " (last {word})"),
+                    None => write!(formatter, " (no status reply)"),
+                }
+            }
         }
     }
 }
@@ -411,10 +489,17 @@ impl MoogBridge {
     pub fn on_status(&mut self, now_s: f64, status: MoogStatus) {
         self.last_status = Some((now_s, status));
         if self.fault.is_none() {
+            let word = status.state_word();
             if status.faults != 0 {
-                self.fault = Some(BridgeFault::FaultBits(status.faults));
+                self.fault = Some(BridgeFault::FaultBits {
+                    bits: status.faults,
+                    word,
+                });
             } else if status.state.is_fault() {
-                self.fault = Some(BridgeFault::MachineFault(status.state));
+                self.fault = Some(BridgeFault::MachineFault {
+                    state: status.state,
+                    word,
+                });
             }
         }
     }
@@ -479,7 +564,10 @@ impl MoogBridge {
                     ));
                 }
                 if now_s - self.phase_since_s > self.config.engage_timeout_s {
-                    self.fault = Some(BridgeFault::EngageTimeout);
+                    self.fault = Some(BridgeFault::EngageTimeout {
+                        timeout_s: self.config.engage_timeout_s,
+                        last: self.last_status().map(MoogStatus::state_word),
+                    });
                     self.enter(now_s, BridgePhase::Parking);
                     return Some(encode_command(word::PARK, &neutral));
                 }
@@ -541,6 +629,10 @@ pub struct MoogUdpDriver {
     base: std::net::SocketAddr,
     /// Datagrams from the base that were not a valid status, by count.
     pub bad_replies: u64,
+    /// Bad replies since the last valid status, and why the last was refused:
+    /// a base that only sends what motioncue refuses looks silent, and the fault
+    /// report says why.
+    refused: Option<(u64, String)>,
 }
 
 impl MoogUdpDriver {
@@ -563,11 +655,18 @@ impl MoogUdpDriver {
             socket,
             base,
             bad_replies: 0,
+            refused: None,
         })
     }
 
     pub fn bridge(&self) -> &MoogBridge {
         &self.bridge
+    }
+
+    fn refuse(&mut self, why: String) {
+        self.bad_replies += 1;
+        let count = self.refused.as_ref().map_or(0, |(count, _)| *count);
+        self.refused = Some((count + 1, why));
     }
 }
 
@@ -585,10 +684,13 @@ impl Driver for MoogUdpDriver {
         loop {
             match self.socket.recv_from(&mut buffer) {
                 Ok((length, from)) if from == self.base => match decode_status(&buffer[..length]) {
-                    Ok(status) => self.bridge.on_status(now_s, status),
-                    Err(_) => self.bad_replies += 1,
+                    Ok(status) => {
+                        self.bridge.on_status(now_s, status);
+                        self.refused = None;
+                    }
+                    Err(error) => self.refuse(error.to_string()),
                 },
-                Ok(_) => self.bad_replies += 1,
+                Ok((_, from)) => self.refuse(format!("a datagram from {from}, not the base")),
                 Err(error) if error.kind() == std::io::ErrorKind::WouldBlock => break,
                 Err(error) if error.kind() == std::io::ErrorKind::Interrupted => continue,
                 // A refused send shows up here on Linux: the base is not listening.
@@ -616,6 +718,21 @@ impl Driver for MoogUdpDriver {
     }
 
     fn fault(&self) -> Option<String> {
-        self.bridge.fault().map(ToString::to_string)
+        let fault = self.bridge.fault()?;
+        Some(match (&self.refused, fault) {
+            (
+                Some((count, why)),
+                BridgeFault::StatusTimeout(_) | BridgeFault::EngageTimeout { .. },
+            ) => format!(
+                "{fault}; {count} replies refused since the last valid status, the last: {why}"
+            ),
+            _ => fault.to_string(),
+        })
+    }
+
+    fn base_status(&self) -> Option<String> {
+        self.bridge
+            .last_status()
+            .map(|status| status.state_word().to_string())
     }
 }

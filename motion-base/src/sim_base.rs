@@ -3,9 +3,13 @@
 //! I/O: feed it command datagrams, step it, and read its status datagram.
 
 use crate::moog::{
-    COMMAND_SIZE, MachineState, MoogDof, MoogStatus, ProtocolError, decode_command, encode_status,
-    word,
+    COMMAND_SIZE, MachineState, MoogDof, MoogStatus, ProtocolError, STATE_MASK, decode_command,
+    encode_status, word,
 };
+
+/// The port `motioncue sim-base` listens on unless told otherwise: above 1023,
+/// so a normal user can bind it.
+pub const DEFAULT_PORT: u16 = 10991;
 
 /// Fault bit: a commanded degree of freedom outside the envelope.
 pub const FAULT_ENVELOPE: u32 = 1 << 0;
@@ -26,6 +30,9 @@ pub struct SimBaseConfig {
     pub engage_time_s: f64,
     /// Engaged without a command for this long is a watchdog fault (s).
     pub watchdog_s: f64,
+    /// Bits above the machine state in every state word (the low 4 bits are
+    /// ignored), as a real base reports its command mode and feedback type there.
+    pub other_state_bits: u32,
 }
 
 impl Default for SimBaseConfig {
@@ -35,6 +42,7 @@ impl Default for SimBaseConfig {
             envelope: [0.35, 0.35, 0.25, 0.3, 0.5, 0.3],
             engage_time_s: 1.0,
             watchdog_s: 0.5,
+            other_state_bits: 0,
         }
     }
 }
@@ -164,6 +172,7 @@ impl SimBase {
             faults: self.faults,
             io: 0,
             state: self.state,
+            other_bits: self.config.other_state_bits & !STATE_MASK,
             feedback: MoogDof {
                 roll_rad: p[0],
                 pitch_rad: p[1],

@@ -674,12 +674,11 @@ impl<T: Transport> Periodic for DriverLoop<T> {
         };
         let feedback = self.driver.step(now_s, &command)?;
         if feedback.state != self.state {
-            say(
-                out,
-                StageName::Driver,
-                now_s,
-                &format!("base {:?}", feedback.state),
-            )?;
+            let text = match self.driver.base_status() {
+                Some(status) => format!("base {:?} ({status})", feedback.state),
+                None => format!("base {:?}", feedback.state),
+            };
+            say(out, StageName::Driver, now_s, &text)?;
             self.state = feedback.state;
         }
         if let Some(fault) = self.driver.fault()

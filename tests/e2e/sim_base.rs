@@ -27,7 +27,8 @@ fn largest_steps(lines: &[String]) -> Vec<f64> {
 
 #[test]
 fn serve_engages_a_moog_style_base_streams_inside_the_envelope_and_parks_on_sigterm() {
-    let mut base = Process::start(&["sim-base", "--port", "0"]);
+    // Command mode and feedback-type bits above the state, as a real base sends.
+    let mut base = Process::start(&["sim-base", "--port", "0", "--state-bits", "0xa0"]);
     let base_address = base.address_after("sim-base listening on ");
     let mut serve = Process::start(&[
         "serve",
@@ -48,7 +49,11 @@ fn serve_engages_a_moog_style_base_streams_inside_the_envelope_and_parks_on_sigt
     let stop = Arc::new(AtomicBool::new(false));
     let sender = send_motion(input, stop.clone());
     base.wait_for("state Engaged", Duration::from_secs(15));
-    serve.wait_for("base Engaged", Duration::from_secs(5));
+    let (_, engaged) = serve.wait_for("base Engaged", Duration::from_secs(5));
+    assert!(
+        engaged.contains("base Engaged (status word 0x000000a3: state 3, other bits 0xa0)"),
+        "{engaged}"
+    );
     std::thread::sleep(Duration::from_secs(2));
 
     let (serve_ok, serve_lines) = serve.terminate();
@@ -487,4 +492,36 @@ fn sim_base_refuses_a_duration_that_is_not_a_positive_number() {
             "{stderr}"
         );
     }
+}
+
+#[test]
+fn sim_base_listens_on_an_unprivileged_loopback_port_by_default() {
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args(["sim-base", "--duration", "0.3"])
+        .output()
+        .expect("motioncue runs");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        stdout.contains("sim-base listening on 127.0.0.1:10991"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn sim_base_refuses_state_bits_that_overlap_the_machine_state() {
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args(["sim-base", "--port", "0", "--state-bits", "0xa3"])
+        .output()
+        .expect("motioncue runs");
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success());
+    assert!(
+        stderr.contains("0xa3 sets bits of the machine state (the low 4 bits)"),
+        "{stderr}"
+    );
 }
