@@ -8,7 +8,9 @@ use controller::ControllerConfig;
 use cueing::WashoutConfig;
 use motion_base::envelope::Envelope;
 use motion_base::moog::BridgeConfig;
-use platform::{PLATFORM_TABLES, PlatformConfig, PlatformModel, REFERENCE_HEXAPOD_TOML};
+use platform::{
+    PLATFORM_TABLES, PlantConfig, PlatformConfig, PlatformModel, REFERENCE_HEXAPOD_TOML,
+};
 
 /// The top-level keys of a config file besides the platform's own
 /// ([`PLATFORM_TABLES`]), with the crate that reads each.
@@ -34,6 +36,19 @@ impl LoadedConfig {
     /// The controller's tick (s): the clock of the whole pipeline.
     pub fn control_period_s(&self) -> f64 {
         self.controller.control_period_s
+    }
+
+    /// The simulated plant's settings: the defaults, stepped at the control period.
+    pub fn plant_config(&self) -> PlantConfig {
+        plant_config(self.control_period_s())
+    }
+}
+
+/// The plant settings every simulated run uses at `control_period_s`.
+fn plant_config(control_period_s: f64) -> PlantConfig {
+    PlantConfig {
+        control_period_s,
+        ..PlantConfig::default()
     }
 }
 
@@ -71,6 +86,10 @@ pub fn load_text(text: &str, source: &str) -> anyhow::Result<LoadedConfig> {
     let model = platform.validate().with_context(invalid)?;
     let controller = ControllerConfig::from_toml(text).with_context(invalid)?;
     controller.validate().with_context(invalid)?;
+    // The simulated plant must hold the payload on its brakes at neutral, where
+    // `serve` parks it.
+    let plant = plant_config(controller.control_period_s);
+    platform::check_braked_plant(&model, &plant, &platform::Pose::zeros()).with_context(invalid)?;
     let washout = WashoutConfig::from_toml(text).with_context(invalid)?;
     washout.validate().with_context(invalid)?;
     let envelope: Envelope = platform::table_from_toml(text, "envelope").with_context(invalid)?;

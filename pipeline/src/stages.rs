@@ -15,8 +15,8 @@ use ipc::{
     nanos_from_seconds, seconds_from_nanos,
 };
 use platform::{
-    LegVector, PlantConfig, PlantError, PlantSimulator, PlantTruth, PlatformModel, Pose,
-    TaskTrajectory, Twist, advance_pose,
+    LegVector, PlantError, PlantSimulator, PlantTruth, PlatformModel, Pose, TaskTrajectory, Twist,
+    advance_pose,
 };
 
 use crate::config::LoadedConfig;
@@ -338,12 +338,9 @@ pub struct PlantStage {
 impl PlantStage {
     /// The plant at rest at neutral.
     pub fn new(config: &LoadedConfig) -> anyhow::Result<Self> {
-        let plant_config = PlantConfig {
-            control_period_s: config.control_period_s(),
-            ..PlantConfig::default()
-        };
-        let mut plant = PlantSimulator::new(config.model.clone(), plant_config, &Pose::zeros())
-            .context("plant")?;
+        let mut plant =
+            PlantSimulator::new(config.model.clone(), config.plant_config(), &Pose::zeros())
+                .context("plant")?;
         let feedback = LegFeedback {
             leg_length_m: array6(plant.measured_lengths().as_slice()),
             ..LegFeedback::default()

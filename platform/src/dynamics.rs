@@ -309,6 +309,21 @@ impl PlatformModel {
         }
     }
 
+    /// The largest eigenvalue of `J M^-1 J^T` at the pose of `legs` (1/kg): the
+    /// inverse of the smallest effective mass that some combination of leg forces
+    /// accelerates. A spring or damper on every leg (the brakes, the end stops) is
+    /// fastest against it. A centre of mass off the axis makes it larger: a leg far
+    /// from the centre of mass turns a payload of small inertia about it.
+    pub fn largest_inverse_leg_mass(&self, legs: &LegKinematics) -> f64 {
+        let mass = self.task_space_dynamics(legs, &Twist::zeros()).mass;
+        let Some(cholesky) = mass.cholesky() else {
+            return f64::INFINITY;
+        };
+        let compliance = legs.jacobian * cholesky.solve(&legs.jacobian.transpose());
+        let symmetric = 0.5 * (compliance + compliance.transpose());
+        symmetric.symmetric_eigenvalues().max()
+    }
+
     /// Leg forces that hold the platform still at the pose of `legs`:
     /// `F = J^-T H(X, 0)`.
     pub fn static_leg_forces(&self, legs: &LegKinematics) -> Result<LegVector, KinematicsError> {

@@ -43,5 +43,6 @@ pub use model::{
     pose_difference_as_twist, rotation_from_euler, twist_from_pose_rate,
 };
 pub use plant::{
-    EncoderConfig, LegDisturbance, PlantConfig, PlantError, PlantSimulator, PlantTruth,
+    EncoderConfig, LegDisturbance, MAX_STIFF_SUBSTEPS, PlantConfig, PlantError, PlantSimulator,
+    PlantTruth, check_braked_plant,
 };

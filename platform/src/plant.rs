@@ -6,14 +6,31 @@
 //! reports only leg lengths, as encoders would.
 //!
 //! The brakes (1e7 N/m, 5e4 N s/m) and end stops are stiff: RK4 needs the full
-//! `substeps` (4) to stay stable with the brakes locked, and diverges with 2. Away
-//! from them the rigid body is smooth, and one RK4 step per period
-//! (`smooth_substeps`) reproduces a 64-sub-step integration to about 1e-11 m in
-//! closed loop. So a period uses `substeps` when the brakes are locked or any leg
-//! starts it within reach of an end stop (1 mm plus twice its travel at the
-//! current speed), `smooth_substeps` otherwise. Disturbances are piecewise
-//! constant: a period is split where one starts or ends, so RK4 never integrates
-//! across the jump.
+//! `substeps` (4; at least 3) to stay stable with the brakes locked on the
+//! reference hexapod, and more for other payloads (below). Away from them the
+//! rigid body is smooth, and one RK4 step per period (`smooth_substeps`)
+//! reproduces a 64-sub-step integration to about 1e-11 m in closed loop. So a
+//! period uses `substeps` when the brakes are locked or any leg starts it within
+//! reach of an end stop (1 mm plus twice its travel at the current speed),
+//! `smooth_substeps` otherwise. Disturbances are piecewise constant: a period is
+//! split where one starts or ends, so RK4 never integrates across the jump.
+//!
+//! How many sub-steps the stiff forces need depends on the payload. Linearised at
+//! a pose, a spring `k` and damper `c` on every leg give one mode per eigenvalue
+//! `mu` of `J M^-1 J^T` (the inverse effective masses along the legs), with
+//! `s^2 + c mu s + k mu = 0`. The brakes are overdamped, and their fast root is
+//! about `c mu`: 5.9e3 /s on the reference hexapod (smallest effective mass
+//! 8.2 kg), but 1.3e4 to 1.5e4 /s with its centre of mass 0.5 m off the axis
+//! (3.4 to 3.7 kg: a leg far from the centre of mass turns a payload of small
+//! inertia about it). RK4 is stable for `h |s|` up to 2.785 on the real axis, so
+//! 4 sub-steps of a 1 ms period (`h |s|` 3.3 to 3.6) threw the legs out of the
+//! stroke within 5 ms and the state went non-finite by 73 ms. A period therefore
+//! takes at least enough sub-steps for `h |s| <= 2` (RK4's region holds the left
+//! half-disk of radius 2.5; the rest is margin) at the fastest mode of the forces
+//! acting: the brakes' at the pose they locked, the end stops' (plus the brakes')
+//! at the current pose. [`PlantSimulator::new`] refuses a payload whose braked
+//! plant would need more than [`MAX_STIFF_SUBSTEPS`] at its initial pose
+//! ([`check_braked_plant`]).
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rand::SeedableRng;
@@ -23,9 +40,136 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, check_range};
 use crate::kinematics::{
-    KinematicsError, LEG_ELEMENTS, LegGeometry, TWIST_ELEMENTS, check_finite, pose_from_frame,
+    KinematicsError, LEG_ELEMENTS, LegGeometry, LegKinematics, TWIST_ELEMENTS, check_finite,
+    pose_from_frame,
 };
 use crate::model::{LegVector, PlatformModel, Pose, Twist, rotation_from_euler};
+
+/// The largest `h |s|` one RK4 sub-step of `h` may take on a mode `s` of the stiff
+/// leg forces. RK4 is stable on the left half-disk of radius 2.5 (its amplification
+/// is at most 0.87 on the rim) and on the real axis to 2.785; 2 keeps a margin for
+/// what the linearisation leaves out.
+const STIFF_STEP_REACH: f64 = 2.0;
+
+/// The most RK4 sub-steps a control period may take on the stiff forces of the
+/// brakes or end stops, so the plant keeps real time at 1 kHz: 16 times the
+/// default `substeps`.
+pub const MAX_STIFF_SUBSTEPS: u32 = 64;
+
+/// The most sub-steps any period takes (the bound on `plant.substeps`).
+const SUBSTEP_CEILING: u32 = 1000;
+
+/// The fastest rate `|s|` (1/s) of the modes `s^2 + c mu s + k mu = 0` of a spring
+/// `stiffness` and damper `damping` on every leg, for the largest inverse effective
+/// leg mass `mu` (1/kg). Both roots grow with `mu`.
+fn fastest_leg_mode(inverse_mass: f64, stiffness: f64, damping: f64) -> f64 {
+    let damping_rate = damping * inverse_mass;
+    let stiffness_rate = stiffness * inverse_mass;
+    let discriminant = damping_rate * damping_rate - 4.0 * stiffness_rate;
+    if discriminant >= 0.0 {
+        0.5 * (damping_rate + discriminant.sqrt())
+    } else {
+        stiffness_rate.sqrt()
+    }
+}
+
+/// The RK4 sub-steps (unrounded) a period of `period_s` needs to stay stable on a
+/// spring `stiffness` and damper `damping` along every leg at the pose of `legs`.
+fn stiff_substeps_needed(
+    model: &PlatformModel,
+    legs: &LegKinematics,
+    period_s: f64,
+    stiffness: f64,
+    damping: f64,
+) -> f64 {
+    let inverse_mass = model.largest_inverse_leg_mass(legs);
+    period_s * fastest_leg_mode(inverse_mass, stiffness, damping) / STIFF_STEP_REACH
+}
+
+/// Sub-steps for a period with those stiff forces: at least `config.substeps`,
+/// at most the ceiling.
+fn stiff_substeps(
+    model: &PlatformModel,
+    config: &PlantConfig,
+    legs: &LegKinematics,
+    stiffness: f64,
+    damping: f64,
+) -> u32 {
+    let needed = stiff_substeps_needed(model, legs, config.control_period_s, stiffness, damping);
+    let needed = needed.ceil().min(f64::from(SUBSTEP_CEILING)) as u32;
+    needed.max(config.substeps)
+}
+
+/// Refuses a payload whose plant cannot be held on its brakes at `pose`: RK4 would
+/// need more than [`MAX_STIFF_SUBSTEPS`] sub-steps per period to stay stable on
+/// them. The error names `payload.centre_of_mass_m`, the value, and how far off
+/// the axis it may be in its direction with this mass and inertia.
+pub fn check_braked_plant(
+    model: &PlatformModel,
+    config: &PlantConfig,
+    pose: &Pose,
+) -> Result<(), ConfigError> {
+    let needed = |model: &PlatformModel| {
+        stiff_substeps_needed(
+            model,
+            &model.legs(pose),
+            config.control_period_s,
+            config.brake_stiffness_n_per_m,
+            config.brake_damping_n_s_per_m,
+        )
+    };
+    let limit = f64::from(MAX_STIFF_SUBSTEPS);
+    let here = needed(model);
+    if here <= limit {
+        return Ok(());
+    }
+    let centre = model.centre_of_mass_m;
+    let off_axis_m = centre.xy().norm();
+    let with_offset = |share: f64| {
+        let mut trial = model.clone();
+        trial.centre_of_mass_m = Vector3::new(centre.x * share, centre.y * share, centre.z);
+        trial
+    };
+    let brakes = format!(
+        "the leg brakes ({} N/m, {} N s/m) would need {:.0} RK4 sub-steps per {} s period \
+         to hold it stably (smallest effective leg mass {:.3} kg at pose {:?}), over the {} \
+         the plant may take",
+        config.brake_stiffness_n_per_m,
+        config.brake_damping_n_s_per_m,
+        here.ceil(),
+        config.control_period_s,
+        1.0 / model.largest_inverse_leg_mass(&model.legs(pose)),
+        pose.as_slice(),
+        MAX_STIFF_SUBSTEPS
+    );
+    let expected = if needed(&with_offset(0.0)) > limit {
+        format!(
+            "a payload the braked plant can hold, but even on the axis {brakes}: raise \
+             payload.inertia_kg_m2 or payload.mass_kg"
+        )
+    } else {
+        // The largest share of the offset that still holds, by bisection.
+        let (mut inside, mut outside) = (0.0, 1.0);
+        for _ in 0..40 {
+            let share = 0.5 * (inside + outside);
+            if needed(&with_offset(share)) <= limit {
+                inside = share;
+            } else {
+                outside = share;
+            }
+        }
+        format!(
+            "a centre of mass at most {:.3} m off the axis in this direction with this \
+             payload.mass_kg and payload.inertia_kg_m2 (it is {off_axis_m:.3} m off): {brakes}",
+            inside * off_axis_m
+        )
+    };
+    Err(ConfigError::OutOfRange {
+        key: "payload.centre_of_mass_m".into(),
+        value: format!("{:?}", [centre.x, centre.y, centre.z]),
+        expected,
+    })
+}
 
 /// Plant settings. All have defaults; TOML tables use these key names.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -211,6 +355,8 @@ pub struct PlantSimulator {
     actuator_forces_n: LegVector,
     saturated_mask: u32,
     brake_lengths_m: Option<LegVector>,
+    /// Sub-steps per period on the brakes, from the pose they locked at.
+    braked_substeps: u32,
     noise: Option<(Pcg64Mcg, Normal<f64>)>,
     /// The legs at the current state, computed once per step.
     legs: LegGeometry,
@@ -225,6 +371,7 @@ impl PlantSimulator {
     ) -> Result<Self, PlantError> {
         validate(&config)?;
         model.inverse_kinematics(initial_pose)?;
+        check_braked_plant(&model, &config, initial_pose)?;
         let rotation = rotation_from_euler(initial_pose[3], initial_pose[4], initial_pose[5]);
         let orientation = UnitQuaternion::from_matrix(&rotation).into_inner();
         let position = model.neutral_position_m()
@@ -249,14 +396,15 @@ impl PlantSimulator {
         let legs = legs_at(&model, &state);
         Ok(Self {
             model,
-            config,
             state,
             steps: 0,
             actuator_forces_n: LegVector::zeros(),
             saturated_mask: 0,
             brake_lengths_m: None,
+            braked_substeps: config.substeps,
             noise,
             legs,
+            config,
         })
     }
 
@@ -284,6 +432,20 @@ impl PlantSimulator {
     /// commands are ignored; disturbances still act.
     pub fn lock_legs(&mut self) {
         self.brake_lengths_m = Some(self.legs.lengths_m);
+        let config = &self.config;
+        self.braked_substeps = stiff_substeps(
+            &self.model,
+            config,
+            &self.kinematics_now(),
+            config.brake_stiffness_n_per_m,
+            config.brake_damping_n_s_per_m,
+        );
+    }
+
+    /// The inverse kinematics (with the Jacobian) at the current state.
+    fn kinematics_now(&self) -> LegKinematics {
+        self.model
+            .legs_at(&self.state.position, &rotation_of(&self.state))
     }
 
     /// Releases the leg brakes.
@@ -375,13 +537,12 @@ impl PlantSimulator {
     }
 
     /// Sub-steps for the coming period: `substeps` if the brakes are locked or a leg
-    /// may reach an end stop within it, else `smooth_substeps`.
+    /// may reach an end stop within it, else `smooth_substeps`; more when the
+    /// stiff forces' fastest mode needs them (module docs).
     fn substeps_now(&self) -> u32 {
         let config = &self.config;
         let smooth = config.smooth_substeps.min(config.substeps);
-        if self.brake_lengths_m.is_some() || smooth == config.substeps {
-            return config.substeps;
-        }
+        let braked = self.brake_lengths_m.is_some();
         let legs = &self.legs;
         let speeds = legs.leg_velocities(&self.state.twist);
         let [min_m, max_m] = self.model.stroke_m;
@@ -390,10 +551,21 @@ impl PlantSimulator {
             let length = legs.lengths_m[leg];
             !(length - reach > min_m && length + reach < max_m)
         });
-        if near_end_stop {
-            config.substeps
-        } else {
-            smooth
+        match (braked, near_end_stop) {
+            (false, false) => smooth,
+            (true, false) => self.braked_substeps,
+            (_, true) => {
+                let (mut stiffness, mut damping) = (
+                    config.end_stop_stiffness_n_per_m,
+                    config.end_stop_damping_n_s_per_m,
+                );
+                if braked {
+                    stiffness += config.brake_stiffness_n_per_m;
+                    damping += config.brake_damping_n_s_per_m;
+                }
+                let kinematics = self.kinematics_now();
+                stiff_substeps(&self.model, config, &kinematics, stiffness, damping)
+            }
         }
     }
 
@@ -542,12 +714,13 @@ fn validate(config: &PlantConfig) -> Result<(), PlantError> {
         check_range(&format!("plant.{key}"), value, min, max).map(|_| ())
     };
     range("control_period_s", config.control_period_s, 1e-5, 0.1)?;
-    range("substeps", f64::from(config.substeps), 1.0, 1000.0)?;
+    let ceiling = f64::from(SUBSTEP_CEILING);
+    range("substeps", f64::from(config.substeps), 1.0, ceiling)?;
     range(
         "smooth_substeps",
         f64::from(config.smooth_substeps),
         1.0,
-        1000.0,
+        ceiling,
     )?;
     range(
         "end_stop_stiffness_n_per_m",

@@ -1,6 +1,7 @@
 //! Tests of the platform model (config, kinematics, dynamics) and the plant
 //! simulator, in one test binary.
 
+mod braked;
 mod config;
 mod dynamics;
 mod kinematics;
