@@ -229,13 +229,13 @@ impl Server {
     /// Restarts any stage whose process has exited; returns how many.
     fn restart_exited(&mut self) -> u32 {
         let mut restarted = 0;
-        for index in 0..STAGES.len() {
+        for (index, name) in STAGES.iter().enumerate() {
             let exited = self.stages[index]
                 .as_mut()
                 .is_some_and(|stage| stage.child.try_wait().expect("status").is_some());
             if exited {
                 let (ok, lines) = self.stages[index].take().expect("stage").wait();
-                self.finished.push((STAGES[index].to_string(), ok, lines));
+                self.finished.push((name.to_string(), ok, lines));
                 self.start_stage(index);
                 restarted += 1;
             }
