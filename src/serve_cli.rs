@@ -33,7 +33,8 @@ use pipeline::clock::{Clock, StopRequest, Ticker, WallClock};
 use pipeline::peers::{StageName, watch_iceoryx};
 use pipeline::run_log::RunHeader;
 use pipeline::serve::{
-    ControllerLoop, CueingLoop, DriverLoop, LoopContext, Periodic, PlantLoop, say,
+    ControllerLoop, CueingLoop, DriverLoop, LoopContext, PARK_CONFIRM_TIMEOUT_S, Periodic,
+    PlantLoop, say,
 };
 use pipeline::simulated_base::SimulatedBase;
 use sources::{Counters, describe, start_sources};
@@ -162,7 +163,7 @@ fn stage_names() -> impl clap::builder::TypedValueParser<Value = StageName> {
 pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
     // Checked once here, so a bad option or config starts nothing.
     args.options.validate()?;
-    args.options.config.load()?;
+    let loaded = args.options.config.load()?;
     // The `serve` node marks the instance as taken while this server runs.
     let owner = Iceoryx::for_stage(&args.options.instance, "serve")?;
     refuse_if_running(&owner, &args.options.instance, "serve")?;
@@ -231,6 +232,14 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
                         writeln!(out, "{} stage failed: stopping the server", stage.name())?;
                     }
                     failures.push(stage.name());
+                    // Nothing else talks to a Moog base: park it from here.
+                    if let (StageName::Driver, Some(base)) = (stage, args.options.moog) {
+                        signal_children(&children, libc::SIGTERM);
+                        forwarded = forwarded.max(1);
+                        if let Err(error) = park_the_moog_base(&loaded, base, out) {
+                            writeln!(out, "serve: {error:#}")?;
+                        }
+                    }
                 }
             } else {
                 index += 1;
@@ -297,6 +306,42 @@ pub fn stage(args: StageArgs, out: &mut impl Write) -> anyhow::Result<()> {
         }
     };
     pipeline::serve::run(task.as_mut(), &clock, &stop, out)
+}
+
+/// After the driver stage died: a new bridge takes the Moog base over where it
+/// was left and parks it, waiting up to `PARK_CONFIRM_TIMEOUT_S` for the base to
+/// report idle.
+fn park_the_moog_base(
+    loaded: &LoadedConfig,
+    base: std::net::SocketAddr,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
+    writeln!(out, "serve: driver stage lost: parking the base at {base}")?;
+    out.flush()?;
+    let mut driver = MoogUdpDriver::new(loaded.moog, base, None)?;
+    driver.take_over_and_park();
+    let legs = loaded.model.legs(&platform::Pose::zeros());
+    let hold = motion_base::DriveCommand {
+        pose: [0.0; 6],
+        leg_length_m: pipeline::stages::array6(legs.lengths_m.as_slice()),
+    };
+    let started = std::time::Instant::now();
+    loop {
+        let now_s = started.elapsed().as_secs_f64();
+        driver.step(now_s, &hold)?;
+        let bridge = driver.bridge();
+        if bridge.phase() == motion_base::moog::BridgePhase::Idle && bridge.last_status().is_some()
+        {
+            let status = driver.base_status().unwrap_or_default();
+            writeln!(out, "serve: base parked ({status})")?;
+            return Ok(());
+        }
+        anyhow::ensure!(
+            now_s < PARK_CONFIRM_TIMEOUT_S,
+            "the base at {base} did not confirm the park within {PARK_CONFIRM_TIMEOUT_S} s"
+        );
+        std::thread::sleep(Duration::from_secs_f64(1.0 / loaded.moog.rate_hz));
+    }
 }
 
 /// The motion base `--moog`, `--leg-frame` or `--leg-frame-serial` names, else

@@ -435,6 +435,8 @@ pub struct MoogBridge {
     started_s: Option<f64>,
     fault: Option<BridgeFault>,
     transitions: Vec<(f64, BridgePhase)>,
+    /// Send PARK from the first tick, whatever the base's state.
+    taking_over: bool,
 }
 
 impl MoogBridge {
@@ -449,6 +451,7 @@ impl MoogBridge {
             started_s: None,
             fault: None,
             transitions: Vec::new(),
+            taking_over: false,
         }
     }
 
@@ -483,6 +486,14 @@ impl MoogBridge {
     pub fn request_park(&mut self) {
         self.park_requested = true;
         self.engage_requested = false;
+    }
+
+    /// For a bridge started after the one driving the base died, with the base
+    /// in whatever state it was left: sends PARK from the first tick and
+    /// until the base reports idle (or faulted and settled).
+    pub fn take_over_and_park(&mut self) {
+        self.request_park();
+        self.taking_over = true;
     }
 
     /// A status reply received at `now_s`.
@@ -532,6 +543,11 @@ impl MoogBridge {
         }
         let neutral = MoogDof::from_pose(&[0.0; 6], self.config.heave_offset_m);
         match self.phase {
+            BridgePhase::Idle if self.taking_over => {
+                self.taking_over = false;
+                self.enter(now_s, BridgePhase::Parking);
+                Some(encode_command(word::PARK, &neutral))
+            }
             BridgePhase::Idle => {
                 if self.engage_requested && self.fault.is_none() {
                     self.enter(now_s, BridgePhase::SettingMode);
@@ -661,6 +677,12 @@ impl MoogUdpDriver {
 
     pub fn bridge(&self) -> &MoogBridge {
         &self.bridge
+    }
+
+    /// Parks a base another driver left in an unknown state
+    /// ([`MoogBridge::take_over_and_park`]).
+    pub fn take_over_and_park(&mut self) {
+        self.bridge.take_over_and_park();
     }
 
     fn refuse(&mut self, why: String) {

@@ -259,6 +259,48 @@ fn a_base_that_never_engages_is_an_engage_timeout() {
     assert_eq!(run.bridge.drive_state(), motion_base::DriveState::Idle);
 }
 
+/// A new bridge, started after the one that engaged the base died mid-motion,
+/// knows nothing of the base: taking over, it sends PARK at once and until the
+/// base reports idle.
+#[test]
+fn a_bridge_that_takes_over_parks_a_base_left_engaged() {
+    let mut run = Loop::new(SimBaseConfig::default());
+    run.bridge.request_engage();
+    run.run(2.0, &[0.0; 6]);
+    let setpoint = [0.05, -0.03, -0.02, 0.04, 0.0, 0.1];
+    run.run(1.0, &setpoint);
+    assert_eq!(run.base.state(), MachineState::Engaged);
+    // The old bridge is gone; a fresh one would wait for a request and send nothing.
+    run.bridge = MoogBridge::new(BridgeConfig::default());
+    let commands = run.base.commands();
+    run.run(0.3, &[0.0; 6]);
+    assert_eq!(
+        run.base.commands(),
+        commands,
+        "a fresh bridge sends nothing"
+    );
+    run.bridge.take_over_and_park();
+    run.run(0.05, &[0.0; 6]);
+    assert_eq!(run.bridge.phase(), BridgePhase::Parking);
+    assert_eq!(run.base.state(), MachineState::Parking);
+    run.run(3.0, &[0.0; 6]);
+    assert_eq!(run.base.state(), MachineState::Idle);
+    assert_eq!(run.bridge.phase(), BridgePhase::Idle);
+
+    // Later than the base's watchdog: it has faulted and settled; the take-over
+    // ends all the same.
+    run.bridge = MoogBridge::new(BridgeConfig::default());
+    run.bridge.request_engage();
+    run.run(2.0, &setpoint);
+    assert_eq!(run.base.state(), MachineState::Engaged);
+    run.bridge = MoogBridge::new(BridgeConfig::default());
+    run.run(3.0, &[0.0; 6]);
+    assert!(run.base.state().is_fault(), "{:?}", run.base.state());
+    run.bridge.take_over_and_park();
+    run.run(3.0, &[0.0; 6]);
+    assert_eq!(run.bridge.phase(), BridgePhase::Idle);
+}
+
 #[test]
 fn the_simulated_base_faults_when_commands_stop() {
     let mut base = SimBase::new(SimBaseConfig::default());

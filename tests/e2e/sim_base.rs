@@ -164,6 +164,66 @@ fn the_moog_path_engages_again_after_an_input_gap() {
     );
 }
 
+/// A SIGKILLed driver stage leaves the base engaged mid-motion: `serve` takes
+/// the base over and parks it, and says so.
+#[test]
+fn a_killed_driver_stage_makes_serve_park_the_base() {
+    let mut base = Process::start(&["sim-base", "--port", "0"]);
+    let base_address = base.address_after("sim-base listening on ");
+    let mut serve = Process::start(&[
+        "serve",
+        "--instance",
+        &instance("kill"),
+        "--moog",
+        &base_address,
+        "--native",
+        "0",
+    ]);
+    let input = serve.address_after("listening native on ");
+    let (_, started) = serve.wait_for("started driver stage, pid ", Duration::from_secs(5));
+    let pid: libc::pid_t = started
+        .rsplit(' ')
+        .next()
+        .and_then(|pid| pid.parse().ok())
+        .expect("driver pid");
+    let stop = Arc::new(AtomicBool::new(false));
+    let sender = send_motion(input, stop.clone());
+    serve.wait_for("base Engaged", Duration::from_secs(20));
+    std::thread::sleep(Duration::from_secs(1));
+    // SAFETY: kill(2) on the driver stage, a child of our child.
+    unsafe {
+        libc::kill(pid, libc::SIGKILL);
+    }
+    serve.wait_for("base parked", Duration::from_secs(15));
+    base.wait_for("state Idle", Duration::from_secs(5));
+    let (serve_ok, serve_lines) = serve.wait();
+    stop.store(true, Ordering::Relaxed);
+    sender.join().expect("sender");
+    let (_, base_lines) = base.terminate();
+    assert!(!serve_ok, "a killed stage is a failure: {serve_lines:#?}");
+    assert!(
+        serve_lines
+            .iter()
+            .any(|line| line.contains("driver stage lost: parking the base")),
+        "{serve_lines:#?}"
+    );
+    let position = |text: &str| {
+        base_lines
+            .iter()
+            .rposition(|line| line.contains(text))
+            .unwrap_or_else(|| panic!("no {text:?} in {base_lines:#?}"))
+    };
+    // Parked by the new bridge, not by the base's own watchdog.
+    assert!(
+        position("state Parking") < position("state Idle"),
+        "{base_lines:#?}"
+    );
+    assert!(
+        base_lines.iter().all(|line| !line.contains("Fault")),
+        "{base_lines:#?}"
+    );
+}
+
 #[test]
 fn an_envelope_fault_on_the_base_makes_the_driver_park_and_report_it() {
     let mut base = Process::start(&[
