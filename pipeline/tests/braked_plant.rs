@@ -5,6 +5,7 @@
 use ipc::LegFeedback;
 use ipc::transport::{InProcess, Subscribe, Transport};
 use pipeline::LoadedConfig;
+use pipeline::clock::Stop;
 use pipeline::peers::PeerStates;
 use pipeline::serve::{LoopContext, Periodic, PlantLoop};
 
@@ -48,7 +49,7 @@ fn serve_s_plant_holds_an_off_axis_payload_on_its_brakes_for_5_s() {
         let mut readings = 0;
         for tick in 0..5000 {
             let now_s = f64::from(tick) * 1e-3;
-            if let Err(error) = plant.tick(now_s, false, &mut out) {
+            if let Err(error) = plant.tick(now_s, Stop::No, &mut out) {
                 panic!("{centre:?} at {now_s} s: {error:#}");
             }
             while let Some(reading) = feedback.receive().expect("receive") {
