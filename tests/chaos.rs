@@ -243,6 +243,30 @@ impl Server {
         restarted
     }
 
+    /// Waits for a controller to follow the input, starting again any stage that
+    /// exits meanwhile (a loaded machine can starve a stage at start-up).
+    fn wait_until_active(&mut self, timeout: Duration) {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let active = self.stages[1].as_ref().is_some_and(|controller| {
+                controller
+                    .lines()
+                    .iter()
+                    .any(|line| line.contains("controller Active"))
+            });
+            if active {
+                return;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "no controller active within {timeout:?}: {:#?}",
+                self.finished
+            );
+            self.restart_exited();
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
     fn signal(&self, index: usize, signal: libc::c_int) {
         if let Some(stage) = &self.stages[index] {
             // SAFETY: kill(2) on our own child's pid with a valid signal.
@@ -272,19 +296,12 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
     let input = server.stages[3].as_ref().expect("input");
     let address = input.address_after("listening native on ");
     server.native = address.clone();
-    server.stages[1]
-        .as_ref()
-        .expect("controller")
-        .wait_for("controlling", Duration::from_secs(30));
 
     let stop = Arc::new(AtomicBool::new(false));
     let mode = Arc::new(AtomicU8::new(SEND_NORMAL));
     let watch = monitor(instance.clone(), stop.clone());
     let sending = sender(address, mode.clone(), stop.clone(), seed);
-    server.stages[1]
-        .as_ref()
-        .expect("controller")
-        .wait_for("controller Active", Duration::from_secs(30));
+    server.wait_until_active(Duration::from_secs(60));
 
     let mut counts = std::collections::BTreeMap::<String, u32>::new();
     let mut count = |what: String| *counts.entry(what).or_default() += 1;

@@ -8,19 +8,28 @@ use ipc::AircraftMotion;
 #[derive(Debug, Clone, Copy)]
 pub struct Latest<M> {
     newest: Option<(M, f64)>,
+    /// Updates without a message since the newest came.
+    empty_updates: u32,
 }
 
 impl<M> Default for Latest<M> {
     fn default() -> Self {
-        Self { newest: None }
+        Self {
+            newest: None,
+            empty_updates: 0,
+        }
     }
 }
 
 impl<M: Copy> Latest<M> {
     /// Takes `message` as the newest when there is one; returns it.
     pub fn update(&mut self, message: Option<M>, now_s: f64) -> Option<M> {
-        if let Some(message) = message {
-            self.newest = Some((message, now_s));
+        match message {
+            Some(message) => {
+                self.newest = Some((message, now_s));
+                self.empty_updates = 0;
+            }
+            None => self.empty_updates = self.empty_updates.saturating_add(1),
         }
         message
     }
@@ -41,6 +50,13 @@ impl<M: Copy> Latest<M> {
     /// A message came once and none for longer than `timeout_s` since.
     pub fn stale(&self, now_s: f64, timeout_s: f64) -> bool {
         self.newest.is_some() && self.fresh(now_s, Some(timeout_s)).is_none()
+    }
+
+    /// [`Self::stale`], and no message over the last `updates` updates either:
+    /// a stage that was itself held up (a loaded machine) looks again before it
+    /// calls its peer silent.
+    pub fn silent(&self, now_s: f64, timeout_s: f64, updates: u32) -> bool {
+        self.stale(now_s, timeout_s) && self.empty_updates >= updates
     }
 }
 
@@ -64,5 +80,27 @@ pub fn aircraft_input(
         Some(motion) if motion.paused() => AircraftInput::Paused,
         Some(motion) => AircraftInput::Running(cue_input(motion)),
         None => AircraftInput::Lost,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn silence_needs_the_timeout_and_enough_looks() {
+        let mut latest = Latest::default();
+        latest.update(Some(1u8), 0.0);
+        // One look 0.2 s late, after a stall: stale, but not yet silent.
+        latest.update(None, 0.2);
+        assert!(latest.stale(0.2, 0.05));
+        assert!(!latest.silent(0.2, 0.05, 20));
+        for tick in 1..20 {
+            latest.update(None, 0.2 + f64::from(tick) * 1e-3);
+        }
+        assert!(latest.silent(0.22, 0.05, 20));
+        // A message resets both.
+        latest.update(Some(2), 0.221);
+        assert!(!latest.silent(0.3, 0.05, 20));
     }
 }

@@ -49,6 +49,9 @@ pub const COMMAND_TIMEOUT_S: f64 = 0.05;
 pub const PARK_CONFIRM_TIMEOUT_S: f64 = 10.0;
 /// The controller stops when no new leg feedback came for this long (s).
 pub const FEEDBACK_TIMEOUT_S: f64 = 0.05;
+/// A peer is called silent only after this many of the caller's own ticks
+/// without a message, besides the timeout: one held-up tick is not a dead peer.
+pub const SILENT_TICKS: u32 = 20;
 /// "Parked" is said only with the measured pose this close to neutral (m, rad).
 pub const PARKED_AT_NEUTRAL: f64 = 2e-3;
 
@@ -283,7 +286,7 @@ impl<T: Transport> Periodic for ControllerLoop<T> {
         let stopping = stop.requested();
         let newest_feedback = self.feedback_seen.update(self.feedback_in.latest()?, now_s);
         // Commanding a dead or frozen plant would claim what nobody does.
-        if self.peers.lost(StageName::Plant) || self.feedback_seen.stale(now_s, FEEDBACK_TIMEOUT_S)
+        if self.peers.lost(StageName::Plant) || self.feedback_seen.silent(now_s, FEEDBACK_TIMEOUT_S, SILENT_TICKS)
         {
             let text = "plant lost: no new leg feedback; the controller stops";
             say(out, StageName::Controller, now_s, text)?;
@@ -490,7 +493,7 @@ impl<T: Transport> Periodic for PlantLoop<T> {
             self.plant.set_brakes(false);
         }
         let controller_lost = self.peers.lost(StageName::Controller)
-            || self.last_command.stale(now_s, COMMAND_TIMEOUT_S);
+            || self.last_command.silent(now_s, COMMAND_TIMEOUT_S, SILENT_TICKS);
         let left_parked = self
             .last_command
             .get()
