@@ -140,6 +140,9 @@ struct Watch {
     envelope_use: f64,
     max_speed_mps: f64,
     max_speed_change_mps: f64,
+    /// When the largest speed and speed change were seen.
+    max_speed_at: Option<Instant>,
+    max_speed_change_at: Option<Instant>,
     last: Option<LegFeedback>,
 }
 
@@ -178,11 +181,15 @@ fn monitor(instance: String, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<W
                             (reading.leg_length_m[leg] - lengths[leg]) / (time_s - from_s)
                         });
                         for leg in 0..6 {
-                            watch.max_speed_mps = watch.max_speed_mps.max(speed[leg].abs());
-                            if let Some(last) = last_speed {
-                                watch.max_speed_change_mps = watch
-                                    .max_speed_change_mps
-                                    .max((speed[leg] - last[leg]).abs());
+                            if speed[leg].abs() > watch.max_speed_mps {
+                                watch.max_speed_mps = speed[leg].abs();
+                                watch.max_speed_at = Some(Instant::now());
+                            }
+                            if let Some(last) = last_speed
+                                && (speed[leg] - last[leg]).abs() > watch.max_speed_change_mps
+                            {
+                                watch.max_speed_change_mps = (speed[leg] - last[leg]).abs();
+                                watch.max_speed_change_at = Some(Instant::now());
                             }
                         }
                         last_speed = Some(speed);
@@ -304,7 +311,11 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
     server.wait_until_active(Duration::from_secs(60));
 
     let mut counts = std::collections::BTreeMap::<String, u32>::new();
-    let mut count = |what: String| *counts.entry(what).or_default() += 1;
+    let mut events: Vec<(Instant, String)> = Vec::new();
+    let mut count = |what: String| {
+        events.push((Instant::now(), what.clone()));
+        *counts.entry(what).or_default() += 1;
+    };
     let started = Instant::now();
     let mut restarts = 0;
     while started.elapsed().as_secs_f64() < chaos_s as f64 {
@@ -392,6 +403,26 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
         watch.max_speed_change_mps,
         final_offset_m * 1e3
     );
+    // The faults around the worst moments, for a failure to be read.
+    for (what, at) in [
+        ("largest leg speed", watch.max_speed_at),
+        ("largest speed change", watch.max_speed_change_at),
+    ] {
+        let Some(at) = at else { continue };
+        let near: Vec<String> = events
+            .iter()
+            .filter(|(when, _)| {
+                let apart = if *when > at { *when - at } else { at - *when };
+                apart < Duration::from_secs(4)
+            })
+            .map(|(when, fault)| {
+                let offset_s = when.duration_since(started).as_secs_f64();
+                format!("{fault} ended at {offset_s:.1} s")
+            })
+            .collect();
+        let at_s = at.saturating_duration_since(started).as_secs_f64();
+        println!("{what} at {at_s:.1} s; faults ending within 4 s of it: {near:?}");
+    }
     let said = |name: &str| {
         outcome
             .iter()

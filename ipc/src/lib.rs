@@ -158,8 +158,21 @@ pub struct LegFeedback {
     pub leg_length_m: [f64; 6],
     /// Bit i set when leg i+1's drive reports a fault.
     pub fault_mask: u32,
-    /// Reserved, zero; keeps the size a multiple of 8 bytes.
-    pub reserved: u32,
+    /// [`LegFeedback::NOT_FOLLOWING`], or zero. (Zero in logs of format 4 and
+    /// older, where this was a reserved field.)
+    pub flags: u32,
+}
+
+impl LegFeedback {
+    /// In `flags`: the base does not follow commands now (it holds on its
+    /// brakes, or parks itself), so a controller must not learn from how the
+    /// legs answer its commands.
+    pub const NOT_FOLLOWING: u32 = 1;
+
+    /// Whether the base follows commands now.
+    pub fn following(&self) -> bool {
+        self.flags & Self::NOT_FOLLOWING == 0
+    }
 }
 
 /// What the input stage has taken in: datagrams accepted and dropped, by reason

@@ -70,7 +70,7 @@ proptest! {
         prop_assert_eq!(bits(decoded.leg_force_n), bits(forces));
         prop_assert_eq!(decoded.saturated_mask, mask);
 
-        let feedback = LegFeedback { sequence, time_ns: 9, leg_length_m: pose, fault_mask: mask, reserved: 0 };
+        let feedback = LegFeedback { sequence, time_ns: 9, leg_length_m: pose, fault_mask: mask, flags: 0 };
         prop_assert_eq!(bits(bincode_round_trip(&feedback).leg_length_m), bits(pose));
     }
 }

@@ -226,6 +226,9 @@ pub struct ControllerLoop<T: Transport> {
     feedback_seen: Latest<LegFeedback>,
     /// When a stop had faded the platform out, off neutral.
     idle_off_neutral_since: Option<f64>,
+    /// When the last tick ran: a controller held up for longer than the
+    /// plant waits for commands starts over.
+    last_tick_s: Option<f64>,
     input_counts: InputStatus,
     status: ControllerStatus,
     /// The first fault mask the feedback reported: it never engages again.
@@ -263,6 +266,7 @@ impl<T: Transport> ControllerLoop<T> {
             latest: Latest::default(),
             feedback_seen: Latest::default(),
             idle_off_neutral_since: None,
+            last_tick_s: None,
             input_counts: InputStatus::default(),
             status: ControllerStatus::Idle,
             fault_mask: 0,
@@ -285,15 +289,28 @@ impl<T: Transport> Periodic for ControllerLoop<T> {
     fn tick(&mut self, now_s: f64, stop: Stop, out: &mut dyn Write) -> anyhow::Result<Flow> {
         let stopping = stop.requested();
         let newest_feedback = self.feedback_seen.update(self.feedback_in.latest()?, now_s);
+        let held_up_s = self.last_tick_s.map_or(0.0, |last_s| now_s - last_s);
+        self.last_tick_s = Some(now_s);
+        if held_up_s > COMMAND_TIMEOUT_S && self.running.take().is_some() {
+            // The plant has parked the platform meanwhile, and this state
+            // (shaped trajectory, observers, engagement) is that old.
+            let text = format!(
+                "held up for {held_up_s:.3} s: the plant has taken over; starting over from the measured legs"
+            );
+            say(out, StageName::Controller, now_s, &text)?;
+        }
         // Commanding a dead or frozen plant would claim what nobody does.
-        if self.peers.lost(StageName::Plant) || self.feedback_seen.silent(now_s, FEEDBACK_TIMEOUT_S, SILENT_TICKS)
+        if self.peers.lost(StageName::Plant)
+            || self
+                .feedback_seen
+                .silent(now_s, FEEDBACK_TIMEOUT_S, SILENT_TICKS)
         {
             let text = "plant lost: no new leg feedback; the controller stops";
             say(out, StageName::Controller, now_s, text)?;
             anyhow::bail!("the plant stage is lost or frozen");
         }
         let Some((stage, feedback)) = self.running.as_mut() else {
-            let Some(feedback) = newest_feedback else {
+            let Some(feedback) = newest_feedback.or(self.feedback_seen.get().copied()) else {
                 return Ok(if stopping { Flow::Done } else { Flow::Continue });
             };
             let stage = ControllerStage::new(&self.config, self.scheme, &feedback, 0.0)?;
@@ -328,6 +345,10 @@ impl<T: Transport> Periodic for ControllerLoop<T> {
                 }
                 _ => "stop asked for: parking",
             })
+        } else if !feedback.following() {
+            Some(
+                "the base is not following commands (on its brakes, or parking itself): holding neutral",
+            )
         } else if self.peers.any_lost(&StageName::UPSTREAM) {
             Some("an upstream stage is lost: holding neutral")
         } else if reference.is_none() {
@@ -481,10 +502,12 @@ impl<T: Transport> Periodic for PlantLoop<T> {
 
     fn tick(&mut self, now_s: f64, stop: Stop, out: &mut dyn Write) -> anyhow::Result<Flow> {
         let stopping = stop.requested();
-        let controller_alive = self.peers.alive(StageName::Controller);
         let arrived = self.last_command.update(self.commands.latest()?, now_s);
-        // A new controller's commands take over from the parker or the brakes.
-        if arrived.is_some() && (self.parker.is_none() || controller_alive) {
+        // A controller's commands take over from the brakes, once a park the
+        // plant started itself has finished: a controller that comes back (a
+        // new one, or one that was held up) does not know where the parker
+        // has taken the platform.
+        if arrived.is_some() && self.parker.is_none() {
             if self.parker.take().is_some() || self.parked {
                 let text = "controller back: following its commands";
                 say(out, StageName::Plant, now_s, text)?;
@@ -493,7 +516,9 @@ impl<T: Transport> Periodic for PlantLoop<T> {
             self.plant.set_brakes(false);
         }
         let controller_lost = self.peers.lost(StageName::Controller)
-            || self.last_command.silent(now_s, COMMAND_TIMEOUT_S, SILENT_TICKS);
+            || self
+                .last_command
+                .silent(now_s, COMMAND_TIMEOUT_S, SILENT_TICKS);
         let left_parked = self
             .last_command
             .get()
@@ -549,6 +574,10 @@ impl<T: Transport> Periodic for PlantLoop<T> {
         }
         let mut sample = self.feedback_out.loan()?;
         self.plant.step(now_s, &command, &mut sample)?;
+        let following = self.parker.is_none() && !self.parked && self.last_command.get().is_some();
+        if !following {
+            sample.flags |= LegFeedback::NOT_FOLLOWING;
+        }
         self.feedback_out.send(sample)?;
         let controller_gone = !self.peers.alive(StageName::Controller);
         if stopping && controller_gone && self.parker.is_none() {
@@ -704,7 +733,11 @@ impl<T: Transport> Periodic for DriverLoop<T> {
                 time_ns: nanos_from_seconds(now_s),
                 leg_length_m: array6(measured.lengths_m.as_slice()),
                 fault_mask: u32::from(self.reported_fault),
-                reserved: 0,
+                flags: if self.state == DriveState::Engaged {
+                    0
+                } else {
+                    LegFeedback::NOT_FOLLOWING
+                },
             };
             self.feedback_out.send(sample)?;
             self.sequence += 1;

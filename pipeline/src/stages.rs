@@ -273,6 +273,8 @@ impl Stage for ControllerStage {
             self.controller.reset_disturbance_estimate();
         }
         self.was_engaged = engaged;
+        self.controller
+            .set_commands_applied(input.feedback.following());
         if input.emergency && !self.emergency {
             let pose = self.engagement.blend(&self.last_target).pose;
             self.fade_rate_rad_s = emergency_rate_rad_s(&self.envelope, &pose);
@@ -397,7 +399,7 @@ impl Stage for PlantStage {
             time_ns: nanos_from_seconds(self.plant.time_s()),
             leg_length_m: array6(measured.as_slice()),
             fault_mask: 0,
-            reserved: 0,
+            flags: 0,
         };
         *feedback = self.feedback;
         Ok(())

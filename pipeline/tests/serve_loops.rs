@@ -77,6 +77,8 @@ struct Lockstep<'a> {
     tasks: Vec<(&'a mut dyn Periodic, u64, bool)>,
     said: Vec<u8>,
     stop: Stop,
+    /// A task held up (as by SIGSTOP): its index, from and until when (s).
+    held: Option<(usize, f64, f64)>,
 }
 
 impl<'a> Lockstep<'a> {
@@ -86,6 +88,7 @@ impl<'a> Lockstep<'a> {
             tasks: tasks.into_iter().map(|task| (task, 0, false)).collect(),
             said: Vec::new(),
             stop: Stop::No,
+            held: None,
         }
     }
 
@@ -105,8 +108,16 @@ impl<'a> Lockstep<'a> {
                 return Ok(all_done);
             }
             each_ms(now_s);
-            for (task, tick, done) in &mut self.tasks {
+            for (index, (task, tick, done)) in self.tasks.iter_mut().enumerate() {
                 let period_s = task.period_s();
+                if let Some((held, from_s, until_s)) = self.held
+                    && held == index
+                    && (from_s..until_s).contains(&now_s)
+                {
+                    // Held up: it ticks again when let go, skipping what it missed.
+                    *tick = ((until_s - 1e-9) / period_s).ceil() as u64;
+                    continue;
+                }
                 if !*done && (*tick as f64) * period_s <= now_s + 1e-9 {
                     *done = task.tick(now_s, self.stop, &mut self.said)? == Flow::Done;
                     *tick += 1;
@@ -239,9 +250,11 @@ fn fades_to_neutral_when_input_stops<T: Transport>(transport: T) {
     );
     assert!(said.contains("no valid input: fading to neutral"), "{said}");
     let statuses = statuses_seen(&commands);
+    // Idle first: the plant holds on its brakes until the first command.
     assert_eq!(
         statuses,
         [
+            ControllerStatus::Idle,
             ControllerStatus::Engaging,
             ControllerStatus::Active,
             ControllerStatus::FadingToNeutral,
@@ -561,6 +574,93 @@ fn the_controller_stops_on_a_lost_or_frozen_plant<T: Transport>(transport: T, fr
     assert!(!said.contains("parked"), "{said}");
 }
 
+/// The controller is held up for 1.5 s (as by SIGSTOP) while the surge has
+/// moved the platform: the plant parks it itself, the controller starts over
+/// when it is let go, and engages again; no leg jumps at any point.
+fn a_held_up_controller_starts_over<T: Transport>(transport: T) {
+    let config = config();
+    let peers = PeerStates::new();
+    let context = context(&transport, &config, &peers);
+    let mut motions = transport.publisher::<AircraftMotion>().expect("publisher");
+    let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
+    let mut cueing = CueingLoop::new(&context).expect("cueing");
+    let mut controller = controller_loop(&context);
+    let mut plant = PlantLoop::new(&context).expect("plant");
+    peers.set(StageName::Controller, PeerState::Alive);
+    let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller, &mut cueing]);
+    lockstep.held = Some((1, 3.0, 4.5));
+    let (mut legs, mut sequence, mut offsets) = (LegMotion::default(), 0, Vec::new());
+    lockstep.run(12.0, |now_s| {
+        if ((now_s * 1000.0).round() as u64).is_multiple_of(10) {
+            let surge = if now_s >= 1.0 { 2.0 } else { 0.0 };
+            motions.publish(&motion(sequence, surge)).expect("publish");
+            sequence += 1;
+        }
+        while let Some(feedback) = feedback_seen.receive().expect("receive") {
+            legs.see(&feedback, now_s);
+            offsets.push((now_s, offset_from_neutral(&config, &feedback)));
+        }
+    });
+    let said = lockstep.said();
+    drop(lockstep);
+    println!("{said}");
+    assert!(said.contains("plant: t = 3.0"), "{said}");
+    assert!(said.contains("controller lost: parking"), "{said}");
+    assert!(said.contains("held up for 1.5"), "{said}");
+    let back = said
+        .find("controller back")
+        .expect("the controller came back");
+    assert!(
+        said[..back].contains("parked at neutral"),
+        "parked first: {said}"
+    );
+    assert!(
+        largest_offset(&offsets, 2.5..3.0) > 1e-3,
+        "the surge moved it"
+    );
+    assert!(largest_offset(&offsets, 10.0..12.0) > 1e-3, "engaged again");
+    legs.assert_smooth();
+}
+
+#[test]
+fn a_held_up_controller_starts_over_in_process() {
+    a_held_up_controller_starts_over(InProcess::new());
+}
+
+#[test]
+fn a_held_up_controller_starts_over_over_iceoryx2() {
+    a_held_up_controller_starts_over(iceoryx());
+}
+
+/// A rogue publisher's command: `force_n` on every leg.
+fn push(rogue: &mut impl Publish<ActuatorCommand>, force_n: f64) {
+    let push = ActuatorCommand {
+        leg_force_n: [force_n; 6],
+        ..ActuatorCommand::default()
+    };
+    rogue.publish(&push).expect("publish");
+}
+
+/// Appends the legs' offsets from neutral in the feedback that came, at `now_s`.
+fn record_offsets(
+    config: &LoadedConfig,
+    feedback: &mut impl Subscribe<LegFeedback>,
+    now_s: f64,
+    offsets: &mut Vec<(f64, f64)>,
+) {
+    while let Some(feedback) = feedback.receive().expect("receive") {
+        offsets.push((now_s, offset_from_neutral(config, &feedback)));
+    }
+}
+
+/// The largest offset recorded in `during`.
+fn largest_offset(offsets: &[(f64, f64)], during: std::ops::Range<f64>) -> f64 {
+    offsets
+        .iter()
+        .filter(|(t, _)| during.contains(t))
+        .fold(0.0f64, |m, (_, offset)| m.max(*offset))
+}
+
 /// Forces from a rogue publisher throw the platform about while the server
 /// parks: the controller says "parked" only once the measured pose is back at
 /// neutral. In process only: the in-process transport hands the plant the last
@@ -585,21 +685,12 @@ fn parked_is_said_only_at_neutral<T: Transport>(transport: T) {
     let mut offsets = Vec::new();
     let result = lockstep.try_run(20.0, |now_s| {
         if now_s < 3.5 {
-            let push = ActuatorCommand {
-                leg_force_n: [2000.0; 6],
-                ..ActuatorCommand::default()
-            };
-            rogue.publish(&push).expect("publish");
+            push(&mut rogue, 2000.0);
         }
-        while let Some(feedback) = feedback_seen.receive().expect("receive") {
-            offsets.push((now_s, offset_from_neutral(&config, &feedback)));
-        }
+        record_offsets(&config, &mut feedback_seen, now_s, &mut offsets);
     });
     let said = lockstep.said();
-    let pushed = offsets
-        .iter()
-        .filter(|(t, _)| *t < 3.6)
-        .fold(0.0f64, |m, (_, offset)| m.max(*offset));
+    let pushed = largest_offset(&offsets, 0.0..3.6);
     assert!(pushed > 0.01, "the rogue forces moved the legs: {pushed} m");
     match said.lines().find(|line| line.ends_with(": parked")) {
         Some(line) => {
@@ -706,21 +797,12 @@ fn recovers_from_injected_forces(scheme: controller::Scheme, alternating: bool) 
         references.publish(&reference).expect("publish");
         if (start_s..end_s).contains(&now_s) {
             let flipped = alternating && ((now_s - start_s) / 0.25) as u64 % 2 == 1;
-            let push = ActuatorCommand {
-                leg_force_n: [if flipped { -2000.0 } else { 2000.0 }; 6],
-                ..ActuatorCommand::default()
-            };
-            rogue.publish(&push).expect("publish");
+            push(&mut rogue, if flipped { -2000.0 } else { 2000.0 });
         }
-        while let Some(feedback) = feedback_seen.receive().expect("receive") {
-            offsets.push((now_s, offset_from_neutral(&config, &feedback)));
-        }
+        record_offsets(&config, &mut feedback_seen, now_s, &mut offsets);
     });
     let said = lockstep.said();
-    let pushed = offsets
-        .iter()
-        .filter(|(t, _)| (start_s..end_s).contains(t))
-        .fold(0.0f64, |m, (_, offset)| m.max(*offset));
+    let pushed = largest_offset(&offsets, start_s..end_s);
     let [shortest, longest] = config.model.stroke_m();
     assert!(
         pushed > 0.5 * (longest - shortest) - 0.05,
@@ -731,10 +813,7 @@ fn recovers_from_injected_forces(scheme: controller::Scheme, alternating: bool) 
         .filter(|(t, offset)| *t >= end_s && *offset >= 5e-3)
         .map(|(t, _)| t - end_s)
         .fold(0.0f64, f64::max);
-    let after = offsets
-        .iter()
-        .filter(|(t, _)| *t >= end_s + 2.0)
-        .fold(0.0f64, |m, (_, offset)| m.max(*offset));
+    let after = largest_offset(&offsets, end_s + 2.0..f64::INFINITY);
     println!(
         "{scheme}{}: legs up to {pushed:.3} m off neutral during the push, within 5 mm \
          {recovered_s:.3} s after it, then at most {:.2} mm off",

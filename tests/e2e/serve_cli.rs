@@ -148,17 +148,21 @@ fn assert_parked_smoothly(readings: &[LegFeedback], killed: Instant, detection: 
     );
     // How fast a dead stage is noticed is a figure for `cargo bench -p pipeline
     // --bench peer_watch`, not a limit for a shared CI machine.
-    assert!(
-        path.largest_excursion_m > 0.005,
-        "the platform moved before the kill"
-    );
-    assert!(path.max_speed_mps < 0.5, "{} m/s", path.max_speed_mps);
-    assert!(
-        path.max_speed_change_mps < 0.05,
-        "{} m/s",
-        path.max_speed_change_mps
-    );
-    assert!(path.final_offset_m < 0.002, "{} m", path.final_offset_m);
+    path.assert_moved_then_parked_smoothly();
+}
+
+impl Path {
+    /// The platform had moved, never jumped, and ended at neutral.
+    fn assert_moved_then_parked_smoothly(&self) {
+        assert!(self.largest_excursion_m > 0.005, "the platform had moved");
+        assert!(self.max_speed_mps < 0.5, "{} m/s", self.max_speed_mps);
+        assert!(
+            self.max_speed_change_mps < 0.05,
+            "{} m/s",
+            self.max_speed_change_mps
+        );
+        assert!(self.final_offset_m < 0.002, "{} m", self.final_offset_m);
+    }
 }
 
 /// Starts the four stages with native UDP input; returns them and the input address.
@@ -394,14 +398,7 @@ fn park_from_another_terminal_normal_and_emergency() {
             "emergency {emergency}: parked and stopped {parked_after:?} after the request; leg speed at most {:.3} m/s, change {:.4} m/s per 10 ms, final {:.5} m",
             path.max_speed_mps, path.max_speed_change_mps, path.final_offset_m
         );
-        assert!(path.largest_excursion_m > 0.005, "the platform had moved");
-        assert!(path.max_speed_mps < 0.5, "{} m/s", path.max_speed_mps);
-        assert!(
-            path.max_speed_change_mps < 0.05,
-            "{} m/s",
-            path.max_speed_change_mps
-        );
-        assert!(path.final_offset_m < 0.002, "{} m", path.final_offset_m);
+        path.assert_moved_then_parked_smoothly();
         took.push(parked_after);
     }
     assert!(

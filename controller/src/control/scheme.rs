@@ -263,6 +263,9 @@ pub struct Controller {
     velocity_observer: VelocityObserver,
     disturbance_observer: Option<FuzzyDisturbanceObserver>,
     shaper: Option<TrajectoryShaper>,
+    /// Whether the actuators apply the commands (a braked or self-parking base
+    /// does not): the FDO is held while they do not.
+    commands_applied: bool,
 }
 
 impl Controller {
@@ -306,6 +309,7 @@ impl Controller {
             velocity_observer,
             disturbance_observer,
             shaper,
+            commands_applied: true,
         })
     }
 
@@ -315,6 +319,15 @@ impl Controller {
 
     pub fn features(&self) -> SchemeFeatures {
         self.features
+    }
+
+    /// Says whether the actuators apply the commands; while they do not, the FDO
+    /// is held, and it is reset when they do again.
+    pub fn set_commands_applied(&mut self, applied: bool) {
+        if applied && !self.commands_applied {
+            self.reset_disturbance_estimate();
+        }
+        self.commands_applied = applied;
     }
 
     /// Forgets the disturbance estimate (after a fault, before engaging again).
@@ -431,7 +444,7 @@ impl Controller {
         let model_acceleration = dynamics.acceleration_under(&applied);
         let at_end_stop = self.at_end_stop(measured_length_m);
         if let Some(observer) = self.disturbance_observer.as_mut() {
-            if saturated_mask != 0 || at_end_stop {
+            if saturated_mask != 0 || at_end_stop || !self.commands_applied {
                 observer.hold(&velocity_estimate, dt);
             } else {
                 let force_error =
