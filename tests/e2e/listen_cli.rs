@@ -137,3 +137,53 @@ fn platform_x(platform: &str) -> f64 {
         .filter_map(|line| line.split(',').nth(1)?.parse::<f64>().ok())
         .fold(0.0, f64::max)
 }
+
+/// Ctrl-C (SIGINT) ends `listen` as `--duration` does: the outputs are written
+/// and the run log is whole.
+#[test]
+fn ctrl_c_in_listen_writes_its_outputs_and_a_whole_log() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out");
+    let log = dir.path().join("listen.mclog");
+    let mut listen = crate::support::Process::start(&[
+        "listen",
+        "--native",
+        "0",
+        "--out",
+        out.to_str().expect("utf-8 path"),
+        "--log",
+        log.to_str().expect("utf-8 path"),
+    ]);
+    let address = listen.address_after("listening native on ");
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let sender = crate::support::send_motion(address, stop.clone());
+    std::thread::sleep(Duration::from_secs(3));
+    // SAFETY: kill(2) on our own child with a valid signal.
+    unsafe {
+        libc::kill(listen.child.id() as libc::pid_t, libc::SIGINT);
+    }
+    let (succeeded, lines) = listen.wait();
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    sender.join().expect("sender");
+    assert!(succeeded, "{lines:#?}");
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary"))
+            .expect("JSON");
+    let ran = summary["duration_s"].as_f64().expect("duration_s");
+    assert!(ran > 1.0 && ran < 30.0, "{ran} s");
+    let rows = std::fs::read_to_string(out.join("platform.csv"))
+        .expect("platform.csv")
+        .lines()
+        .count();
+    assert!(rows > 100, "{rows} rows");
+    let export = Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .arg("export")
+        .arg(&log)
+        .arg("--csv")
+        .arg(dir.path().join("csv"))
+        .output()
+        .expect("motioncue runs");
+    let stderr = String::from_utf8_lossy(&export.stderr);
+    assert!(export.status.success(), "{stderr}");
+    assert!(!stderr.contains("warning"), "the log is whole: {stderr}");
+}
