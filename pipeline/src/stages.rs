@@ -24,6 +24,9 @@ use motion_base::envelope::Envelope;
 
 /// Time over which the platform fades out or in (s).
 pub const FADE_S: f64 = 2.0;
+/// A reference is extrapolated for at most this long (s); older, or none, the
+/// target coasts to rest instead.
+pub const EXTRAPOLATE_S: f64 = 0.05;
 /// The engagement level's natural frequency in a normal fade (rad/s).
 const FADE_RATE_RAD_S: f64 = 6.0 / FADE_S;
 /// The fastest an emergency fade may be (rad/s).
@@ -282,20 +285,17 @@ impl Stage for ControllerStage {
         }
         self.engagement
             .advance(engaged, self.fade_rate_rad_s, self.control_dt_s);
-        let target = match reference {
-            Some(reference) => extrapolate(
+        let age_s = reference.map(|reference| time_s - seconds_from_nanos(reference.time_ns));
+        let target = match (reference, age_s) {
+            (Some(reference), Some(age_s)) if age_s <= EXTRAPOLATE_S => extrapolate(
                 &TaskTrajectory {
                     pose: Pose::from(reference.pose),
                     twist: Twist::from(reference.twist),
                     twist_rate: Twist::from(reference.twist_rate),
                 },
-                time_s - seconds_from_nanos(reference.time_ns),
+                age_s,
             ),
-            None => TaskTrajectory {
-                pose: self.last_target.pose,
-                twist: Twist::zeros(),
-                twist_rate: Twist::zeros(),
-            },
+            _ => coast(&self.last_target, self.control_dt_s),
         };
         self.last_target = target;
         let blended = self.engagement.blend(&target);
@@ -313,6 +313,23 @@ impl Stage for ControllerStage {
         };
         self.sequence += 1;
         Ok(control)
+    }
+}
+
+/// The target comes to rest along `coast`, at this rate (1/s).
+const COAST_RATE_PER_S: f64 = 3.0;
+
+/// `target` one step of `dt_s` later, coming to rest: its twist decays at
+/// [`COAST_RATE_PER_S`], so the pose and velocity stay continuous when
+/// references stop (the engagement fades it out meanwhile).
+fn coast(target: &TaskTrajectory, dt_s: f64) -> TaskTrajectory {
+    let twist_rate = target.twist * -COAST_RATE_PER_S;
+    let twist = target.twist + twist_rate * dt_s;
+    let mean_twist = (target.twist + twist) * 0.5;
+    TaskTrajectory {
+        pose: advance_pose(&target.pose, &mean_twist, dt_s),
+        twist,
+        twist_rate,
     }
 }
 
