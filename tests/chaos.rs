@@ -34,9 +34,12 @@ const SEND_FLOOD: u8 = 2;
 const SEND_BAD: u8 = 3;
 
 /// Leg speed over 10 ms windows that counts as a jump (m/s), and the largest
-/// change of it from one window to the next (m/s per 10 ms).
+/// change of it from one window to the next (m/s per 10 ms): a leg
+/// acceleration of 10 m/s^2, twice the envelope's per-axis acceleration limit.
+/// Before their fixes, the faults this test found made 0.82 m/s and 0.44 m/s
+/// per 10 ms; the manoeuvre alone makes about 0.05.
 const MAX_LEG_SPEED_MPS: f64 = 0.5;
-const MAX_LEG_SPEED_CHANGE_MPS: f64 = 0.05;
+const MAX_LEG_SPEED_CHANGE_MPS: f64 = 0.1;
 
 fn env_or(name: &str, default: u64) -> u64 {
     std::env::var(name)
