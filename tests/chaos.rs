@@ -37,7 +37,7 @@ const SEND_BAD: u8 = 3;
 /// change of it from one window to the next (m/s per 10 ms): a leg
 /// acceleration of 10 m/s^2, twice the envelope's per-axis acceleration limit.
 /// Before their fixes, the faults this test found made 0.82 m/s and 0.44 m/s
-/// per 10 ms; the manoeuvre alone makes about 0.05.
+/// per 10 ms; after them a 10-minute run's largest was 0.052.
 const MAX_LEG_SPEED_MPS: f64 = 0.5;
 const MAX_LEG_SPEED_CHANGE_MPS: f64 = 0.1;
 
