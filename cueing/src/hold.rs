@@ -132,6 +132,18 @@ impl InputHold {
         self.phase == Phase::Following
     }
 
+    /// Holding at neutral: past `hold_s`, the held trajectory's values, rates and
+    /// accelerations all within `tolerance` of zero.
+    pub(crate) fn at_neutral(&self, tolerance: f64) -> bool {
+        self.phase == Phase::Holding
+            && self.held_for_s >= self.config.hold_s
+            && self.held.iter().all(|motion| {
+                [motion.value, motion.rate, motion.acceleration]
+                    .iter()
+                    .all(|value| value.abs() <= tolerance)
+            })
+    }
+
     /// This step's reference from the washout's `washout` (its output from its
     /// current states); `hold` when the input is paused or lost. Then advances.
     pub(crate) fn step(&mut self, washout: &[Motion1; 6], hold: bool) -> [Motion1; 6] {

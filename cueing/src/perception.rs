@@ -645,7 +645,8 @@ fn check_sample(
 /// 1.0 if they are equal and 0.0 otherwise; when exactly one is constant it is 0.0.
 /// "Constant" means a standard deviation within `1e-12 + 1e-9 * rms` (rounding
 /// noise of a settled filter), "equal" means means within the same tolerance.
-/// Nothing is allocated.
+/// Nothing is allocated; [`FidelityStream`] gives the same report one pair at a
+/// time.
 pub fn fidelity(
     dt_s: f64,
     aircraft: &[MotionSample],
@@ -668,49 +669,120 @@ pub fn fidelity_with_params(
             platform: platform.len(),
         });
     }
-    let (Some(first_aircraft), Some(first_platform)) = (aircraft.first(), platform.first()) else {
+    if aircraft.is_empty() {
         return Err(PerceptionError::Empty);
-    };
+    }
     for (index, (a, p)) in aircraft.iter().zip(platform).enumerate() {
         check_sample("aircraft", index, a)?;
         check_sample("platform", index, p)?;
     }
-    let mut aircraft_model = VestibularModel::with_params(
-        dt_s,
-        params,
-        &first_aircraft.specific_force_mps2,
-        &first_aircraft.angular_velocity_rad_s,
-    )?;
-    let mut platform_model = VestibularModel::with_params(
-        dt_s,
-        params,
-        &first_platform.specific_force_mps2,
-        &first_platform.angular_velocity_rad_s,
-    )?;
-    let mut force_stats = [PairStats::default(); 3];
-    let mut rotation_stats = [PairStats::default(); 3];
+    let mut stream = FidelityStream::with_params(dt_s, params)?;
     for (a, p) in aircraft.iter().zip(platform) {
-        let perceived_a = aircraft_model.step(&a.specific_force_mps2, &a.angular_velocity_rad_s);
-        let perceived_p = platform_model.step(&p.specific_force_mps2, &p.angular_velocity_rad_s);
+        stream.push(a, p)?;
+    }
+    stream.finish()
+}
+
+/// [`fidelity`] one sample pair at a time, in bounded memory: for runs too long
+/// to keep whole. Pushing the same pairs gives the same report, bit for bit.
+#[derive(Debug, Clone)]
+pub struct FidelityStream {
+    dt_s: f64,
+    params: VestibularParams,
+    /// The two models, started on the first pair.
+    models: Option<[VestibularModel; 2]>,
+    force_stats: [PairStats; 3],
+    rotation_stats: [PairStats; 3],
+    samples: u64,
+}
+
+impl FidelityStream {
+    /// With the default vestibular parameters, samples every `dt_s`.
+    pub fn new(dt_s: f64) -> Result<Self, PerceptionError> {
+        Self::with_params(dt_s, &VestibularParams::default())
+    }
+
+    /// With the given parameters; they are checked here.
+    pub fn with_params(dt_s: f64, params: &VestibularParams) -> Result<Self, PerceptionError> {
+        VestibularModel::with_params(dt_s, params, &[0.0; 3], &[0.0; 3])?;
+        Ok(Self {
+            dt_s,
+            params: *params,
+            models: None,
+            force_stats: [PairStats::default(); 3],
+            rotation_stats: [PairStats::default(); 3],
+            samples: 0,
+        })
+    }
+
+    /// The next pair. A non-finite value is an error naming its sample index and
+    /// field, and the pair is left out.
+    pub fn push(
+        &mut self,
+        aircraft: &MotionSample,
+        platform: &MotionSample,
+    ) -> Result<(), PerceptionError> {
+        let index = self.samples as usize;
+        check_sample("aircraft", index, aircraft)?;
+        check_sample("platform", index, platform)?;
+        let [aircraft_model, platform_model] = match &mut self.models {
+            Some(models) => models,
+            None => self.models.insert([
+                VestibularModel::with_params(
+                    self.dt_s,
+                    &self.params,
+                    &aircraft.specific_force_mps2,
+                    &aircraft.angular_velocity_rad_s,
+                )?,
+                VestibularModel::with_params(
+                    self.dt_s,
+                    &self.params,
+                    &platform.specific_force_mps2,
+                    &platform.angular_velocity_rad_s,
+                )?,
+            ]),
+        };
+        let perceived_a = aircraft_model.step(
+            &aircraft.specific_force_mps2,
+            &aircraft.angular_velocity_rad_s,
+        );
+        let perceived_p = platform_model.step(
+            &platform.specific_force_mps2,
+            &platform.angular_velocity_rad_s,
+        );
         for axis in 0..3 {
-            force_stats[axis].push(
+            self.force_stats[axis].push(
                 perceived_a.specific_force_mps2[axis],
                 perceived_p.specific_force_mps2[axis],
             );
-            rotation_stats[axis].push(
+            self.rotation_stats[axis].push(
                 perceived_a.angular_velocity_rad_s[axis],
                 perceived_p.angular_velocity_rad_s[axis],
             );
         }
+        self.samples += 1;
+        Ok(())
     }
-    let axes = |stats: &[PairStats; 3]| AxisFidelity {
-        x: stats[0].finish(),
-        y: stats[1].finish(),
-        z: stats[2].finish(),
-    };
-    Ok(FidelityReport {
-        specific_force: axes(&force_stats),
-        rotation: axes(&rotation_stats),
-        samples: aircraft.len() as u64,
-    })
+
+    /// Pairs taken so far.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// The report on every pair so far; [`PerceptionError::Empty`] before the first.
+    pub fn finish(&self) -> Result<FidelityReport, PerceptionError> {
+        if self.samples == 0 {
+            return Err(PerceptionError::Empty);
+        }
+        let axes = |stats: &[PairStats; 3]| AxisFidelity {
+            x: stats[0].finish(),
+            y: stats[1].finish(),
+            z: stats[2].finish(),
+        };
+        Ok(FidelityReport {
+            specific_force: axes(&self.force_stats),
+            rotation: axes(&self.rotation_stats),
+            samples: self.samples,
+        })
+    }
 }

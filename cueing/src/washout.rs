@@ -181,6 +181,39 @@ impl Washout {
         &self.config
     }
 
+    /// Whether more steps with the input lost would change nothing: the hold
+    /// has taken the platform to neutral and every filter has settled on an
+    /// aircraft at rest, all within `tolerance` (in the states' SI units). From
+    /// here on, each lost step emits neutral (to within `tolerance`) and leaves
+    /// the washout as it is, so an offline run may skip the rest of a gap.
+    pub fn settled_at_neutral(&self, tolerance: f64) -> bool {
+        let small = |values: &[f64]| values.iter().all(|value| value.abs() <= tolerance);
+        self.last_input == CueInput::AT_REST
+            && self.hold.at_neutral(tolerance)
+            && self
+                .force_smoothing
+                .iter()
+                .all(|f| small(f.state().as_slice()))
+            && self
+                .rate_smoothing
+                .iter()
+                .all(|f| small(f.state().as_slice()))
+            && self
+                .translational
+                .iter()
+                .all(|f| small(f.state().as_slice()))
+            && self
+                .tilt_low_pass
+                .iter()
+                .all(|f| small(f.state().as_slice()))
+            && self.rotational.iter().all(|f| small(f.state().as_slice()))
+            && self.tilt.iter().all(|axis| {
+                let motion = axis.motion;
+                small(&[motion.value, motion.rate, motion.acceleration])
+            })
+            && small(self.attitude_rad.as_slice())
+    }
+
     /// Emits the reference for this step's time, then advances one step with the
     /// running aircraft's `input`.
     pub fn step(&mut self, input: &CueInput) -> CueOutput {

@@ -6,8 +6,9 @@ use std::cell::Cell;
 use std::f64::consts::PI;
 
 use cueing::perception::{
-    CanalParams, FidelityReport, MotionSample, Otolith, OtolithParams, PerceptionError,
-    SemicircularCanal, VestibularModel, VestibularParams, fidelity, fidelity_with_params,
+    CanalParams, FidelityReport, FidelityStream, MotionSample, Otolith, OtolithParams,
+    PerceptionError, SemicircularCanal, VestibularModel, VestibularParams, fidelity,
+    fidelity_with_params,
 };
 use nalgebra::Complex;
 use proptest::prelude::*;
@@ -617,6 +618,46 @@ fn identical_motion_has_zero_error_and_unit_correlation() {
     assert!(report.rotation.y.rms_aircraft > 0.005);
     // fz at rest is perceived as K times -g.
     assert!((report.specific_force.z.rms_aircraft - OTO_K * G).abs() < 0.05);
+}
+
+#[test]
+fn the_stream_gives_the_batch_report_bit_for_bit() {
+    let dt = 0.01;
+    let aircraft = flight(dt, 3_000);
+    let platform: Vec<MotionSample> = aircraft
+        .iter()
+        .map(|s| MotionSample {
+            specific_force_mps2: s.specific_force_mps2.map(|v| 0.5 * v),
+            angular_velocity_rad_s: s.angular_velocity_rad_s.map(|v| -0.7 * v),
+        })
+        .collect();
+    let mut stream = FidelityStream::new(dt).unwrap();
+    assert!(matches!(stream.finish(), Err(PerceptionError::Empty)));
+    for (a, p) in aircraft.iter().zip(&platform) {
+        stream.push(a, p).unwrap();
+    }
+    assert_eq!(stream.samples(), 3_000);
+    assert_eq!(
+        stream.finish().unwrap(),
+        fidelity(dt, &aircraft, &platform).unwrap()
+    );
+    // A non-finite pair is refused with its index, and left out.
+    let mut bad = aircraft[0];
+    bad.angular_velocity_rad_s[2] = f64::NAN;
+    let error = stream.push(&bad, &platform[0]).unwrap_err();
+    assert!(
+        matches!(
+            error,
+            PerceptionError::NonFiniteSample {
+                sequence: "aircraft",
+                index: 3_000,
+                ..
+            }
+        ),
+        "{error}"
+    );
+    assert_eq!(stream.samples(), 3_000);
+    assert!(FidelityStream::new(0.0).is_err());
 }
 
 #[test]

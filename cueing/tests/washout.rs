@@ -505,3 +505,53 @@ fn lost_input_holds_then_goes_to_neutral_and_starts_again_from_rest() {
         }
     }
 }
+
+#[test]
+fn a_lost_input_settles_at_neutral_and_then_stays_there() {
+    let config = WashoutConfig::default();
+    let mut washout = Washout::new(&config, &reference()).expect("washout");
+    let manoeuvre = CueInput {
+        specific_force_mps2: [1.5, -0.8, -platform::GRAVITY_MPS2 - 1.0],
+        angular_velocity_rad_s: [0.1, -0.05, 0.2],
+    };
+    for _ in 0..500 {
+        washout.step(&manoeuvre);
+    }
+    assert!(!washout.settled_at_neutral(1e-12));
+    let tolerance = 1e-12;
+    let mut lost_steps = 0;
+    while !washout.settled_at_neutral(tolerance) {
+        washout.step_input(&AircraftInput::Lost);
+        lost_steps += 1;
+        assert!(lost_steps < 20_000, "not settled after 200 s");
+    }
+    // The hold's second, the move to neutral and the slowest filter (0.5 rad/s).
+    eprintln!("settled after {} s", lost_steps as f64 * washout.dt_s());
+    assert!(lost_steps > 300, "settled after only {lost_steps} steps");
+    let before = washout.clone();
+    for _ in 0..1000 {
+        let output = washout.step_input(&AircraftInput::Lost);
+        let reference = output.reference;
+        assert!(reference.pose.amax() <= tolerance, "{:?}", reference.pose);
+        assert!(reference.twist.amax() <= tolerance);
+        assert!(reference.twist_rate.amax() <= tolerance);
+        assert!(washout.settled_at_neutral(tolerance));
+    }
+    // Resuming after the extra steps is resuming without them, to the tolerance.
+    let mut skipped = before;
+    for _ in 0..400 {
+        let stepped = washout.step(&manoeuvre).reference;
+        let jumped = skipped.step(&manoeuvre).reference;
+        assert!((stepped.pose - jumped.pose).amax() < 1e-9);
+        assert!((stepped.twist_rate - jumped.twist_rate).amax() < 1e-9);
+    }
+    // Paused input holds the filters: a pause is not a settled loss.
+    let mut paused = Washout::new(&config, &reference()).expect("washout");
+    for _ in 0..300 {
+        paused.step(&manoeuvre);
+    }
+    for _ in 0..10_000 {
+        paused.step_input(&AircraftInput::Paused);
+    }
+    assert!(!paused.settled_at_neutral(tolerance));
+}
