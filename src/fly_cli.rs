@@ -102,7 +102,7 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let progress = progress_bar(duration_s);
     let started = Instant::now();
 
-    let mut recorder = Recorder::new();
+    let mut recorder = Recorder::create(&args.out, &loaded)?;
     let mut fdm_steps: u64 = 0;
     let mut script_running = true;
     // Ctrl-C or SIGTERM ends the flight early; the outputs and the log are finished.
@@ -163,7 +163,7 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         wall_clock_s,
         fdm_rate_hz: args.fdm_rate,
     };
-    let summary = recorder.finish(&args.out, &pipeline, &run, &loaded, None)?;
+    let summary = recorder.finish(&pipeline, &run, None)?;
     print_summary(out, &summary, &args.out)?;
     if let Some(log) = log {
         writeln!(out, "logged {}", log.finish()?.display())?;

@@ -75,7 +75,7 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
         input_timeout_s: Some(args.input_timeout),
         config: loaded.text.clone(),
     })?;
-    let mut recorder = Recorder::new();
+    let mut recorder = Recorder::create(&args.out, &loaded)?;
     let started = Instant::now();
     let mut latest = Latest::default();
     let (mut stale_ticks, mut paused_ticks) = (0u64, 0u64);
@@ -133,7 +133,7 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
         wall_clock_s: started.elapsed().as_secs_f64(),
         fdm_rate_hz: 0.0,
     };
-    let summary = recorder.finish(&args.out, &pipeline, &run, &loaded, Some(input))?;
+    let summary = recorder.finish(&pipeline, &run, Some(input))?;
     print_summary(out, &summary, &args.out)?;
     if let Some(log) = log {
         writeln!(out, "logged {}", log.finish()?.display())?;

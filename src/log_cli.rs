@@ -43,7 +43,7 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
         ..log.header.clone()
     })?;
     let mut replay = Replay::new(&log, &loaded, &args.input)?;
-    let mut recorder = Recorder::new();
+    let mut recorder = Recorder::create(&args.out, &loaded)?;
     let started = Instant::now();
     while let Some(tick) = replay.tick(|time_s, motion| {
         recorder.aircraft(motion);
@@ -66,7 +66,7 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
         wall_clock_s: started.elapsed().as_secs_f64(),
         fdm_rate_hz: 0.0,
     };
-    let summary = recorder.finish(&args.out, replay.pipeline(), &run, &loaded, None)?;
+    let summary = recorder.finish(replay.pipeline(), &run, None)?;
     let report = ReplayReport {
         log: args.input.display().to_string(),
         ticks: replay.ticks(),

@@ -1,18 +1,19 @@
 //! What `fly`, `listen` and `replay` write: aircraft_motion.csv, platform.csv,
 //! summary.json and plots, and the summary they print.
 
-use std::io::Write;
-use std::path::Path;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use controller::Scheme;
-use cueing::perception::{MotionSample, fidelity};
+use cueing::perception::{FidelityStream, MotionSample, PerceptionError};
 use pipeline::LoadedConfig;
 use pipeline::lockstep::{CueRecord, Pipeline};
-use platform::LegVector;
 use serde::Serialize;
 
 use crate::batch_channel::{BatchSender, batch_channel};
+use crate::decimate::Decimated;
 use crate::plots::{self, Panel, Series};
 
 /// Input datagram counts, for runs fed over UDP.
@@ -65,69 +66,118 @@ enum Row {
 /// Values in a platform.csv row before its saturation mask.
 const PLATFORM_VALUES: usize = 1 + 5 * 6;
 
-/// Accumulates a run's rows and records. Formatting numbers as text is a large
-/// part of a fast run, so a thread of its own does it; the control loop only
-/// sends the numbers, in batches (no allocation once running, a bounded channel).
+/// Points kept per plot trace: every washout step of a run up to this many
+/// steps (164 s at 100 Hz), a min/max decimation of longer ones ([`Decimated`]).
+/// The 22 traces take 5.8 MB, all of it from the start of the run.
+const PLOT_POINTS: usize = 16_384;
+
+/// Writes a run's files as the run goes, in memory that does not grow with its
+/// length. The CSV rows are streamed to aircraft_motion.csv and platform.csv
+/// through buffered writers; formatting numbers as text is a large part of a
+/// fast run, so a thread of its own does it, and the control loop only sends
+/// the numbers, in batches (no allocation once running, a bounded channel). The
+/// summary's figures are accumulated step by step and the plots drawn from
+/// bounded, decimated traces.
 pub struct Recorder {
+    dir: PathBuf,
     rows: Option<BatchSender<Row>>,
-    writer: Option<std::thread::JoinHandle<(String, String)>>,
-    steps: Vec<StepSample>,
+    writer: Option<std::thread::JoinHandle<anyhow::Result<()>>>,
+    totals: Totals,
+    fidelity: FidelityStream,
+    /// The first sample the fidelity report could not take.
+    fidelity_error: Option<PerceptionError>,
+    control_rate_hz: f64,
+    traces: [Decimated; TRACES],
 }
 
-/// What the summary and the plots take from one washout step.
-struct StepSample {
-    time_s: f64,
-    aircraft: MotionSample,
-    /// What the pilot feels on the platform.
-    achieved: MotionSample,
-    /// The washout's roll and pitch tilt (rad).
-    tilt_rad: [f64; 2],
-    /// The platform's true roll and pitch (rad).
-    roll_pitch_rad: [f64; 2],
-    leg_lengths_m: LegVector,
-    force_command_n: LegVector,
-    saturated: bool,
+/// What the summary takes from every washout step.
+struct Totals {
+    steps: u64,
+    saturated: u64,
+    max_abs_force_n: f64,
+    shortest_m: f64,
+    longest_m: f64,
 }
 
-impl Default for Recorder {
-    fn default() -> Self {
-        Self::new()
-    }
-}
+/// The plotted traces, in this order: aircraft specific force x, y, z; achieved
+/// specific force x, y, z; roll and pitch tilt; platform roll and pitch; six leg
+/// lengths; six leg forces.
+const TRACES: usize = 3 + 3 + 2 + 2 + 6 + 6;
+const AIRCRAFT_FORCE: usize = 0;
+const ACHIEVED_FORCE: usize = 3;
+const TILT: usize = 6;
+const ROLL_PITCH: usize = 8;
+const LEG_LENGTH: usize = 10;
+const LEG_FORCE: usize = 16;
 
 impl Recorder {
-    /// Starts the thread that formats the rows.
-    pub fn new() -> Self {
+    /// Creates aircraft_motion.csv and platform.csv in `dir` with their headers,
+    /// and starts the thread that writes their rows.
+    pub fn create(dir: &Path, loaded: &LoadedConfig) -> anyhow::Result<Self> {
+        let open = |name: &str, header: &str| -> anyhow::Result<BufWriter<File>> {
+            let path = dir.join(name);
+            let file =
+                File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+            let mut writer = BufWriter::with_capacity(1 << 16, file);
+            writer
+                .write_all(header.as_bytes())
+                .and_then(|()| writer.write_all(b"\n"))
+                .with_context(|| format!("cannot write {}", path.display()))?;
+            Ok(writer)
+        };
+        let mut aircraft_csv = open("aircraft_motion.csv", AIRCRAFT_HEADER)?;
+        let mut platform_csv = open("platform.csv", PLATFORM_HEADER)?;
         let (rows, received) = batch_channel::<Row>(256, 32);
         let writer = std::thread::Builder::new()
             .name("csv".into())
-            .spawn(move || {
-                let mut aircraft_csv = String::from("t,fx,fy,fz,p,q,r\n");
-                let mut platform_csv = String::from(PLATFORM_HEADER);
-                platform_csv.push('\n');
+            .spawn(move || -> anyhow::Result<()> {
+                let mut line = String::with_capacity(1024);
                 for row in received {
+                    line.clear();
                     match row {
-                        Row::Aircraft(values) => write_row(&mut aircraft_csv, &values, None),
+                        Row::Aircraft(values) => {
+                            write_row(&mut line, &values, None);
+                            aircraft_csv
+                                .write_all(line.as_bytes())
+                                .context("cannot write aircraft_motion.csv")?;
+                        }
                         Row::Platform(values, mask) => {
-                            write_row(&mut platform_csv, &values, Some(mask))
+                            write_row(&mut line, &values, Some(mask));
+                            platform_csv
+                                .write_all(line.as_bytes())
+                                .context("cannot write platform.csv")?;
                         }
                     }
                 }
-                (aircraft_csv, platform_csv)
+                aircraft_csv
+                    .flush()
+                    .context("cannot write aircraft_motion.csv")?;
+                platform_csv.flush().context("cannot write platform.csv")
             })
-            .ok();
-        Self {
+            .context("cannot start the CSV writer thread")?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
             rows: Some(rows),
-            writer,
-            steps: Vec::new(),
-        }
+            writer: Some(writer),
+            totals: Totals {
+                steps: 0,
+                saturated: 0,
+                max_abs_force_n: 0.0,
+                shortest_m: f64::INFINITY,
+                longest_m: f64::NEG_INFINITY,
+            },
+            fidelity: FidelityStream::new(1.0 / loaded.washout.rate_hz)?,
+            fidelity_error: None,
+            control_rate_hz: 1.0 / loaded.control_period_s(),
+            traces: std::array::from_fn(|_| Decimated::new(PLOT_POINTS)),
+        })
     }
 
     fn send(&mut self, row: Row) {
         if let Some(rows) = &mut self.rows
             && rows.send(row).is_err()
         {
-            // The writer thread is gone; finish() reports it.
+            // The writer thread is gone; finish() reports why.
             self.rows = None;
         }
     }
@@ -164,48 +214,94 @@ impl Recorder {
             values[1 + 6 * index..7 + 6 * index].copy_from_slice(vector);
         }
         self.send(Row::Platform(values, record.control.saturated_mask));
-        self.steps.push(StepSample {
-            time_s: record.time_s,
-            aircraft: MotionSample {
-                specific_force_mps2: record.aircraft.specific_force_mps2,
-                angular_velocity_rad_s: record.aircraft.angular_velocity_rad_s,
-            },
-            achieved: record.achieved,
-            tilt_rad: record.cue.tilt_rad,
-            roll_pitch_rad: [record.truth.pose[3], record.truth.pose[4]],
-            leg_lengths_m: record.truth.leg_lengths_m,
-            force_command_n: record.control.force_command_n,
-            saturated: record.control.saturated_mask != 0,
-        });
+
+        let totals = &mut self.totals;
+        totals.steps += 1;
+        totals.saturated += u64::from(record.control.saturated_mask != 0);
+        totals.max_abs_force_n = totals
+            .max_abs_force_n
+            .max(record.control.force_command_n.amax());
+        totals.shortest_m = totals.shortest_m.min(record.truth.leg_lengths_m.min());
+        totals.longest_m = totals.longest_m.max(record.truth.leg_lengths_m.max());
+
+        let aircraft = MotionSample {
+            specific_force_mps2: record.aircraft.specific_force_mps2,
+            angular_velocity_rad_s: record.aircraft.angular_velocity_rad_s,
+        };
+        if self.fidelity_error.is_none()
+            && let Err(error) = self.fidelity.push(&aircraft, &record.achieved)
+        {
+            self.fidelity_error = Some(error);
+        }
+
+        let mut values = [0.0; TRACES];
+        for (first, part) in [
+            (AIRCRAFT_FORCE, &aircraft.specific_force_mps2[..]),
+            (ACHIEVED_FORCE, &record.achieved.specific_force_mps2[..]),
+            (TILT, &record.cue.tilt_rad[..]),
+            (ROLL_PITCH, &record.truth.pose.as_slice()[3..5]),
+            (LEG_LENGTH, record.truth.leg_lengths_m.as_slice()),
+            (LEG_FORCE, record.control.force_command_n.as_slice()),
+        ] {
+            values[first..first + part.len()].copy_from_slice(part);
+        }
+        for (trace, value) in self.traces.iter_mut().zip(values) {
+            trace.push(record.time_s, value);
+        }
     }
 
-    /// Writes every file into `dir` and returns the summary.
+    /// Finishes the CSV files, writes summary.json and the plots, and returns
+    /// the summary.
     pub fn finish(
         mut self,
-        dir: &Path,
         pipeline: &Pipeline,
         run: &RunInfo<'_>,
-        loaded: &LoadedConfig,
         input: Option<InputCounts>,
     ) -> anyhow::Result<FlySummary> {
         drop(self.rows.take());
-        let (aircraft_csv, platform_csv) = self
-            .writer
+        self.writer
             .take()
-            .and_then(|writer| writer.join().ok())
-            .context("the CSV writer thread failed")?;
-        std::fs::write(dir.join("aircraft_motion.csv"), &aircraft_csv)
-            .context("aircraft_motion.csv")?;
-        std::fs::write(dir.join("platform.csv"), &platform_csv).context("platform.csv")?;
-        let mut summary = summarise(&self.steps, pipeline, run, loaded)?;
+            .context("the CSV writer thread failed")?
+            .join()
+            .map_err(|_| anyhow::anyhow!("the CSV writer thread failed"))??;
+        let mut summary = self.summarise(pipeline, run)?;
         summary.input = input;
         std::fs::write(
-            dir.join("summary.json"),
+            self.dir.join("summary.json"),
             serde_json::to_string_pretty(&summary)? + "\n",
         )
         .context("summary.json")?;
-        draw_plots(dir, &self.steps, pipeline)?;
+        draw_plots(&self.dir, &self.traces, pipeline)?;
         Ok(summary)
+    }
+
+    fn summarise(&self, pipeline: &Pipeline, run: &RunInfo<'_>) -> anyhow::Result<FlySummary> {
+        let totals = &self.totals;
+        anyhow::ensure!(
+            totals.steps > 0,
+            "the flight ended before the first reference"
+        );
+        if let Some(error) = &self.fidelity_error {
+            return Err(error.clone().into());
+        }
+        let model = pipeline.model();
+        Ok(FlySummary {
+            aircraft_source: run.source.to_string(),
+            scheme: run.scheme.name().to_string(),
+            duration_s: run.simulated_s,
+            wall_clock_s: run.wall_clock_s,
+            real_time_factor: run.simulated_s / run.wall_clock_s.max(1e-9),
+            fdm_rate_hz: run.fdm_rate_hz,
+            control_rate_hz: self.control_rate_hz,
+            saturated_fraction: totals.saturated as f64 / totals.steps as f64,
+            max_abs_leg_force_n: totals.max_abs_force_n,
+            force_limit_n: model.force_limit_n(),
+            leg_length_range_m: [totals.shortest_m, totals.longest_m],
+            stroke_m: model.stroke_m(),
+            rejected_inputs: pipeline.rejected_inputs(),
+            fidelity: self.fidelity.finish()?,
+            input: None,
+        })
     }
 }
 
@@ -270,58 +366,14 @@ fn write_row(text: &mut String, values: &[f64], mask: Option<u32>) {
     text.push('\n');
 }
 
+const AIRCRAFT_HEADER: &str = "t,fx,fy,fz,p,q,r";
+
 const PLATFORM_HEADER: &str = "t,ref_x,ref_y,ref_z,ref_roll,ref_pitch,ref_yaw,shaped_x,shaped_y,shaped_z,shaped_roll,shaped_pitch,shaped_yaw,actual_x,actual_y,actual_z,actual_roll,actual_pitch,actual_yaw,leg_m_1,leg_m_2,leg_m_3,leg_m_4,leg_m_5,leg_m_6,force_n_1,force_n_2,force_n_3,force_n_4,force_n_5,force_n_6,saturated_mask";
 
-fn summarise(
-    steps: &[StepSample],
-    pipeline: &Pipeline,
-    run: &RunInfo<'_>,
-    loaded: &LoadedConfig,
-) -> anyhow::Result<FlySummary> {
-    anyhow::ensure!(
-        !steps.is_empty(),
-        "the flight ended before the first reference"
-    );
-    let aircraft: Vec<MotionSample> = steps.iter().map(|step| step.aircraft).collect();
-    let achieved: Vec<MotionSample> = steps.iter().map(|step| step.achieved).collect();
-    let fidelity = fidelity(1.0 / loaded.washout.rate_hz, &aircraft, &achieved)?;
-    let saturated = steps.iter().filter(|step| step.saturated).count();
-    let max_force = steps
-        .iter()
-        .map(|step| step.force_command_n.amax())
-        .fold(0.0, f64::max);
-    let shortest = steps
-        .iter()
-        .map(|step| step.leg_lengths_m.min())
-        .fold(f64::INFINITY, f64::min);
-    let longest = steps
-        .iter()
-        .map(|step| step.leg_lengths_m.max())
-        .fold(f64::NEG_INFINITY, f64::max);
-    let model = pipeline.model();
-    Ok(FlySummary {
-        aircraft_source: run.source.to_string(),
-        scheme: run.scheme.name().to_string(),
-        duration_s: run.simulated_s,
-        wall_clock_s: run.wall_clock_s,
-        real_time_factor: run.simulated_s / run.wall_clock_s.max(1e-9),
-        fdm_rate_hz: run.fdm_rate_hz,
-        control_rate_hz: 1.0 / loaded.control_period_s(),
-        saturated_fraction: saturated as f64 / steps.len() as f64,
-        max_abs_leg_force_n: max_force,
-        force_limit_n: model.force_limit_n(),
-        leg_length_range_m: [shortest, longest],
-        stroke_m: model.stroke_m(),
-        rejected_inputs: pipeline.rejected_inputs(),
-        fidelity,
-        input: None,
-    })
-}
-
-fn draw_plots(dir: &Path, steps: &[StepSample], pipeline: &Pipeline) -> anyhow::Result<()> {
-    let series = |name: &str, value: &dyn Fn(&StepSample) -> f64| Series {
+fn draw_plots(dir: &Path, traces: &[Decimated; TRACES], pipeline: &Pipeline) -> anyhow::Result<()> {
+    let series = |name: &str, trace: usize| Series {
         name: name.to_string(),
-        points: steps.iter().map(|r| (r.time_s, value(r))).collect(),
+        points: traces[trace].points(),
         dashed: false,
     };
     let axes = ["x", "y", "z"];
@@ -330,10 +382,8 @@ fn draw_plots(dir: &Path, steps: &[StepSample], pipeline: &Pipeline) -> anyhow::
             title: format!("specific force {}", axes[axis]),
             y_label: "m/s^2".into(),
             series: vec![
-                series("aircraft", &|r| r.aircraft.specific_force_mps2[axis]),
-                series("platform (achieved, at the head)", &|r| {
-                    r.achieved.specific_force_mps2[axis]
-                }),
+                series("aircraft", AIRCRAFT_FORCE + axis),
+                series("platform (achieved, at the head)", ACHIEVED_FORCE + axis),
             ],
             limits: Vec::new(),
         })
@@ -348,10 +398,10 @@ fn draw_plots(dir: &Path, steps: &[StepSample], pipeline: &Pipeline) -> anyhow::
         title: "tilt coordination".into(),
         y_label: "rad".into(),
         series: vec![
-            series("roll tilt", &|r| r.tilt_rad[0]),
-            series("pitch tilt", &|r| r.tilt_rad[1]),
-            series("platform roll", &|r| r.roll_pitch_rad[0]),
-            series("platform pitch", &|r| r.roll_pitch_rad[1]),
+            series("roll tilt", TILT),
+            series("pitch tilt", TILT + 1),
+            series("platform roll", ROLL_PITCH),
+            series("platform pitch", ROLL_PITCH + 1),
         ],
         limits: Vec::new(),
     };
@@ -360,14 +410,14 @@ fn draw_plots(dir: &Path, steps: &[StepSample], pipeline: &Pipeline) -> anyhow::
     plots::draw_legs(
         dir,
         (0..6)
-            .map(|leg| series(&format!("leg {}", leg + 1), &|r| r.leg_lengths_m[leg]))
+            .map(|leg| series(&format!("leg {}", leg + 1), LEG_LENGTH + leg))
             .collect(),
         model.stroke_m(),
     )?;
     plots::draw_leg_forces(
         dir,
         (0..6)
-            .map(|leg| series(&format!("leg {}", leg + 1), &|r| r.force_command_n[leg]))
+            .map(|leg| series(&format!("leg {}", leg + 1), LEG_FORCE + leg))
             .collect(),
         model.force_limit_n(),
     )

@@ -2,6 +2,7 @@
 
 pub mod batch_channel;
 pub mod cue;
+pub mod decimate;
 pub mod flight;
 pub mod log;
 pub mod paper;

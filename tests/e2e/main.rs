@@ -5,6 +5,7 @@ mod fake_xplane;
 mod fly_cli;
 mod jsbsim_udp;
 mod listen_cli;
+mod listen_memory;
 mod log_cli;
 mod paper_cli;
 mod platform_cli;
