@@ -1,8 +1,10 @@
 //! `motioncue cue` from outside: columns, errors naming line and column, the
 //! fidelity report, and non-finite rows counted.
 
+use std::io::Read;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
@@ -109,6 +111,14 @@ fn bad_rows_are_errors_naming_the_line_and_column() {
             "line 3, column t: 0.2 s is not after the previous row's 0.5 s",
         ),
         ("t,fx,fy,fz,p,q,r\n", "no data rows"),
+        (
+            "t,fx,fy,fz,p,q,r\n0,0,0,-9.8,0,0,0\nNaN,0,0,-9.8,0,0,0\n",
+            "line 3, column t: `NaN` is not a finite time",
+        ),
+        (
+            "t,fx,fy,fz,p,q,r\n0,0,0,-9.8,0,0,0\n-inf,0,0,-9.8,0,0,0\n",
+            "line 3, column t: `-inf` is not a finite time",
+        ),
     ];
     for (input, message) in cases {
         let output = cue(dir.path(), input, &[]);
@@ -116,6 +126,9 @@ fn bad_rows_are_errors_naming_the_line_and_column() {
         let stderr = String::from_utf8_lossy(&output.stderr);
         assert!(stderr.contains(message), "{input:?}: {stderr}");
         assert!(!stderr.contains("panicked"));
+        // A failed run leaves no output, not even a partial one.
+        assert!(!dir.path().join("refs.csv").exists(), "{input:?}");
+        assert!(!dir.path().join("refs.csv.partial").exists(), "{input:?}");
     }
 }
 
@@ -164,4 +177,154 @@ fn cue_refuses_to_write_over_its_input() {
     assert!(!run.status.success());
     assert!(stderr.contains("is the --input file"), "{stderr}");
     assert_eq!(std::fs::read_to_string(&input).expect("read"), text);
+}
+
+/// Runs `cue` on `input` as [`cue`] does; returns whether it succeeded, its
+/// stdout and stderr, its peak resident set (kB) and how long it took.
+fn cue_measured(dir: &Path, input: &str, extra: &[&str]) -> (bool, String, String, u64, Duration) {
+    let input_path = dir.join("motion.csv");
+    std::fs::write(&input_path, input).expect("write input");
+    let started = Instant::now();
+    #[allow(clippy::zombie_processes)] // wait4 below reaps it, with its resource usage
+    let mut child = Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .arg("cue")
+        .arg("--input")
+        .arg(&input_path)
+        .arg("--output")
+        .arg(dir.join("refs.csv"))
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("motioncue runs");
+    let mut stdout = String::new();
+    let mut stderr = String::new();
+    child
+        .stdout
+        .take()
+        .expect("stdout")
+        .read_to_string(&mut stdout)
+        .expect("stdout");
+    child
+        .stderr
+        .take()
+        .expect("stderr")
+        .read_to_string(&mut stderr)
+        .expect("stderr");
+    let mut status = 0;
+    // SAFETY: an all-zero rusage is valid, and wait4 writes only to the two
+    // locals, for our own child.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let waited = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+    assert_eq!(waited, child.id() as libc::pid_t, "wait4");
+    let success = libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0;
+    (
+        success,
+        stdout,
+        stderr,
+        usage.ru_maxrss as u64,
+        started.elapsed(),
+    )
+}
+
+#[test]
+fn a_gap_of_a_million_seconds_fades_to_neutral_then_is_skipped() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    // Surging, then nothing for 1e6 s (once a 20 GB allocation), then at rest.
+    let input = "t,fx,fy,fz,p,q,r\n0,2,0,-9.80665,0,0,0.05\n1e6,0,0,-9.80665,0,0,0\n";
+    let (ok, stdout, stderr, peak_kb, took) = cue_measured(dir.path(), input, &[]);
+    assert!(ok, "{stderr}");
+    eprintln!("1e6 s gap: {took:?}, peak resident set {peak_kb} kB\n{stdout}");
+    assert!(took < Duration::from_secs(20), "took {took:?}");
+    assert!(peak_kb < 64 * 1024, "peak resident set {peak_kb} kB");
+    assert!(
+        stdout.contains("1 gap longer than the 0.5 s input timeout, treated as input loss"),
+        "{stdout}"
+    );
+
+    let refs = std::fs::read_to_string(dir.path().join("refs.csv")).expect("refs");
+    let rows = crate::support::csv_rows(&refs);
+    assert!(rows.len() < 20_000, "{} rows", rows.len());
+    assert!(rows.windows(2).all(|pair| pair[1][0] > pair[0][0]));
+    // The platform moved while the surge was held, then faded to neutral.
+    let furthest = rows.iter().map(|row| row[1]).fold(0.0, f64::max);
+    assert!(furthest > 1e-3, "surge {furthest} m");
+    let (after, before) = rows.split_last().expect("rows");
+    let settled = before.last().expect("rows before the skip");
+    assert!(
+        settled[0] > 5.0 && settled[0] < 200.0,
+        "skipped from {}",
+        settled[0]
+    );
+    assert!(
+        settled[1..].iter().all(|value| value.abs() <= 1e-9),
+        "not at neutral before the skip: {settled:?}"
+    );
+    // The skip: straight to the next row's time, no rows in between.
+    assert_eq!(after[0], 1e6);
+    let skipped: f64 = stdout
+        .split(" s skipped")
+        .next()
+        .and_then(|text| text.rsplit(' ').next())
+        .and_then(|number| number.parse().ok())
+        .expect("skipped seconds");
+    assert!(
+        (skipped - (1e6 - settled[0] - 0.01)).abs() < 1.0,
+        "{skipped}"
+    );
+}
+
+#[test]
+fn a_time_too_large_to_step_is_refused_naming_the_row() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let input = "t,fx,fy,fz,p,q,r\n0,2,0,-9.80665,0,0,0\n1e300,0,0,-9.80665,0,0,0\n";
+    let (ok, stdout, stderr, _, took) = cue_measured(dir.path(), input, &[]);
+    assert!(!ok, "accepted a 1e300 s gap: {stdout}");
+    assert!(took < Duration::from_secs(20));
+    assert!(
+        stderr.contains(
+            "line 3, column t: `1e300` s is beyond 4.504e10 s, where times are too coarse"
+        ),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("refs.csv").exists());
+    assert!(!dir.path().join("refs.csv.partial").exists());
+}
+
+#[test]
+fn a_short_gap_is_cued_as_input_loss_without_a_skip() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let mut input = String::from("t,fx,fy,fz,p,q,r\n");
+    for k in (0..50).chain(150..200) {
+        let t = k as f64 * 0.02;
+        input.push_str(&format!("{t},1,0,-9.80665,0,0,0\n"));
+    }
+    let (ok, stdout, stderr, _, _) = cue_measured(dir.path(), &input, &[]);
+    assert!(ok, "{stderr}");
+    // From 0.98 s to 3 s: lost from 1.48 s on, too short to settle.
+    assert!(
+        stdout.contains("1 gap longer than the 0.5 s input timeout")
+            && stdout.contains(" 0.00 s skipped"),
+        "{stdout}"
+    );
+    let refs = std::fs::read_to_string(dir.path().join("refs.csv")).expect("refs");
+    assert_eq!(
+        crate::support::csv_rows(&refs).len(),
+        399,
+        "every step, no skip"
+    );
+    // A longer timeout bridges the gap: no input loss at all.
+    let (ok, stdout, _, _, _) = cue_measured(dir.path(), &input, &["--input-timeout", "3"]);
+    assert!(ok);
+    assert!(
+        stdout.contains("no gaps longer than the 3 s input timeout"),
+        "{stdout}"
+    );
+    // The timeout is checked as listen's is.
+    let (ok, _, stderr, _, _) = cue_measured(dir.path(), &input, &["--input-timeout", "0"]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("--input-timeout 0 is out of range"),
+        "{stderr}"
+    );
 }
