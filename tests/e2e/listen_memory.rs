@@ -49,8 +49,8 @@ fn listen_memory_stays_flat_while_its_files_grow() {
     eprintln!("platform.csv on disk (bytes), one a second: {written:?}");
 
     // Warmed up after 5 s: the plot traces and the channel batches are all
-    // taken by then. Keeping every row in memory, as listen once did, grows
-    // by about 90 kB/s here (1.4 MB in these 15 s).
+    // taken by then. Keeping every row in memory, as listen once did, grew
+    // 1,400 kB in these 15 s (docs/PERFORMANCE.md).
     let growth_kb = resident[seconds] as i64 - resident[5] as i64;
     assert!(
         growth_kb < 512,
