@@ -111,25 +111,23 @@ pub fn run(args: ParkArgs, out: &mut impl Write) -> anyhow::Result<()> {
         )?;
         return Ok(());
     };
-    let neutral = loaded.model.legs(&platform::Pose::zeros()).lengths_m;
-    let offset_m = last
-        .leg_length_m
-        .iter()
-        .zip(neutral.iter())
-        .map(|(leg, at_neutral)| (leg - at_neutral).abs())
-        .fold(0.0, f64::max);
+    let pose = platform::ForwardKinematics::new()
+        .solve(&loaded.model, &platform::LegVector::from(last.leg_length_m))
+        .context("forward kinematics of the last leg feedback")?;
+    let offset = pose.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     anyhow::ensure!(
-        offset_m <= PARKED_AT_NEUTRAL,
-        "instance `{}` stopped after {elapsed_s:.1} s with a leg {:.1} mm off its length at \
+        offset <= PARKED_AT_NEUTRAL,
+        "instance `{}` stopped after {elapsed_s:.1} s with the platform {:.1} (mm, mrad) off \
          neutral: not parked (the server's output says why)",
         args.instance,
-        offset_m * 1e3
+        offset * 1e3
     );
     writeln!(
         out,
-        "parked: instance `{}` stopped after {elapsed_s:.1} s, every leg within {:.2} mm of neutral",
+        "parked: instance `{}` stopped after {elapsed_s:.1} s, the platform within {:.2} \
+         (mm, mrad) of neutral",
         args.instance,
-        offset_m * 1e3
+        offset * 1e3
     )?;
     Ok(())
 }

@@ -390,6 +390,17 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
     let final_offset_m = (0..6)
         .map(|leg| (last.leg_length_m[leg] - neutral[leg]).abs())
         .fold(0.0, f64::max);
+    let final_pose = ForwardKinematics::new()
+        .solve(&config.model, &LegVector::from(last.leg_length_m))
+        .expect("forward kinematics");
+    let final_pose_offset = final_pose.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for (stage, ok, lines) in &outcome {
+        let tail = &lines[lines.len().saturating_sub(6)..];
+        println!(
+            "{stage} exited {}: {tail:#?}",
+            if *ok { "ok" } else { "with an error" }
+        );
+    }
     println!(
         "chaos for {chaos_s} s, seed {seed}: {counts:?}; {restarts} stage restarts; \
          {bad} bad datagrams and {flood} flood datagrams sent"
@@ -397,14 +408,15 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
     println!(
         "{} leg readings: legs {:.4} to {:.4} m (stroke {shortest} to {longest} m), \
          pose up to {:.0}% of the envelope, leg speed up to {:.3} m/s, change up to \
-         {:.4} m/s per 10 ms, final offset {:.2} mm",
+         {:.4} m/s per 10 ms, final leg offset {:.2} mm, pose offset {:.2} (mm, mrad)",
         watch.readings,
         watch.shortest_m,
         watch.longest_m,
         watch.envelope_use * 100.0,
         watch.max_speed_mps,
         watch.max_speed_change_mps,
-        final_offset_m * 1e3
+        final_offset_m * 1e3,
+        final_pose_offset * 1e3
     );
     // The faults around the worst moments, for a failure to be read.
     for (what, at) in [
@@ -453,9 +465,10 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
         "a leg's speed jumped: {} m/s in 10 ms",
         watch.max_speed_change_mps
     );
+    // Parked as the controller says it: the pose within 2 mm and 2 mrad.
     assert!(
-        final_offset_m < 2e-3,
-        "ended {final_offset_m} m off neutral"
+        final_pose_offset < pipeline::serve::PARKED_AT_NEUTRAL,
+        "ended {final_pose_offset} (m, rad) off neutral"
     );
     let parked = said("controller")
         .iter()

@@ -457,6 +457,8 @@ pub struct PlantLoop<T: Transport> {
     last_command: Latest<ActuatorCommand>,
     /// Its own controller and the pose it parks from, while the controller is lost.
     parker: Option<(ControllerStage, PlatformReference)>,
+    /// When the parker had faded out.
+    parker_idle_since: Option<f64>,
     parked: bool,
 }
 
@@ -476,6 +478,7 @@ impl<T: Transport> PlantLoop<T> {
             forward_kinematics: ForwardKinematics::new(),
             last_command: Latest::default(),
             parker: None,
+            parker_idle_since: None,
             parked: false,
         })
     }
@@ -562,12 +565,29 @@ impl<T: Transport> Periodic for PlantLoop<T> {
                 park: true,
                 emergency: false,
             };
-            stage.step(now_s, input, &mut command)?;
+            let control = stage.step(now_s, input, &mut command)?;
             if command.status == u32::from(ControllerStatus::Idle) {
-                say(out, StageName::Plant, now_s, "parked at neutral")?;
-                self.parker = None;
-                self.parked = true;
-                self.plant.set_brakes(true);
+                // Faded out; the brakes lock once the platform is at neutral,
+                // or after holding towards it for PARK_CONFIRM_TIMEOUT_S.
+                let measured: [f64; 6] = array6(control.measured_pose.as_slice());
+                let since = *self.parker_idle_since.get_or_insert(now_s);
+                let text = if at_neutral(&measured, PARKED_AT_NEUTRAL) {
+                    Some("parked at neutral".to_string())
+                } else if now_s - since > PARK_CONFIRM_TIMEOUT_S {
+                    let offset = measured.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    Some(format!(
+                        "not parked: holding on the brakes {offset:.4} (m, rad) off neutral"
+                    ))
+                } else {
+                    None
+                };
+                if let Some(text) = text {
+                    say(out, StageName::Plant, now_s, &text)?;
+                    self.parker = None;
+                    self.parker_idle_since = None;
+                    self.parked = true;
+                    self.plant.set_brakes(true);
+                }
             }
         } else if let Some(last) = self.last_command.get().filter(|_| !self.parked) {
             command = *last;
