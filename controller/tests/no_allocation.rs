@@ -12,9 +12,17 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+std::thread_local! {
+    /// Counting is on for this thread only: the test harness's own threads
+    /// allocate when they please (a loaded machine makes them report).
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        if COUNTING.try_with(std::cell::Cell::get).unwrap_or(false) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.alloc(layout) }
     }
@@ -50,11 +58,13 @@ fn control_ticks_and_plant_steps_do_not_allocate() {
         )
         .expect("controller");
         let before = ALLOCATIONS.load(Ordering::Relaxed);
+        COUNTING.set(true);
         for reference in &references {
             let measured = plant.measured_lengths();
             let output = controller.step(reference, &measured).expect("step");
             plant.step(&output.force_command_n).expect("plant");
         }
+        COUNTING.set(false);
         let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
         assert_eq!(
             allocations, 0,

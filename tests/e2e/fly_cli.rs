@@ -101,14 +101,5 @@ fn sigterm_ends_a_realtime_flight_with_its_outputs_and_a_whole_log() {
     let summary: serde_json::Value = serde_json::from_str(&summary).expect("JSON");
     let flown = summary["duration_s"].as_f64().expect("duration_s");
     assert!(flown > 0.5 && flown < 30.0, "stopped early: {flown} s");
-    let export = std::process::Command::new(env!("CARGO_BIN_EXE_motioncue"))
-        .arg("export")
-        .arg(&log)
-        .arg("--csv")
-        .arg(dir.path().join("csv"))
-        .output()
-        .expect("motioncue runs");
-    let stderr = String::from_utf8_lossy(&export.stderr);
-    assert!(export.status.success(), "{stderr}");
-    assert!(!stderr.contains("warning"), "the log is whole: {stderr}");
+    crate::support::assert_log_exports_whole(&log, &dir.path().join("csv"));
 }

@@ -176,14 +176,5 @@ fn ctrl_c_in_listen_writes_its_outputs_and_a_whole_log() {
         .lines()
         .count();
     assert!(rows > 100, "{rows} rows");
-    let export = Command::new(env!("CARGO_BIN_EXE_motioncue"))
-        .arg("export")
-        .arg(&log)
-        .arg("--csv")
-        .arg(dir.path().join("csv"))
-        .output()
-        .expect("motioncue runs");
-    let stderr = String::from_utf8_lossy(&export.stderr);
-    assert!(export.status.success(), "{stderr}");
-    assert!(!stderr.contains("warning"), "the log is whole: {stderr}");
+    crate::support::assert_log_exports_whole(&log, &dir.path().join("csv"));
 }

@@ -143,6 +143,21 @@ impl Drop for Process {
     }
 }
 
+/// `motioncue export` of `log` into `csv_dir` succeeds with no warning: the log
+/// is whole.
+pub fn assert_log_exports_whole(log: &std::path::Path, csv_dir: &std::path::Path) {
+    let export = std::process::Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .arg("export")
+        .arg(log)
+        .arg("--csv")
+        .arg(csv_dir)
+        .output()
+        .expect("motioncue runs");
+    let stderr = String::from_utf8_lossy(&export.stderr);
+    assert!(export.status.success(), "{stderr}");
+    assert!(!stderr.contains("warning"), "the log is whole: {stderr}");
+}
+
 /// The numbers of a CSV file's rows, after its header line.
 pub fn csv_rows(text: &str) -> Vec<Vec<f64>> {
     text.lines()
