@@ -114,9 +114,9 @@ pub fn run(args: ParkArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let pose = platform::ForwardKinematics::new()
         .solve(&loaded.model, &platform::LegVector::from(last.leg_length_m))
         .context("forward kinematics of the last leg feedback")?;
-    let offset = pose.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let offset = pipeline::serve::offset_from_neutral(pose.as_slice());
     anyhow::ensure!(
-        offset <= PARKED_AT_NEUTRAL,
+        offset < PARKED_AT_NEUTRAL,
         "instance `{}` stopped after {elapsed_s:.1} s with the platform {:.1} (mm, mrad) off \
          neutral: not parked (the server's output says why)",
         args.instance,

@@ -393,7 +393,7 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
     let final_pose = ForwardKinematics::new()
         .solve(&config.model, &LegVector::from(last.leg_length_m))
         .expect("forward kinematics");
-    let final_pose_offset = final_pose.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let final_pose_offset = pipeline::serve::offset_from_neutral(final_pose.as_slice());
     for (stage, ok, lines) in &outcome {
         let tail = &lines[lines.len().saturating_sub(6)..];
         println!(

@@ -60,6 +60,46 @@ pub fn at_neutral(values: &[f64; 6], tolerance: f64) -> bool {
     values.iter().all(|value| value.abs() < tolerance)
 }
 
+/// The largest element's distance from zero (a pose's offset from neutral).
+pub fn offset_from_neutral(values: &[f64]) -> f64 {
+    values
+        .iter()
+        .fold(0.0, |largest, value| largest.max(value.abs()))
+}
+
+/// What a park that has faded out has come to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ParkOutcome {
+    /// The measured pose is within [`PARKED_AT_NEUTRAL`].
+    Parked,
+    /// Off neutral still; holding towards it.
+    Holding,
+    /// Still this far off (m, rad) after [`PARK_CONFIRM_TIMEOUT_S`] of holding.
+    NotParked(f64),
+}
+
+/// The one rule for saying "parked", for the controller and the plant's parker:
+/// only with the measured pose at neutral, else after holding towards it for
+/// [`PARK_CONFIRM_TIMEOUT_S`], with how far off it is.
+#[derive(Debug, Default)]
+pub struct ParkCheck {
+    faded_out_since: Option<f64>,
+}
+
+impl ParkCheck {
+    /// Judges the measured pose at `now_s`, the fade being over.
+    pub fn judge(&mut self, now_s: f64, measured_pose: &[f64; 6]) -> ParkOutcome {
+        let since = *self.faded_out_since.get_or_insert(now_s);
+        if at_neutral(measured_pose, PARKED_AT_NEUTRAL) {
+            ParkOutcome::Parked
+        } else if now_s - since > PARK_CONFIRM_TIMEOUT_S {
+            ParkOutcome::NotParked(offset_from_neutral(measured_pose))
+        } else {
+            ParkOutcome::Holding
+        }
+    }
+}
+
 /// Whether a serve loop goes on after a tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Flow {
@@ -224,8 +264,8 @@ pub struct ControllerLoop<T: Transport> {
     latest: Latest<PlatformReference>,
     /// The newest leg feedback and when it came: a frozen plant stops the controller.
     feedback_seen: Latest<LegFeedback>,
-    /// When a stop had faded the platform out, off neutral.
-    idle_off_neutral_since: Option<f64>,
+    /// Whether a stop that faded the platform out has parked it.
+    park_check: ParkCheck,
     /// When the last tick ran: a controller held up for longer than the
     /// plant waits for commands starts over.
     last_tick_s: Option<f64>,
@@ -265,7 +305,7 @@ impl<T: Transport> ControllerLoop<T> {
             running: None,
             latest: Latest::default(),
             feedback_seen: Latest::default(),
-            idle_off_neutral_since: None,
+            park_check: ParkCheck::default(),
             last_tick_s: None,
             input_counts: InputStatus::default(),
             status: ControllerStatus::Idle,
@@ -417,17 +457,15 @@ impl<T: Transport> Periodic for ControllerLoop<T> {
         }
         if stopping && status == ControllerStatus::Idle {
             let measured: [f64; 6] = array6(control.measured_pose.as_slice());
-            if !at_neutral(&measured, PARKED_AT_NEUTRAL) {
-                // Faded out but not at neutral: keep holding it there, and say
-                // so rather than "parked" if it does not get there.
-                let since = *self.idle_off_neutral_since.get_or_insert(now_s);
-                if now_s - since <= PARK_CONFIRM_TIMEOUT_S {
-                    return Ok(Flow::Continue);
+            match self.park_check.judge(now_s, &measured) {
+                ParkOutcome::Parked => {}
+                ParkOutcome::Holding => return Ok(Flow::Continue),
+                ParkOutcome::NotParked(offset) => {
+                    let text =
+                        format!("not parked: the platform is {offset:.4} (m, rad) off neutral");
+                    say(out, StageName::Controller, now_s, &text)?;
+                    anyhow::bail!("the platform did not come back to neutral");
                 }
-                let offset = measured.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                let text = format!("not parked: the platform is {offset:.4} (m, rad) off neutral");
-                say(out, StageName::Controller, now_s, &text)?;
-                anyhow::bail!("the platform did not come back to neutral");
             }
             say(out, StageName::Controller, now_s, "parked")?;
             if let Some(log) = self.log.take() {
@@ -457,8 +495,8 @@ pub struct PlantLoop<T: Transport> {
     last_command: Latest<ActuatorCommand>,
     /// Its own controller and the pose it parks from, while the controller is lost.
     parker: Option<(ControllerStage, PlatformReference)>,
-    /// When the parker had faded out.
-    parker_idle_since: Option<f64>,
+    /// Whether the parker, once faded out, has parked the platform.
+    parker_check: ParkCheck,
     parked: bool,
 }
 
@@ -478,7 +516,7 @@ impl<T: Transport> PlantLoop<T> {
             forward_kinematics: ForwardKinematics::new(),
             last_command: Latest::default(),
             parker: None,
-            parker_idle_since: None,
+            parker_check: ParkCheck::default(),
             parked: false,
         })
     }
@@ -570,21 +608,17 @@ impl<T: Transport> Periodic for PlantLoop<T> {
                 // Faded out; the brakes lock once the platform is at neutral,
                 // or after holding towards it for PARK_CONFIRM_TIMEOUT_S.
                 let measured: [f64; 6] = array6(control.measured_pose.as_slice());
-                let since = *self.parker_idle_since.get_or_insert(now_s);
-                let text = if at_neutral(&measured, PARKED_AT_NEUTRAL) {
-                    Some("parked at neutral".to_string())
-                } else if now_s - since > PARK_CONFIRM_TIMEOUT_S {
-                    let offset = measured.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                    Some(format!(
+                let text = match self.parker_check.judge(now_s, &measured) {
+                    ParkOutcome::Parked => Some("parked at neutral".to_string()),
+                    ParkOutcome::Holding => None,
+                    ParkOutcome::NotParked(offset) => Some(format!(
                         "not parked: holding on the brakes {offset:.4} (m, rad) off neutral"
-                    ))
-                } else {
-                    None
+                    )),
                 };
                 if let Some(text) = text {
                     say(out, StageName::Plant, now_s, &text)?;
                     self.parker = None;
-                    self.parker_idle_since = None;
+                    self.parker_check = ParkCheck::default();
                     self.parked = true;
                     self.plant.set_brakes(true);
                 }
