@@ -323,14 +323,11 @@ const COAST_RATE_PER_S: f64 = 3.0;
 /// [`COAST_RATE_PER_S`], so the pose and velocity stay continuous when
 /// references stop (the engagement fades it out meanwhile).
 fn coast(target: &TaskTrajectory, dt_s: f64) -> TaskTrajectory {
-    let twist_rate = target.twist * -COAST_RATE_PER_S;
-    let twist = target.twist + twist_rate * dt_s;
-    let mean_twist = (target.twist + twist) * 0.5;
-    TaskTrajectory {
-        pose: advance_pose(&target.pose, &mean_twist, dt_s),
-        twist,
-        twist_rate,
-    }
+    let slowing = TaskTrajectory {
+        twist_rate: target.twist * -COAST_RATE_PER_S,
+        ..*target
+    };
+    extrapolate(&slowing, dt_s)
 }
 
 /// The reference `dt_s` later along its twist and twist rate.
