@@ -714,6 +714,14 @@ pub fn fidelity_with_params(
     stream.finish()
 }
 
+/// One pair as [`FidelityStream`] scores it: perceived, at unit static gain with
+/// the 1 g removed, per channel fx, fy, fz (m/s^2) and p, q, r (rad/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScoredSample {
+    pub aircraft: [f64; 6],
+    pub platform: [f64; 6],
+}
+
 /// [`fidelity`] one sample pair at a time, in bounded memory: for runs too long
 /// to keep whole. Pushing the same pairs gives the same report, bit for bit.
 #[derive(Debug, Clone)]
@@ -763,13 +771,13 @@ impl FidelityStream {
         })
     }
 
-    /// The next pair. A non-finite value is an error naming its sample index and
-    /// field, and the pair is left out.
+    /// The next pair, and what it was scored as. A non-finite value is an error
+    /// naming its sample index and field, and the pair is left out.
     pub fn push(
         &mut self,
         aircraft: &MotionSample,
         platform: &MotionSample,
-    ) -> Result<(), PerceptionError> {
+    ) -> Result<ScoredSample, PerceptionError> {
         let index = self.samples as usize;
         check_sample("aircraft", index, aircraft)?;
         check_sample("platform", index, platform)?;
@@ -799,6 +807,10 @@ impl FidelityStream {
             &platform.angular_velocity_rad_s,
         );
         let thresholds = self.perception.thresholds();
+        let mut scored = ScoredSample {
+            aircraft: [0.0; 6],
+            platform: [0.0; 6],
+        };
         for (axis, rest) in REST_SPECIFIC_FORCE_MPS2.iter().enumerate() {
             let (force_a, force_p) = (
                 perceived_a.specific_force_mps2[axis],
@@ -819,10 +831,12 @@ impl FidelityStream {
             for (channel, a, p) in pairs {
                 self.score_stats[channel].push(a, p);
                 self.cue_counts[channel].push(scoring::classify(a, p, thresholds[channel]));
+                scored.aircraft[channel] = a;
+                scored.platform[channel] = p;
             }
         }
         self.samples += 1;
-        Ok(())
+        Ok(scored)
     }
 
     /// Pairs taken so far.

@@ -383,3 +383,32 @@ fn the_reference_config_writes_out_the_defaults() {
     config.validate().unwrap();
     assert_eq!(config, PerceptionConfig::default());
 }
+
+/// What `push` returns is the pair as scored: a constant pair, on which both
+/// models start at steady state, comes back at unit gain with the 1 g removed.
+#[test]
+fn push_returns_the_pair_at_unit_gain_without_the_1_g() {
+    let mut stream = FidelityStream::new(DT).unwrap();
+    let aircraft = sample([1.5, -0.5, -G - 2.0], [0.1, -0.2, 0.3]);
+    let platform = sample([0.25, 0.0, -G], [0.0, 0.05, 0.0]);
+    for _ in 0..3 {
+        let scored = stream.push(&aircraft, &platform).unwrap();
+        // The canals perceive no constant rotation (no static gain).
+        let expected_aircraft = [1.5, -0.5, -2.0, 0.0, 0.0, 0.0];
+        let expected_platform = [0.25, 0.0, 0.0, 0.0, 0.0, 0.0];
+        for channel in 0..6 {
+            close(
+                scored.aircraft[channel],
+                expected_aircraft[channel],
+                1e-9,
+                "aircraft",
+            );
+            close(
+                scored.platform[channel],
+                expected_platform[channel],
+                1e-9,
+                "platform",
+            );
+        }
+    }
+}

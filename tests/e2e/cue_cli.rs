@@ -127,7 +127,12 @@ fn compare_scores_each_flight_and_all_of_them() {
     let output = compare(
         dir.path(),
         &[("surge.csv", surge_csv(20)), ("rest.csv", at_rest)],
-        &["--report", report.to_str().expect("utf-8")],
+        &[
+            "--cueing",
+            "classical",
+            "--report",
+            report.to_str().expect("utf-8"),
+        ],
     );
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(
@@ -147,6 +152,9 @@ fn compare_scores_each_flight_and_all_of_them() {
 
     let json: Value =
         serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
+    let algorithms = json["algorithms"].as_array().expect("algorithms");
+    assert_eq!(algorithms.len(), 1, "--cueing names one");
+    let json = &algorithms[0];
     assert_eq!(json["algorithm"], "classical");
     let flights = json["flights"].as_array().expect("flights");
     assert_eq!(flights.len(), 2);
@@ -164,6 +172,70 @@ fn compare_scores_each_flight_and_all_of_them() {
         "{all} against {expected}"
     );
     assert_eq!(json["all"]["samples"].as_u64(), Some(1999 + 499));
+}
+
+/// Without `--cueing`, both algorithms: each one's tables, the change per
+/// axis, and with `--plots` one figure per flight.
+#[test]
+fn compare_runs_both_algorithms_and_plots_the_perceived_motion() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let plots = dir.path().join("plots");
+    let report = dir.path().join("compare.json");
+    let output = compare(
+        dir.path(),
+        &[("surge.csv", surge_csv(20))],
+        &[
+            "--plots",
+            plots.to_str().expect("utf-8"),
+            "--report",
+            report.to_str().expect("utf-8"),
+        ],
+    );
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(stdout.contains("classical cueing"), "{stdout}");
+    assert!(stdout.contains("mpc cueing"), "{stdout}");
+    assert!(
+        stdout.contains("surge.csv: mpc against classical:"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("all 1 flights pooled: mpc against classical:"),
+        "{stdout}"
+    );
+    let json: Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
+    let algorithms = json["algorithms"].as_array().expect("algorithms");
+    let names: Vec<_> = algorithms.iter().map(|a| a["algorithm"].clone()).collect();
+    assert_eq!(names, ["classical", "mpc"]);
+    // The change line for fx is the two reports' fx RMS errors.
+    let fx = |a: &Value| a["all"]["scores"]["fx"]["rms_error"].as_f64().expect("fx");
+    let (before, after) = (fx(&algorithms[0]), fx(&algorithms[1]));
+    assert!(
+        before > 0.0 && after > 0.0 && before != after,
+        "{before} {after}"
+    );
+    let line = stdout
+        .lines()
+        .rev()
+        .find(|line| line.starts_with("fx  "))
+        .expect("fx change line");
+    let numbers: Vec<f64> = line
+        .split_whitespace()
+        .skip(1)
+        .take(2)
+        .map(|n| n.parse().expect("number"))
+        .collect();
+    assert!((numbers[0] - before).abs() < 1e-4, "{line} {before}");
+    assert!((numbers[1] - after).abs() < 1e-4, "{line} {after}");
+    let png = plots.join("surge-perceived.png");
+    let bytes = std::fs::read(&png).expect("the perceived-motion figure");
+    assert!(bytes.starts_with(b"\x89PNG"), "{}", png.display());
+    assert!(bytes.len() > 20_000, "{} bytes", bytes.len());
 }
 
 #[test]
