@@ -178,28 +178,36 @@ fn references_are_continuous_and_inside_the_envelope() {
 }
 
 #[test]
-fn a_sustained_surge_is_tilted_in_slowly_and_held() {
-    let mut stage = mpc(&MpcConfig::default(), &envelope());
-    let surge = AircraftInput::Running(CueInput {
-        specific_force_mps2: [1.0, 0.0, -G],
-        angular_velocity_rad_s: [0.0; 3],
-    });
-    let outputs = run(&mut stage, 3000, |_| surge);
-    let last = outputs.last().unwrap().reference;
-    let expected = (1.0 / G).asin();
-    let fastest_tilt = outputs
-        .iter()
-        .map(|o| o.reference.twist[4].abs())
-        .fold(0.0, f64::max);
-    eprintln!(
-        "after 30 s: pitch {:.4} rad (asin(f/g) {expected:.4}), x {:.4} m; fastest pitch rate {fastest_tilt:.4} rad/s",
-        last.pose[4], last.pose[0]
-    );
-    assert!((last.pose[4] - expected).abs() < 0.1 * expected);
-    // The canal cost keeps the tilt rate below the 3 deg/s rotation threshold.
-    assert!(fastest_tilt < 3f64.to_radians(), "{fastest_tilt}");
-    assert!(last.pose[0].abs() < 0.02);
-    assert_eq!(stage.fallback_steps(), 0);
+fn a_sustained_surge_or_sway_is_tilted_in_slowly_and_held() {
+    // Surge tilts in pitch (twist 4) towards +asin(s f/g), sway in roll (twist
+    // 3) towards -asin(s f/g), with s the axis's specific-force scale;
+    // translation is x (0) and y (1).
+    for (force_axis, rotation_axis, translation_axis, sign) in [(0, 4, 0, 1.0), (1, 3, 1, -1.0)] {
+        let mut stage = mpc(&MpcConfig::default(), &envelope());
+        let mut force = [0.0, 0.0, -G];
+        force[force_axis] = 1.0;
+        let step = AircraftInput::Running(CueInput {
+            specific_force_mps2: force,
+            angular_velocity_rad_s: [0.0; 3],
+        });
+        let outputs = run(&mut stage, 3000, |_| step);
+        let last = outputs.last().unwrap().reference;
+        let scale = MpcConfig::default().specific_force_scale[force_axis];
+        let expected = sign * (scale / G).asin();
+        let fastest_tilt = outputs
+            .iter()
+            .map(|o| o.reference.twist[rotation_axis].abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "force axis {force_axis}, after 30 s: tilt {:.4} rad (asin(f/g) {expected:.4}), translation {:.4} m; fastest tilt rate {fastest_tilt:.4} rad/s",
+            last.pose[rotation_axis], last.pose[translation_axis]
+        );
+        assert!((last.pose[rotation_axis] - expected).abs() < 0.1 * expected.abs());
+        // The canal cost keeps the tilt rate below the 3 deg/s rotation threshold.
+        assert!(fastest_tilt < 3f64.to_radians(), "{fastest_tilt}");
+        assert!(last.pose[translation_axis].abs() < 0.02);
+        assert_eq!(stage.fallback_steps(), 0);
+    }
 }
 
 #[test]
