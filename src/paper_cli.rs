@@ -52,7 +52,7 @@ struct ExperimentArgs {
     /// Simulated time per scheme (s), at least 3.
     #[arg(long, default_value_t = 3.0)]
     duration: f64,
-    /// Schemes to run, comma-separated (CTC, CTCRTS, FDORTS, FDORTS-DP); all when absent.
+    /// Schemes to run, comma-separated (CTC, CTCRTS, FDORTS, FDORTS-DP, CTC-QP, FDORTS-M); all when absent.
     #[arg(long, value_delimiter = ',')]
     schemes: Vec<Scheme>,
     /// Disturbance force along the disturbed leg (N).

@@ -52,7 +52,7 @@ pub struct StageOptions {
     config: ConfigArg,
     #[command(flatten)]
     cueing: CueingArg,
-    /// Control scheme: CTC, CTCRTS, FDORTS or FDORTS-DP.
+    /// Control scheme: CTC, CTCRTS, FDORTS, FDORTS-DP, CTC-QP or FDORTS-M.
     #[arg(long, default_value = "FDORTS-DP")]
     scheme: Scheme,
     #[command(flatten)]

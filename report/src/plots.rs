@@ -27,13 +27,16 @@ pub struct Panel {
     pub markers: Vec<(f64, f64, String)>,
 }
 
-const COLOURS: [RGBColor; 6] = [
+/// Eight distinct colours, so a figure of six schemes and a reference repeats none.
+const COLOURS: [RGBColor; 8] = [
     RGBColor(0, 0, 0),
     RGBColor(214, 39, 40),
     RGBColor(31, 119, 180),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
     RGBColor(255, 127, 14),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
 ];
 
 /// Registers the embedded DejaVu Sans so text renders without system fonts.

@@ -48,16 +48,23 @@ pub enum Scheme {
     /// measured against.
     #[serde(rename = "CTC-QP")]
     CtcQp,
+    /// Not the paper's: FDORTS-DP whose estimate also adapts the payload's
+    /// mass error from the observation error, so that it follows the `dM a`
+    /// the fuzzy systems (functions of the tracking errors) cannot, and whose
+    /// shaper budgets the model's forces scaled by that estimate.
+    #[serde(rename = "FDORTS-M")]
+    FdoRtsMass,
 }
 
 impl Scheme {
     /// Every scheme, in the order reports list them.
-    pub const ALL: [Scheme; 5] = [
+    pub const ALL: [Scheme; 6] = [
         Scheme::Ctc,
         Scheme::CtcRts,
         Scheme::FdoRts,
         Scheme::FdoRtsDirectionPreserving,
         Scheme::CtcQp,
+        Scheme::FdoRtsMass,
     ];
 
     pub fn name(self) -> &'static str {
@@ -67,6 +74,7 @@ impl Scheme {
             Scheme::FdoRts => "FDORTS",
             Scheme::FdoRtsDirectionPreserving => "FDORTS-DP",
             Scheme::CtcQp => "CTC-QP",
+            Scheme::FdoRtsMass => "FDORTS-M",
         }
     }
 
@@ -76,9 +84,12 @@ impl Scheme {
             Scheme::Ctc | Scheme::CtcQp => (None, false),
             Scheme::CtcRts => (Some(ShapingMode::PerLeg), false),
             Scheme::FdoRts => (Some(ShapingMode::PerLeg), true),
-            Scheme::FdoRtsDirectionPreserving => (Some(ShapingMode::DirectionPreserving), true),
+            Scheme::FdoRtsDirectionPreserving | Scheme::FdoRtsMass => {
+                (Some(ShapingMode::DirectionPreserving), true)
+            }
         };
         let force_allocation = self == Scheme::CtcQp;
+        let mass_adaptation = self == Scheme::FdoRtsMass;
         SchemeFeatures {
             shaping,
             disturbance_observer,
@@ -86,6 +97,7 @@ impl Scheme {
             // forces are what the legs apply.
             saturation_compensation: disturbance_observer || force_allocation,
             force_allocation,
+            mass_adaptation,
         }
     }
 }
@@ -98,7 +110,9 @@ impl fmt::Display for Scheme {
 
 /// A name that is not a scheme.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown control scheme `{0}`: expected one of CTC, CTCRTS, FDORTS, FDORTS-DP, CTC-QP")]
+#[error(
+    "unknown control scheme `{0}`: expected one of CTC, CTCRTS, FDORTS, FDORTS-DP, CTC-QP, FDORTS-M"
+)]
 pub struct UnknownScheme(pub String);
 
 impl FromStr for Scheme {
@@ -121,6 +135,8 @@ pub struct SchemeFeatures {
     pub saturation_compensation: bool,
     /// Leg forces over the limit are reallocated by a QP rather than clipped.
     pub force_allocation: bool,
+    /// The FDO's estimate includes an adapted payload mass error (needs the FDO).
+    pub mass_adaptation: bool,
 }
 
 /// Controller settings, as the `[controller]` table of a config file.
@@ -183,6 +199,18 @@ impl ControllerConfig {
             },
         )?;
         range(
+            "disturbance_observer.mass_adaptation_gain",
+            fdo.mass_adaptation_gain,
+            0.0,
+            bound,
+        )?;
+        range(
+            "disturbance_observer.mass_error_limit",
+            fdo.mass_error_limit,
+            0.0,
+            0.9,
+        )?;
+        range(
             "disturbance_observer.leakage_per_s",
             fdo.leakage_per_s,
             0.0,
@@ -236,6 +264,10 @@ pub fn gamma_stability_bound(sigma: f64, gd: f64, gp: f64) -> f64 {
     b1 * a1 / (a3 * gp)
 }
 
+/// Below this squared regressor norm (N^2), the mass adaptation's step is
+/// normalised by it instead, so a platform at rest with no load does not divide by 0.
+const MASS_REGRESSOR_FLOOR_N2: f64 = 1.0;
+
 /// A controller failure.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ControlError {
@@ -278,6 +310,9 @@ pub struct Controller {
     disturbance_observer: Option<FuzzyDisturbanceObserver>,
     shaper: Option<TrajectoryShaper>,
     force_allocation: Option<ForceAllocation>,
+    /// The adapted payload mass error: the plant needs `(1 - mass_estimate)`
+    /// times the model's forces (FDORTS-M; 0 otherwise).
+    mass_estimate: f64,
     /// Whether the actuators apply the commands (a braked or self-parking base
     /// does not): the FDO is held while they do not.
     commands_applied: bool,
@@ -302,6 +337,22 @@ impl Controller {
         measured_length_m: &LegVector,
     ) -> Result<Self, ControlError> {
         config.validate()?;
+        let fdo = &config.disturbance_observer;
+        let bound = gamma_stability_bound(
+            fdo.sigma,
+            config.velocity_observer.gd,
+            config.velocity_observer.gp,
+        );
+        if features.mass_adaptation && fdo.gamma + fdo.mass_adaptation_gain >= bound {
+            return Err(ControlError::Config(ConfigError::Inconsistent {
+                key: "controller.disturbance_observer.mass_adaptation_gain".into(),
+                reason: format!(
+                    "gamma + mass_adaptation_gain = {} + {} must stay below {bound:.2}, the \
+                     Routh bound, for a scheme that adapts the mass (FDORTS-M)",
+                    fdo.gamma, fdo.mass_adaptation_gain
+                ),
+            }));
+        }
         let mut forward_kinematics =
             ForwardKinematics::new().with_stroke_margin(config.fk_stroke_margin_m);
         let pose = forward_kinematics.solve(&model, measured_length_m)?;
@@ -335,6 +386,7 @@ impl Controller {
             disturbance_observer,
             shaper,
             force_allocation,
+            mass_estimate: 0.0,
             commands_applied: true,
         })
     }
@@ -378,6 +430,13 @@ impl Controller {
         if let Some(observer) = self.disturbance_observer.as_mut() {
             observer.reset(&velocity_estimate);
         }
+        self.mass_estimate = 0.0;
+    }
+
+    /// The adapted payload mass error (FDORTS-M): the estimate carries
+    /// `mass_estimate` times the model's forces; negative for a heavier plant.
+    pub fn mass_estimate(&self) -> f64 {
+        self.mass_estimate
     }
 
     /// Whether a measured leg is within the FDO's end-stop margin of a stroke end.
@@ -430,7 +489,10 @@ impl Controller {
             .disturbance_observer
             .as_ref()
             .map_or_else(LegVector::zeros, FuzzyDisturbanceObserver::current_estimate);
-        let budget = last_estimate.map(|estimate| limit - estimate.abs());
+        // With the mass adapted, the plant needs `(1 - mass_estimate)` times what
+        // the model says, so the shaper's model-force budget shrinks (or grows) by that.
+        let mass_scale = 1.0 - self.mass_estimate;
+        let budget = last_estimate.map(|estimate| (limit - estimate.abs()) / mass_scale);
         let (shaping, desired_legs) = match self.shaper.as_mut() {
             Some(shaper) => {
                 let (shaped, legs) = shaper.step_with_legs(&self.model, reference, &budget, dt)?;
@@ -450,14 +512,25 @@ impl Controller {
                 + desired_legs.jacobian_dot_twist(&desired.twist),
         };
 
-        // 4. Disturbance estimate and the control law (eq. 13).
-        let disturbance_estimate_n = match self.disturbance_observer.as_mut() {
+        // 4. Disturbance estimate and the control law (eq. 13). With mass
+        //    adaptation, the estimate adds `mass_estimate` times the model's
+        //    forces for the desired motion (the regressor of the mass error).
+        let mass_regressor = if self.features.mass_adaptation {
+            let (dynamic, bias) =
+                self.model
+                    .leg_forces_for(&desired_legs, &desired.twist, &desired.twist_rate)?;
+            dynamic + bias
+        } else {
+            LegVector::zeros()
+        };
+        let fuzzy_estimate_n = match self.disturbance_observer.as_mut() {
             Some(observer) => observer.estimate(
                 &(measured_length_m - leg_trajectory.position_m),
                 &(velocity_estimate - leg_trajectory.velocity_mps),
             ),
             None => LegVector::zeros(),
         };
+        let disturbance_estimate_n = fuzzy_estimate_n + mass_regressor * self.mass_estimate;
         let disturbance_mps2 = dynamics.mass_solve(&disturbance_estimate_n);
         let acceleration_command = self.law.acceleration_command(
             &leg_trajectory,
@@ -491,11 +564,29 @@ impl Controller {
         let model_acceleration = dynamics.acceleration_under(&applied);
         let at_end_stop = self.at_end_stop(measured_length_m);
         if let Some(observer) = self.disturbance_observer.as_mut() {
+            let force_error = dynamics.mass_times(&observer.observation_error(&velocity_estimate));
+            // The mass error adapts on clipped ticks too: the clipping is known
+            // (`f = sat(u)`), and a heavier plant is what makes the legs clip.
+            if self.features.mass_adaptation
+                && !at_end_stop
+                && self.commands_applied
+                && saturated_mask == 0
+            {
+                // Normalised gradient: a loop gain of at most
+                // `mass_adaptation_gain` on any leg, as the fuzzy weights' `gamma`.
+                let config = &self.config.disturbance_observer;
+                let weight_share_n = self.model.mass_kg() * self.model.gravity_mps2() / 6.0;
+                let norm = mass_regressor
+                    .norm_squared()
+                    .max(6.0 * weight_share_n * weight_share_n)
+                    .max(MASS_REGRESSOR_FLOOR_N2);
+                let rate = config.mass_adaptation_gain * mass_regressor.dot(&force_error) / norm;
+                self.mass_estimate = (self.mass_estimate + rate * dt)
+                    .clamp(-config.mass_error_limit, config.mass_error_limit);
+            }
             if saturated_mask != 0 || at_end_stop || !self.commands_applied {
                 observer.hold(&velocity_estimate, dt);
             } else {
-                let force_error =
-                    dynamics.mass_times(&observer.observation_error(&velocity_estimate));
                 observer.step_with_force_error(
                     &velocity_estimate,
                     &model_acceleration,

@@ -4,6 +4,7 @@
 mod control_config;
 mod force_allocation;
 mod integration_accuracy;
+mod mass_adaptation;
 mod observers;
 mod shaper;
 mod support;

@@ -58,6 +58,7 @@ fn observers_under_saturation(saturation_compensation: bool) -> (f64, f64, u32) 
         disturbance_observer: true,
         saturation_compensation,
         force_allocation: false,
+        mass_adaptation: false,
     };
     let mut closed = ClosedLoop::new(model, PlantConfig::default(), features);
     let target = TaskTrajectory {

@@ -19,7 +19,17 @@ impl ClosedLoop {
         plant_config: platform::PlantConfig,
         features: controller::SchemeFeatures,
     ) -> Self {
-        let mut plant = platform::PlantSimulator::new(model.clone(), plant_config, &Pose::zeros())
+        Self::with_plant(model.clone(), model, plant_config, features)
+    }
+
+    /// The plant simulates `plant_model`; the controller's model is `model`.
+    pub fn with_plant(
+        plant_model: PlatformModel,
+        model: PlatformModel,
+        plant_config: platform::PlantConfig,
+        features: controller::SchemeFeatures,
+    ) -> Self {
+        let mut plant = platform::PlantSimulator::new(plant_model, plant_config, &Pose::zeros())
             .expect("plant");
         let controller = controller::Controller::with_features(
             model,
