@@ -119,12 +119,24 @@ fn compare(dir: &Path, files: &[(&str, String)], extra: &[&str]) -> Output {
         .expect("motioncue runs")
 }
 
+/// As [`compare`], which must succeed; its stdout.
+fn compare_ok(dir: &Path, files: &[(&str, String)], extra: &[&str]) -> String {
+    let output = compare(dir, files, extra);
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
+    assert!(
+        output.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    stdout
+}
+
 #[test]
 fn compare_scores_each_flight_and_all_of_them() {
     let dir = tempfile::tempdir().expect("temp dir");
     let report = dir.path().join("compare.json");
     let at_rest = surge_csv(5).replace(",0.5,", ",0,");
-    let output = compare(
+    let stdout = compare_ok(
         dir.path(),
         &[("surge.csv", surge_csv(20)), ("rest.csv", at_rest)],
         &[
@@ -133,12 +145,6 @@ fn compare_scores_each_flight_and_all_of_them() {
             "--report",
             report.to_str().expect("utf-8"),
         ],
-    );
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(
-        output.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&output.stderr)
     );
     assert!(stdout.contains("surge.csv (19.99 s scored"), "{stdout}");
     assert!(stdout.contains("rest.csv (4.99 s scored"), "{stdout}");
@@ -181,7 +187,7 @@ fn compare_runs_both_algorithms_and_plots_the_perceived_motion() {
     let dir = tempfile::tempdir().expect("temp dir");
     let plots = dir.path().join("plots");
     let report = dir.path().join("compare.json");
-    let output = compare(
+    let stdout = compare_ok(
         dir.path(),
         &[("surge.csv", surge_csv(20))],
         &[
@@ -190,12 +196,6 @@ fn compare_runs_both_algorithms_and_plots_the_perceived_motion() {
             "--report",
             report.to_str().expect("utf-8"),
         ],
-    );
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(
-        output.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&output.stderr)
     );
     assert!(stdout.contains("classical cueing"), "{stdout}");
     assert!(stdout.contains("mpc cueing"), "{stdout}");
