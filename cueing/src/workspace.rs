@@ -8,7 +8,7 @@
 //! continuous in position, velocity and acceleration. The legs' own limits, which
 //! bind on combinations of axes, are [`crate::leg_limits`]'.
 
-use platform::{PlatformModel, Pose};
+use platform::{PlatformModel, Pose, pose_grid};
 
 use platform::ConfigError;
 
@@ -78,25 +78,40 @@ impl AxisLimiter {
 
 const POSE_AXES: [&str; 6] = ["x", "y", "z", "roll", "pitch", "yaw"];
 
+/// `[x 0.100, y 0.000, ...]`.
+fn pose_text(pose: &Pose) -> String {
+    let described: Vec<String> = POSE_AXES
+        .iter()
+        .zip(pose.iter())
+        .map(|(name, value)| format!("{name} {value:.3}"))
+        .collect();
+    format!("[{}]", described.join(", "))
+}
+
 /// Every pose of a 5^6 grid over the box `[-half_widths, half_widths]` (x, y, z,
 /// roll, pitch, yaw) must keep all legs `margin_m` inside the stroke; `key` names
-/// the config table in the error.
+/// the config table in the error. On a crank-arm rig every rod must close and
+/// every arm stay within its angle limits instead (`margin_m` is for legs).
 pub fn check_pose_box(
     model: &PlatformModel,
     half_widths: &[f64; 6],
     margin_m: f64,
     key: &str,
 ) -> Result<(), ConfigError> {
+    if model.crank_arms().is_some() {
+        for pose in pose_grid(half_widths) {
+            if let Err(error) = model.arm_angles(&pose) {
+                return Err(ConfigError::Inconsistent {
+                    key: key.into(),
+                    reason: format!("at the pose {} {error}; shrink {key}", pose_text(&pose)),
+                });
+            }
+        }
+        return Ok(());
+    }
     let [min_m, max_m] = model.stroke_m();
-    let steps = [-1.0, -0.5, 0.0, 0.5, 1.0];
     let mut worst: Option<(f64, Pose, usize, f64)> = None;
-    for index in 0..steps.len().pow(6) {
-        let mut rest = index;
-        let pose = Pose::from_fn(|axis, _| {
-            let step = steps[rest % steps.len()];
-            rest /= steps.len();
-            step * half_widths[axis]
-        });
+    for pose in pose_grid(half_widths) {
         let lengths = model.legs(&pose).lengths_m;
         for (leg, &length) in lengths.iter().enumerate() {
             let spare = (length - min_m).min(max_m - length);
@@ -107,20 +122,13 @@ pub fn check_pose_box(
     }
     match worst {
         None => Ok(()),
-        Some((spare, pose, leg, length)) => {
-            let described: Vec<String> = POSE_AXES
-                .iter()
-                .zip(pose.iter())
-                .map(|(name, value)| format!("{name} {value:.3}"))
-                .collect();
-            Err(ConfigError::Inconsistent {
-                key: key.into(),
-                reason: format!(
-                    "at the pose [{}] leg {} is {length:.4} m, {spare:.4} m from its stroke end [{min_m}, {max_m}] m, less than the {margin_m} m margin; shrink {key}",
-                    described.join(", "),
-                    leg + 1
-                ),
-            })
-        }
+        Some((spare, pose, leg, length)) => Err(ConfigError::Inconsistent {
+            key: key.into(),
+            reason: format!(
+                "at the pose {} leg {} is {length:.4} m, {spare:.4} m from its stroke end [{min_m}, {max_m}] m, less than the {margin_m} m margin; shrink {key}",
+                pose_text(&pose),
+                leg + 1
+            ),
+        }),
     }
 }

@@ -95,19 +95,69 @@ fn plant_config(control_period_s: f64) -> PlantConfig {
 
 /// Reads and validates `path`, or the built-in reference hexapod.
 pub fn load(path: Option<&Path>) -> anyhow::Result<LoadedConfig> {
+    load_with(path, Checks::Strict).map(|(loaded, _)| loaded)
+}
+
+/// As [`load`], for commands that look at the geometry alone (`platform`): the
+/// checks of the driver settings against the geometry (the `[envelope]` pose
+/// box and the load at its corners) come back as warnings, not errors.
+pub fn load_geometry(path: Option<&Path>) -> anyhow::Result<(LoadedConfig, Vec<String>)> {
+    load_with(path, Checks::DriverAsWarnings)
+}
+
+/// How the checks of driver settings against the geometry count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Checks {
+    Strict,
+    DriverAsWarnings,
+}
+
+fn load_with(path: Option<&Path>, checks: Checks) -> anyhow::Result<(LoadedConfig, Vec<String>)> {
     match path {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("cannot read config {}", path.display()))?;
-            load_text(&text, &path.display().to_string())
+            load_text_with(&text, &path.display().to_string(), checks)
         }
-        None => load_text(REFERENCE_HEXAPOD_TOML, "the reference hexapod"),
+        None => load_text_with(REFERENCE_HEXAPOD_TOML, "the reference hexapod", checks),
     }
+}
+
+/// The payload's weight must leave the legs force to move it at every corner of
+/// the envelope's pose box.
+fn check_envelope_load(
+    model: &PlatformModel,
+    envelope: &Envelope,
+) -> Result<(), platform::ConfigError> {
+    let corners = (0..64u32).map(|corner| {
+        platform::Pose::from_fn(|axis, _| {
+            let sign = if corner >> axis & 1 == 1 { 1.0 } else { -1.0 };
+            sign * envelope.pose[axis]
+        })
+    });
+    model.check_static_load(corners, "envelope.pose")
 }
 
 /// Parses and validates config TOML; `source` names it in errors.
 pub fn load_text(text: &str, source: &str) -> anyhow::Result<LoadedConfig> {
+    load_text_with(text, source, Checks::Strict).map(|(loaded, _)| loaded)
+}
+
+fn load_text_with(
+    text: &str,
+    source: &str,
+    checks: Checks,
+) -> anyhow::Result<(LoadedConfig, Vec<String>)> {
     let invalid = || format!("invalid config {source}");
+    let mut warnings = Vec::new();
+    let mut driver_check = |result: Result<(), platform::ConfigError>| match (result, checks) {
+        (Ok(()), _) => Ok(()),
+        (Err(error), Checks::DriverAsWarnings) => {
+            warnings.push(format!("config {source}: {error}"));
+            Ok(())
+        }
+        (Err(error), Checks::Strict) => Err(anyhow::Error::new(error).context(invalid())),
+    };
     let file = platform::parse_file(text).with_context(invalid)?;
     if let Some(key) = file.keys().find(|key| {
         let key: &str = key.as_ref();
@@ -128,41 +178,45 @@ pub fn load_text(text: &str, source: &str) -> anyhow::Result<LoadedConfig> {
     let controller = ControllerConfig::from_toml(text).with_context(invalid)?;
     controller.validate().with_context(invalid)?;
     // The simulated plant must hold the payload on its brakes at neutral, where
-    // `serve` parks it.
-    let plant = plant_config(controller.control_period_s);
-    platform::check_braked_plant(&model, &plant, &platform::Pose::zeros()).with_context(invalid)?;
+    // `serve` parks it (force-driven rigs; the others never run the plant).
+    if model.is_force_driven() {
+        let plant = plant_config(controller.control_period_s);
+        platform::check_braked_plant(&model, &plant, &platform::Pose::zeros())
+            .with_context(invalid)?;
+    }
     let washout = WashoutConfig::from_toml(text).with_context(invalid)?;
     washout.validate().with_context(invalid)?;
     let cueing = CueingConfig::from_toml(text).with_context(invalid)?;
     cueing.validate().with_context(invalid)?;
     let envelope: Envelope = platform::table_from_toml(text, "envelope").with_context(invalid)?;
     envelope.validate().with_context(invalid)?;
-    // Every pose the envelope allows must be one the legs can reach.
-    cueing::workspace::check_pose_box(&model, &envelope.pose, 0.0, "envelope.pose")
-        .with_context(invalid)?;
+    // Every pose the envelope allows must be one the legs can reach ...
+    driver_check(cueing::workspace::check_pose_box(
+        &model,
+        &envelope.pose,
+        0.0,
+        "envelope.pose",
+    ))?;
     // ... and one where the payload's weight leaves the legs force to move it.
-    let corners = (0..64u32).map(|corner| {
-        platform::Pose::from_fn(|axis, _| {
-            let sign = if corner >> axis & 1 == 1 { 1.0 } else { -1.0 };
-            sign * envelope.pose[axis]
-        })
-    });
-    model
-        .check_static_load(corners, "envelope.pose")
-        .with_context(invalid)?;
+    if model.is_force_driven() {
+        driver_check(check_envelope_load(&model, &envelope))?;
+    }
     let moog: BridgeConfig = platform::table_from_toml(text, "moog").with_context(invalid)?;
     moog.validate().with_context(invalid)?;
     let perception = PerceptionConfig::from_toml(text).with_context(invalid)?;
     perception.validate().with_context(invalid)?;
-    Ok(LoadedConfig {
-        platform,
-        model,
-        controller,
-        washout,
-        cueing,
-        envelope,
-        moog,
-        perception,
-        text: text.to_string(),
-    })
+    Ok((
+        LoadedConfig {
+            platform,
+            model,
+            controller,
+            washout,
+            cueing,
+            envelope,
+            moog,
+            perception,
+            text: text.to_string(),
+        },
+        warnings,
+    ))
 }

@@ -6,7 +6,8 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::model::{GRAVITY_MPS2, PlatformModel};
+use crate::crank_arm::{CrankArm, CrankArms};
+use crate::model::{ForceData, GRAVITY_MPS2, PlatformModel};
 
 /// A Stewart platform has six legs.
 const LEGS: usize = 6;
@@ -74,7 +75,9 @@ pub struct PlatformConfig {
     pub name: String,
     pub geometry: GeometryConfig,
     pub actuators: ActuatorConfig,
-    pub payload: PayloadConfig,
+    /// Needed only by the force controller and the plant simulator.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload: Option<PayloadConfig>,
 }
 
 /// Joint positions, either generated from a circular layout or listed explicitly.
@@ -121,18 +124,96 @@ pub struct ExplicitJoints {
     pub platform_m: Vec<[f64; 3]>,
 }
 
-/// Leg stroke and force limits, equal for the six legs.
+/// What moves the platform: six linear legs, or six motors swinging crank arms.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ActuatorKind {
+    /// Prismatic legs between the base and platform joints (the default).
+    #[default]
+    Linear,
+    /// Crank arms: each motor at a base joint swings an arm, a rod joins its tip
+    /// to the platform joint (`[actuators.rotary]`).
+    Rotary,
+}
+
+impl ActuatorKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Linear => "linear",
+            Self::Rotary => "rotary",
+        }
+    }
+}
+
+/// The six actuators. Linear legs need the stroke and `velocity_limit_mps`;
+/// crank arms need `[actuators.rotary]`. `force_limit_n` is needed only by the
+/// force controller and the plant simulator.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorConfig {
-    /// Shortest joint-to-joint leg length (m).
-    pub min_length_m: f64,
-    /// Longest joint-to-joint leg length (m).
-    pub max_length_m: f64,
+    /// `"linear"` (the default) or `"rotary"`.
+    #[serde(default)]
+    pub kind: ActuatorKind,
+    /// Shortest joint-to-joint leg length (m), linear legs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_length_m: Option<f64>,
+    /// Longest joint-to-joint leg length (m), linear legs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_length_m: Option<f64>,
     /// Largest force an actuator can apply, either sign (N).
-    pub force_limit_n: f64,
-    /// Largest leg speed the actuator can reach (m/s).
-    pub velocity_limit_mps: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_limit_n: Option<f64>,
+    /// Largest leg speed the actuator can reach (m/s), linear legs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_limit_mps: Option<f64>,
+    /// The crank arms, for `kind = "rotary"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotary: Option<RotaryConfig>,
+}
+
+/// One value for all six actuators, or six values, actuator by actuator.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum PerActuator<T> {
+    All(T),
+    Each(Vec<T>),
+}
+
+impl<T: Copy> PerActuator<T> {
+    /// The six values; `key` names the list when it does not hold six.
+    fn six(&self, key: &str) -> Result<[T; LEGS], ConfigError> {
+        match self {
+            Self::All(value) => Ok([*value; LEGS]),
+            Self::Each(values) => {
+                <[T; LEGS]>::try_from(values.as_slice()).map_err(|_| ConfigError::OutOfRange {
+                    key: key.into(),
+                    value: format!("{} values", values.len()),
+                    expected: "one value, or exactly 6 (one per actuator)".into(),
+                })
+            }
+        }
+    }
+}
+
+/// Crank arms (`[actuators.rotary]`). The motors' pivots are the base joints of
+/// `[geometry]`; angles are measured from each arm's zero direction, right-handed
+/// about its motor axis.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RotaryConfig {
+    /// Pivot to rod joint on the arm (m): one value or six.
+    pub arm_length_m: PerActuator<f64>,
+    /// Rod, arm joint to platform joint (m): one value or six.
+    pub rod_length_m: PerActuator<f64>,
+    /// Arm-angle limits `[min, max]` from the arm's zero (deg): one pair or six.
+    pub arm_angle_limits_deg: PerActuator<[f64; 2]>,
+    /// Largest arm speed (rad/s).
+    pub speed_limit_rad_s: f64,
+    /// Each motor's shaft axis, base frame (any length but zero).
+    pub motor_axes: Vec<[f64; 3]>,
+    /// Each arm's direction at angle zero, base frame; its part normal to the
+    /// motor axis is used.
+    pub arm_zero_directions: Vec<[f64; 3]>,
 }
 
 /// The moving mass: platform, cockpit and occupant together.
@@ -173,11 +254,7 @@ impl PlatformConfig {
             ),
             (
                 "actuators",
-                "an [actuators] table: min_length_m, max_length_m, force_limit_n, velocity_limit_mps",
-            ),
-            (
-                "payload",
-                "a [payload] table: mass_kg, centre_of_mass_m, inertia_kg_m2",
+                "an [actuators] table: min_length_m, max_length_m and velocity_limit_mps for linear legs, or kind = \"rotary\" and [actuators.rotary]",
             ),
         ] {
             if !file.contains_key(key) {
@@ -224,28 +301,265 @@ impl PlatformConfig {
         };
 
         let actuators = &self.actuators;
-        let min_length_m =
-            check_range("actuators.min_length_m", actuators.min_length_m, 0.01, 50.0)?;
-        let max_length_m = check_range(
-            "actuators.max_length_m",
-            actuators.max_length_m,
-            min_length_m * (1.0 + 1e-6),
-            50.0,
-        )?;
-        let force_limit_n = check_range(
-            "actuators.force_limit_n",
-            actuators.force_limit_n,
-            1.0,
-            1.0e7,
-        )?;
-        let velocity_limit_mps = check_range(
-            "actuators.velocity_limit_mps",
-            actuators.velocity_limit_mps,
-            1e-3,
-            100.0,
-        )?;
+        let (stroke_m, velocity_limit_mps, rotary) = match actuators.kind {
+            ActuatorKind::Linear => {
+                if actuators.rotary.is_some() {
+                    return Err(ConfigError::Inconsistent {
+                        key: "actuators.rotary".into(),
+                        reason: "crank arms need `kind = \"rotary\"` in [actuators]".into(),
+                    });
+                }
+                let min_length_m = check_range(
+                    "actuators.min_length_m",
+                    required("actuators.min_length_m", actuators.min_length_m)?,
+                    0.01,
+                    50.0,
+                )?;
+                let max_length_m = check_range(
+                    "actuators.max_length_m",
+                    required("actuators.max_length_m", actuators.max_length_m)?,
+                    min_length_m * (1.0 + 1e-6),
+                    50.0,
+                )?;
+                let velocity_limit_mps = check_range(
+                    "actuators.velocity_limit_mps",
+                    required("actuators.velocity_limit_mps", actuators.velocity_limit_mps)?,
+                    1e-3,
+                    100.0,
+                )?;
+                ([min_length_m, max_length_m], velocity_limit_mps, None)
+            }
+            ActuatorKind::Rotary => {
+                for (key, value) in [
+                    ("actuators.min_length_m", actuators.min_length_m),
+                    ("actuators.max_length_m", actuators.max_length_m),
+                    ("actuators.velocity_limit_mps", actuators.velocity_limit_mps),
+                ] {
+                    if value.is_some() {
+                        return Err(ConfigError::Inconsistent {
+                            key: key.into(),
+                            reason: "crank arms have no leg stroke: give arm_length_m, rod_length_m, arm_angle_limits_deg and speed_limit_rad_s in [actuators.rotary]".into(),
+                        });
+                    }
+                }
+                let rotary = actuators.rotary.as_ref().ok_or(ConfigError::Missing {
+                    key: "actuators.rotary".into(),
+                    expected: "an [actuators.rotary] table for kind = \"rotary\": arm_length_m, rod_length_m, arm_angle_limits_deg, speed_limit_rad_s, motor_axes, arm_zero_directions".into(),
+                })?;
+                let arms = rotary.arms(&base)?;
+                let stroke_m = [
+                    arms.iter()
+                        .map(|arm| (arm.rod_m - arm.arm_m).abs())
+                        .fold(f64::INFINITY, f64::min),
+                    arms.iter()
+                        .map(|arm| arm.rod_m + arm.arm_m)
+                        .fold(0.0, f64::max),
+                ];
+                let longest_arm_m = arms.iter().map(|arm| arm.arm_m).fold(0.0, f64::max);
+                (
+                    stroke_m,
+                    rotary.speed_limit_rad_s * longest_arm_m,
+                    Some((arms, rotary.speed_limit_rad_s)),
+                )
+            }
+        };
+        let force_limit_n = actuators
+            .force_limit_n
+            .map(|limit| check_range("actuators.force_limit_n", limit, 1.0, 1.0e7))
+            .transpose()?;
+        let payload = self
+            .payload
+            .as_ref()
+            .map(PayloadConfig::checked)
+            .transpose()?;
+        let missing_force_data = match (&payload, force_limit_n) {
+            (None, _) => Some(ForceData::Payload),
+            (Some(_), None) => Some(ForceData::ForceLimit),
+            (Some(_), Some(_)) => None,
+        };
+        let (mass_kg, centre_of_mass_m, inertia) = payload.unwrap_or((
+            f64::NAN,
+            Vector3::repeat(f64::NAN),
+            Matrix3::repeat(f64::NAN),
+        ));
 
-        let payload = &self.payload;
+        let model = PlatformModel::new(
+            self.name.clone(),
+            base,
+            platform,
+            neutral_height_m,
+            stroke_m,
+            force_limit_n.unwrap_or(f64::NAN),
+            velocity_limit_mps,
+            mass_kg,
+            centre_of_mass_m,
+            inertia,
+            GRAVITY_MPS2,
+        );
+        let mut model = model.with_missing_force_data(missing_force_data);
+        if let Some((mut arms, speed_limit_rad_s)) = rotary {
+            let neutral = model.neutral_position_m();
+            for (index, arm) in arms.iter_mut().enumerate() {
+                arm.branch = arm.neutral_branch(index + 1, &(neutral + platform[index]))?;
+            }
+            model = model.with_crank_arms(CrankArms {
+                arms,
+                speed_limit_rad_s,
+            });
+        }
+        model
+            .check_neutral()
+            .map_err(|reason| ConfigError::Inconsistent {
+                key: "geometry".into(),
+                reason,
+            })?;
+        if model.is_force_driven() {
+            model.check_static_load([crate::Pose::zeros()], "payload.mass_kg")?;
+        }
+        Ok(model)
+    }
+}
+
+impl RotaryConfig {
+    /// The six arms with the motors at `motors_m`, their branches not yet chosen.
+    fn arms(&self, motors_m: &Joints) -> Result<[CrankArm; LEGS], ConfigError> {
+        let key = "actuators.rotary";
+        let arm_lengths = self.arm_length_m.six(&format!("{key}.arm_length_m"))?;
+        let rod_lengths = self.rod_length_m.six(&format!("{key}.rod_length_m"))?;
+        let limits = self
+            .arm_angle_limits_deg
+            .six(&format!("{key}.arm_angle_limits_deg"))?;
+        check_range(
+            &format!("{key}.speed_limit_rad_s"),
+            self.speed_limit_rad_s,
+            1e-3,
+            1000.0,
+        )?;
+        let axes = six_vectors(&format!("{key}.motor_axes"), "axes", &self.motor_axes, 1e3)?;
+        let zeros = six_vectors(
+            &format!("{key}.arm_zero_directions"),
+            "directions",
+            &self.arm_zero_directions,
+            1e3,
+        )?;
+        for first in 0..LEGS {
+            for second in first + 1..LEGS {
+                let apart_m = (motors_m[first] - motors_m[second]).norm();
+                if apart_m < 1e-3 {
+                    return Err(ConfigError::Inconsistent {
+                        key: "geometry".into(),
+                        reason: format!(
+                            "the motors of actuators {} and {} coincide: both at [{:.4}, {:.4}, {:.4}] m ({apart_m:.2e} m apart, expected at least 1 mm)",
+                            first + 1,
+                            second + 1,
+                            motors_m[first].x,
+                            motors_m[first].y,
+                            motors_m[first].z
+                        ),
+                    });
+                }
+            }
+        }
+        let mut arms = [CrankArm {
+            motor_m: Vector3::zeros(),
+            axis: Vector3::z(),
+            zero: Vector3::x(),
+            quarter: Vector3::y(),
+            arm_m: 0.0,
+            rod_m: 0.0,
+            limits_rad: [0.0; 2],
+            branch: 1.0,
+        }; LEGS];
+        for (index, arm) in arms.iter_mut().enumerate() {
+            let arm_m = check_range(
+                &format!("{key}.arm_length_m[{index}]"),
+                arm_lengths[index],
+                1e-3,
+                20.0,
+            )?;
+            let rod_m = check_range(
+                &format!("{key}.rod_length_m[{index}]"),
+                rod_lengths[index],
+                1e-3,
+                50.0,
+            )?;
+            let limits_key = format!("{key}.arm_angle_limits_deg[{index}]");
+            let [min_deg, max_deg] = limits[index];
+            check_range(&limits_key, min_deg, -180.0, 180.0)?;
+            check_range(&limits_key, max_deg, min_deg + 1e-3, 180.0)?;
+            let axis_key = format!("{key}.motor_axes[{index}]");
+            let axis_length = axes[index].norm();
+            if axis_length <= 1e-9 {
+                return Err(ConfigError::OutOfRange {
+                    key: axis_key,
+                    value: vector_text(&axes[index]),
+                    expected: "an axis of non-zero length".into(),
+                });
+            }
+            let axis = axes[index] / axis_length;
+            let zero_key = format!("{key}.arm_zero_directions[{index}]");
+            let zero = zeros[index] - axis * axis.dot(&zeros[index]);
+            let zero_length = zero.norm();
+            if zero_length <= 1e-6 * zeros[index].norm() {
+                return Err(ConfigError::OutOfRange {
+                    key: zero_key,
+                    value: vector_text(&zeros[index]),
+                    expected: format!(
+                        "a direction not along the motor axis {} (and not zero)",
+                        vector_text(&axis)
+                    ),
+                });
+            }
+            let zero = zero / zero_length;
+            *arm = CrankArm {
+                motor_m: motors_m[index],
+                axis,
+                zero,
+                quarter: axis.cross(&zero),
+                arm_m,
+                rod_m,
+                limits_rad: [min_deg.to_radians(), max_deg.to_radians()],
+                branch: 1.0,
+            };
+        }
+        Ok(arms)
+    }
+}
+
+/// Six vectors (`noun`, plural) from `list`, each element in `[-limit, limit]`,
+/// or an error naming `key`.
+fn six_vectors(
+    key: &str,
+    noun: &str,
+    list: &[[f64; 3]],
+    limit: f64,
+) -> Result<Joints, ConfigError> {
+    if list.len() != LEGS {
+        return Err(ConfigError::OutOfRange {
+            key: key.into(),
+            value: format!("{} {noun}", list.len()),
+            expected: format!("exactly 6 {noun}"),
+        });
+    }
+    let mut vectors = [Vector3::zeros(); LEGS];
+    for (index, vector) in list.iter().enumerate() {
+        for (axis, value) in vector.iter().enumerate() {
+            check_range(&format!("{key}[{index}][{axis}]"), *value, -limit, limit)?;
+        }
+        vectors[index] = Vector3::from(*vector);
+    }
+    Ok(vectors)
+}
+
+/// `[x, y, z]` with four decimals.
+fn vector_text(vector: &Vector3<f64>) -> String {
+    format!("[{:.4}, {:.4}, {:.4}]", vector.x, vector.y, vector.z)
+}
+
+impl PayloadConfig {
+    /// The mass (kg), centre of mass (m) and inertia (kg m^2), checked.
+    fn checked(&self) -> Result<(f64, Vector3<f64>, Matrix3<f64>), ConfigError> {
+        let payload = self;
         let mass_kg = check_range("payload.mass_kg", payload.mass_kg, 0.1, 1.0e6)?;
         for (axis, value) in payload.centre_of_mass_m.iter().enumerate() {
             check_range(
@@ -289,28 +603,7 @@ impl PlatformConfig {
                 ),
             });
         }
-
-        let model = PlatformModel::new(
-            self.name.clone(),
-            base,
-            platform,
-            neutral_height_m,
-            [min_length_m, max_length_m],
-            force_limit_n,
-            velocity_limit_mps,
-            mass_kg,
-            Vector3::from(payload.centre_of_mass_m),
-            inertia,
-            GRAVITY_MPS2,
-        );
-        model
-            .check_neutral()
-            .map_err(|reason| ConfigError::Inconsistent {
-                key: "geometry".into(),
-                reason,
-            })?;
-        model.check_static_load([crate::Pose::zeros()], "payload.mass_kg")?;
-        Ok(model)
+        Ok((mass_kg, Vector3::from(payload.centre_of_mass_m), inertia))
     }
 }
 
@@ -367,28 +660,24 @@ impl CircularLayout {
 
 impl ExplicitJoints {
     fn joints(&self) -> Result<(Joints, Joints), ConfigError> {
-        let read = |key: &str, list: &[[f64; 3]]| -> Result<Joints, ConfigError> {
-            if list.len() != LEGS {
-                return Err(ConfigError::OutOfRange {
-                    key: key.into(),
-                    value: format!("{} joints", list.len()),
-                    expected: "exactly 6 joints".into(),
-                });
-            }
-            let mut joints = [Vector3::zeros(); LEGS];
-            for (leg, joint) in list.iter().enumerate() {
-                for (axis, value) in joint.iter().enumerate() {
-                    check_range(&format!("{key}[{leg}][{axis}]"), *value, -20.0, 20.0)?;
-                }
-                joints[leg] = Vector3::from(*joint);
-            }
-            Ok(joints)
-        };
         Ok((
-            read("geometry.joints.base_m", &self.base_m)?,
-            read("geometry.joints.platform_m", &self.platform_m)?,
+            six_vectors("geometry.joints.base_m", "joints", &self.base_m, 20.0)?,
+            six_vectors(
+                "geometry.joints.platform_m",
+                "joints",
+                &self.platform_m,
+                20.0,
+            )?,
         ))
     }
+}
+
+/// `value`, or a [`ConfigError::Missing`] naming `key`.
+fn required(key: &str, value: Option<f64>) -> Result<f64, ConfigError> {
+    value.ok_or_else(|| ConfigError::Missing {
+        key: key.into(),
+        expected: "a number, for linear legs".into(),
+    })
 }
 
 fn finite(key: &str, value: f64) -> Result<f64, ConfigError> {

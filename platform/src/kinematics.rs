@@ -38,6 +38,27 @@ pub enum KinematicsError {
     NoConvergence { iterations: usize, residual_m: f64 },
     #[error("the Jacobian is singular at this pose")]
     Singular,
+    #[error("this rig has linear legs, not crank arms")]
+    NotRotary,
+    #[error(
+        "actuator {actuator}: the rod cannot close at this pose (|K| = {k:.6} > sqrt(M^2 + N^2) = {reach:.6} m^2)"
+    )]
+    RodCannotClose {
+        /// 1-based actuator number.
+        actuator: usize,
+        k: f64,
+        reach: f64,
+    },
+    #[error(
+        "actuator {actuator}: the arm would be at {angle_deg:.3} deg, outside its limits [{min_deg}, {max_deg}] deg"
+    )]
+    ArmOutOfLimits {
+        /// 1-based actuator number.
+        actuator: usize,
+        angle_deg: f64,
+        min_deg: f64,
+        max_deg: f64,
+    },
 }
 
 /// The legs' geometry at one pose, without the Jacobian: what the plant needs.
@@ -370,19 +391,33 @@ impl ForwardKinematics {
     ) -> Result<(Pose, LegKinematics), KinematicsError> {
         check_finite("leg lengths", &LEG_ELEMENTS, lengths_m.as_slice())?;
         model.check_stroke(lengths_m, self.stroke_margin_m)?;
+        self.solve_actuators(lengths_m, |pose, sines| {
+            let legs = model.legs_with(pose, sines);
+            Some((legs.lengths_m, legs.jacobian, legs))
+        })
+    }
+
+    /// The pose at which `evaluate` (the inverse kinematics: actuator values and
+    /// their Jacobian to the twist, or `None` out of reach) gives `target`, from
+    /// the three starts in turn. On success the warm start moves on.
+    pub(crate) fn solve_actuators<K>(
+        &mut self,
+        target: &LegVector,
+        evaluate: impl Fn(&Pose, &EulerSines) -> Option<(LegVector, Matrix6<f64>, K)>,
+    ) -> Result<(Pose, K), KinematicsError> {
         let predicted = 2.0 * self.last_pose - self.previous_pose;
         let result = self
-            .newton(model, lengths_m, predicted)
+            .newton(target, &evaluate, predicted)
             .or_else(|error| {
                 if predicted != self.last_pose {
-                    self.newton(model, lengths_m, self.last_pose)
+                    self.newton(target, &evaluate, self.last_pose)
                 } else {
                     Err(error)
                 }
             })
             .or_else(|error| {
                 if self.last_pose != Pose::zeros() {
-                    self.newton(model, lengths_m, Pose::zeros())
+                    self.newton(target, &evaluate, Pose::zeros())
                 } else {
                     Err(error)
                 }
@@ -394,35 +429,56 @@ impl ForwardKinematics {
         result
     }
 
-    fn newton(
+    /// Newton from `start`, halving a step that made the largest residual grow
+    /// or left the reach (out of reach, not finite, or pitch beyond 1.5 rad).
+    fn newton<K>(
         &self,
-        model: &PlatformModel,
-        lengths_m: &LegVector,
+        target: &LegVector,
+        evaluate: &impl Fn(&Pose, &EulerSines) -> Option<(LegVector, Matrix6<f64>, K)>,
         start: Pose,
-    ) -> Result<(Pose, LegKinematics), KinematicsError> {
+    ) -> Result<(Pose, K), KinematicsError> {
         let mut pose = start;
         let mut residual_m = f64::INFINITY;
+        // The largest residual before the last step, and that step.
+        let mut last_step: Option<(f64, Pose)> = None;
         for _ in 0..self.max_iterations {
-            let sines = EulerSines::of_pose(&pose);
-            let legs = model.legs_with(&pose, &sines);
-            let residual = lengths_m - legs.lengths_m;
-            residual_m = residual.amax();
-            if residual_m <= self.tolerance_m {
-                return Ok((pose, legs));
+            // A pitch of +-90 degrees is an Euler singularity no platform reaches.
+            let evaluated = if pose.iter().all(|value| value.is_finite()) && pose[4].abs() <= 1.5 {
+                let sines = EulerSines::of_pose(&pose);
+                evaluate(&pose, &sines).map(|(values, jacobian, kinematics)| {
+                    (target - values, jacobian, kinematics, sines)
+                })
+            } else {
+                None
+            };
+            let here_m = evaluated
+                .as_ref()
+                .map_or(f64::INFINITY, |(residual, ..)| residual.amax());
+            if let Some((before_m, step)) = last_step
+                && here_m
+                    .partial_cmp(&before_m)
+                    .is_none_or(|order| order.is_gt())
+            {
+                let half = step * 0.5;
+                pose -= half;
+                last_step = Some((before_m, half));
+                continue;
             }
-            let mut pose_jacobian = legs.jacobian;
-            let euler_rates = sines.rate_matrix();
-            let angular = legs.jacobian.fixed_columns::<3>(3) * euler_rates;
+            let Some((residual, jacobian, kinematics, sines)) = evaluated else {
+                break;
+            };
+            residual_m = here_m;
+            if residual_m <= self.tolerance_m {
+                return Ok((pose, kinematics));
+            }
+            let mut pose_jacobian = jacobian;
+            let angular = jacobian.fixed_columns::<3>(3) * sines.rate_matrix();
             pose_jacobian.fixed_columns_mut::<3>(3).copy_from(&angular);
             let step = Lu6::new(&pose_jacobian)
                 .ok_or(KinematicsError::Singular)?
                 .solve(&residual);
             pose += step;
-            // A pitch of +-90 degrees is an Euler singularity no platform reaches;
-            // an iterate there has diverged.
-            if !pose.iter().all(|value| value.is_finite()) || pose[4].abs() > 1.5 {
-                break;
-            }
+            last_step = Some((residual_m, step));
         }
         Err(KinematicsError::NoConvergence {
             iterations: self.max_iterations,

@@ -48,6 +48,43 @@ pub struct PlatformModel {
     pub(crate) inertia_kg_m2: Matrix3<f64>,
     pub(crate) inverse_inertia: Matrix3<f64>,
     pub(crate) gravity_mps2: f64,
+    /// The crank arms of a rotary rig; `None` for linear legs. For a rotary rig
+    /// the base joints are the arms' pivots and `stroke_m` is the pivot-to-joint
+    /// distance an arm and its rod can span, `[|rod - arm|, rod + arm]`.
+    pub(crate) crank_arms: Option<crate::crank_arm::CrankArms>,
+    /// What the config left out that the force path needs; its values are NaN.
+    pub(crate) missing_force_data: Option<ForceData>,
+}
+
+/// The force controller and the commands that run it, as errors name them.
+pub const FORCE_CONTROLLER_USERS: &str = "the force controller (`fly`, `listen`, `replay`, `paper`, `sim-base` and `serve` without --moog or --leg-frame)";
+
+/// What only the force-driven path (the paper's controller and the plant
+/// simulator) needs from a config.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ForceData {
+    /// The `[payload]` table.
+    Payload,
+    /// `actuators.force_limit_n`.
+    ForceLimit,
+}
+
+impl ForceData {
+    /// The config key.
+    pub fn key(self) -> &'static str {
+        match self {
+            Self::Payload => "payload",
+            Self::ForceLimit => "actuators.force_limit_n",
+        }
+    }
+
+    /// What the key must hold.
+    pub fn expected(self) -> &'static str {
+        match self {
+            Self::Payload => "a [payload] table: mass_kg, centre_of_mass_m, inertia_kg_m2",
+            Self::ForceLimit => "the per-leg force limit in N",
+        }
+    }
 }
 
 impl PlatformModel {
@@ -81,11 +118,69 @@ impl PlatformModel {
             inertia_kg_m2,
             inverse_inertia,
             gravity_mps2,
+            crank_arms: None,
+            missing_force_data: None,
         }
+    }
+
+    /// This model without the force data `missing` names (its values are NaN).
+    pub(crate) fn with_missing_force_data(mut self, missing: Option<ForceData>) -> Self {
+        self.missing_force_data = missing;
+        self
+    }
+
+    /// Whether the force controller and the plant simulator can drive this rig:
+    /// linear legs, a payload and a force limit.
+    pub fn is_force_driven(&self) -> bool {
+        self.crank_arms.is_none() && self.missing_force_data.is_none()
+    }
+
+    /// What the config left out that the force path needs, if anything.
+    pub fn missing_force_data(&self) -> Option<ForceData> {
+        self.missing_force_data
+    }
+
+    /// Fails, saying that `user` needs it, when the config has no payload or no
+    /// force limit, or when the rig has crank arms: the force controller and the
+    /// plant simulator drive linear legs by force.
+    pub fn check_force_driven(&self, user: &str) -> Result<(), crate::ConfigError> {
+        if self.crank_arms.is_none() && self.missing_force_data.is_none() {
+            return Ok(());
+        }
+        if self.crank_arms.is_some() {
+            return Err(crate::ConfigError::Inconsistent {
+                key: "actuators.kind".into(),
+                reason: format!(
+                    "{user} drives linear legs by force; this rig has crank arms (kind = \"rotary\"), which are position-driven"
+                ),
+            });
+        }
+        match self.missing_force_data {
+            None => Ok(()),
+            Some(missing) => Err(crate::ConfigError::Missing {
+                key: missing.key().into(),
+                expected: format!(
+                    "{}: {user} needs it (position-driven rigs may leave it out)",
+                    missing.expected()
+                ),
+            }),
+        }
+    }
+
+    /// This model driven by crank arms instead of linear legs.
+    pub(crate) fn with_crank_arms(mut self, arms: crate::crank_arm::CrankArms) -> Self {
+        self.crank_arms = Some(arms);
+        self
     }
 
     /// Checks that the neutral pose is inside the stroke and not singular.
     pub(crate) fn check_neutral(&self) -> Result<(), String> {
+        if self.crank_arms.is_some() {
+            let arms = self
+                .arm_angles(&Pose::zeros())
+                .map_err(|error| format!("at the neutral pose, {error}"))?;
+            return check_condition(&arms.jacobian);
+        }
         let legs = self.legs(&Pose::zeros());
         for (leg, length) in legs.lengths_m.iter().enumerate() {
             if !(self.stroke_m[0]..=self.stroke_m[1]).contains(length) {
@@ -97,14 +192,7 @@ impl PlatformModel {
                 ));
             }
         }
-        let singular_values = legs.jacobian.singular_values();
-        let condition = singular_values.max() / singular_values.min();
-        if !condition.is_finite() || condition > 1e4 {
-            return Err(format!(
-                "the Jacobian at the neutral pose is singular or nearly so (condition number {condition:.3e})"
-            ));
-        }
-        Ok(())
+        check_condition(&legs.jacobian)
     }
 
     /// A copy of this model whose payload is off this one's: the mass and the
@@ -117,7 +205,7 @@ impl PlatformModel {
         centre_of_mass_offset_m: &Vector3<f64>,
         inertia_error: f64,
     ) -> Self {
-        Self::new(
+        let copy = Self::new(
             self.name.clone(),
             self.base_joints_m,
             self.platform_joints_m,
@@ -129,7 +217,12 @@ impl PlatformModel {
             self.centre_of_mass_m + centre_of_mass_offset_m,
             self.inertia_kg_m2 * (1.0 + inertia_error),
             self.gravity_mps2,
-        )
+        );
+        Self {
+            crank_arms: self.crank_arms,
+            missing_force_data: self.missing_force_data,
+            ..copy
+        }
     }
 
     /// A copy of this model with a different gravity (m/s^2); 0 turns gravity off.
@@ -183,6 +276,18 @@ impl PlatformModel {
     pub fn gravity_mps2(&self) -> f64 {
         self.gravity_mps2
     }
+}
+
+/// Fails if the neutral Jacobian's condition number is not finite or above 1e4.
+fn check_condition(jacobian: &nalgebra::Matrix6<f64>) -> Result<(), String> {
+    let singular_values = jacobian.singular_values();
+    let condition = singular_values.max() / singular_values.min();
+    if !condition.is_finite() || condition > 1e4 {
+        return Err(format!(
+            "the Jacobian at the neutral pose is singular or nearly so (condition number {condition:.3e})"
+        ));
+    }
+    Ok(())
 }
 
 /// Sines and cosines of ZYX Euler angles, computed once for everything a pose needs:

@@ -100,6 +100,9 @@ fn stiff_substeps(
     needed.max(config.substeps)
 }
 
+/// The plant simulator and the commands that run it, as errors name them.
+pub const PLANT_USERS: &str = "the plant simulator (`fly`, `listen`, `replay`, `paper`, `sim-base` and `serve` without --moog or --leg-frame)";
+
 /// Refuses a payload whose plant cannot be held on its brakes at `pose`: RK4 would
 /// need more than [`MAX_STIFF_SUBSTEPS`] sub-steps per period to stay stable on
 /// them. The error names `payload.centre_of_mass_m`, the value, and how far off
@@ -109,6 +112,7 @@ pub fn check_braked_plant(
     config: &PlantConfig,
     pose: &Pose,
 ) -> Result<(), ConfigError> {
+    model.check_force_driven(PLANT_USERS)?;
     let needed = |model: &PlatformModel| {
         stiff_substeps_needed(
             model,

@@ -337,6 +337,7 @@ impl Controller {
         measured_length_m: &LegVector,
     ) -> Result<Self, ControlError> {
         config.validate()?;
+        model.check_force_driven(platform::FORCE_CONTROLLER_USERS)?;
         let fdo = &config.disturbance_observer;
         let bound = gamma_stability_bound(
             fdo.sigma,

@@ -12,7 +12,9 @@ use platform::{
 /// The reference hexapod with its centre of mass at `centre_m`, validated.
 fn reference_with_centre(centre_m: [f64; 3]) -> PlatformModel {
     let mut config = PlatformConfig::reference_hexapod();
-    config.payload.centre_of_mass_m = centre_m;
+    if let Some(payload) = config.payload.as_mut() {
+        payload.centre_of_mass_m = centre_m;
+    }
     config.validate().expect("valid platform config")
 }
 
@@ -166,8 +168,12 @@ fn at_the_edge_of_what_the_plant_accepts_it_holds_and_just_beyond_it_is_refused(
 #[test]
 fn a_payload_the_brakes_cannot_hold_even_on_the_axis_is_refused_saying_so() {
     let mut config = PlatformConfig::reference_hexapod();
-    config.payload.centre_of_mass_m = [0.3, 0.0, -0.25];
-    config.payload.inertia_kg_m2 = [[1e-3, 0.0, 0.0], [0.0, 1e-3, 0.0], [0.0, 0.0, 1e-3]];
+    let payload = config
+        .payload
+        .as_mut()
+        .expect("the reference has a payload");
+    payload.centre_of_mass_m = [0.3, 0.0, -0.25];
+    payload.inertia_kg_m2 = [[1e-3, 0.0, 0.0], [0.0, 1e-3, 0.0], [0.0, 0.0, 1e-3]];
     let model = config.validate().expect("valid platform config");
     let error = check_braked_plant(&model, &PlantConfig::default(), &Pose::zeros())
         .unwrap_err()

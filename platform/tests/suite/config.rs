@@ -58,13 +58,47 @@ fn a_misspelt_key_is_an_error_naming_it() {
 #[test]
 fn a_missing_table_is_reported_as_missing() {
     let text = platform::REFERENCE_HEXAPOD_TOML;
+    let start = text.find("[actuators]").expect("actuators table");
+    let end = text.find("[payload]").expect("next table");
+    let without = format!("{}{}", &text[..start], &text[end..]);
+    let error = PlatformConfig::from_toml(&without).unwrap_err();
+    assert!(
+        matches!(&error, ConfigError::Missing { key, .. } if key == "actuators"),
+        "{error}"
+    );
+    assert!(error.to_string().starts_with("config has no `actuators`"));
+}
+
+#[test]
+fn payload_and_force_limit_are_needed_only_by_the_force_path() {
+    let text = platform::REFERENCE_HEXAPOD_TOML;
     let start = text.find("[payload]").expect("payload table");
     let end = start + text[start..].find("\n[controller]").expect("next table");
     let without = format!("{}{}", &text[..start], &text[end..]);
-    let error = PlatformConfig::from_toml(&without).unwrap_err();
+    let model = PlatformConfig::from_toml(&without)
+        .and_then(|config| config.validate())
+        .expect("a position-driven rig needs no payload");
+    assert!(!model.is_force_driven());
+    let error = model
+        .check_force_driven(platform::PLANT_USERS)
+        .expect_err("the plant needs the payload");
     assert_eq!(
         error.to_string(),
-        "config has no `payload`: expected a [payload] table: mass_kg, centre_of_mass_m, inertia_kg_m2"
+        format!(
+            "config has no `payload`: expected a [payload] table: mass_kg, centre_of_mass_m, inertia_kg_m2: {} needs it (position-driven rigs may leave it out)",
+            platform::PLANT_USERS
+        )
+    );
+    let model = PlatformConfig::from_toml(&with("force_limit_n = 2000.0", ""))
+        .and_then(|config| config.validate())
+        .expect("a position-driven rig needs no force limit");
+    let error = model
+        .check_force_driven(platform::FORCE_CONTROLLER_USERS)
+        .expect_err("the controller needs the force limit");
+    assert!(
+        error.to_string().contains("`actuators.force_limit_n`")
+            && error.to_string().contains("the force controller"),
+        "{error}"
     );
 }
 
@@ -112,8 +146,11 @@ fn arrays_have_their_exact_length() {
 
 #[test]
 fn a_missing_key_is_an_error_naming_it() {
-    let error = error_of(&with("force_limit_n = 2000.0", ""));
-    assert!(error.to_string().contains("force_limit_n"), "{error}");
+    let error = error_of(&with("min_length_m = 1.6", ""));
+    assert!(
+        matches!(&error, ConfigError::Missing { key, .. } if key == "actuators.min_length_m"),
+        "{error}"
+    );
 }
 
 #[test]

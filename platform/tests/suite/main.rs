@@ -3,6 +3,7 @@
 
 mod braked;
 mod config;
+mod crank_arm;
 mod dynamics;
 mod kinematics;
 mod plant;
