@@ -59,6 +59,16 @@ impl ConfigArg {
         pipeline::config::load(self.config.as_deref())
     }
 
+    /// The config for a look at the geometry alone: the checks of the driver
+    /// settings against it are printed on stderr as warnings.
+    pub fn load_geometry(&self) -> anyhow::Result<LoadedConfig> {
+        let (loaded, warnings) = pipeline::config::load_geometry(self.config.as_deref())?;
+        for warning in warnings {
+            eprintln!("warning: {warning}");
+        }
+        Ok(loaded)
+    }
+
     /// The config with `cueing`'s algorithm, when given, instead of its own.
     pub fn load_with(&self, cueing: &CueingArg) -> anyhow::Result<LoadedConfig> {
         let mut loaded = self.load()?;

@@ -182,12 +182,99 @@ fn envelope_and_moog_tables_are_validated() {
         assert!(reference.contains(from), "{from}");
         let path = dir.path().join("bad.toml");
         std::fs::write(&path, reference.replace(from, to)).expect("write");
-        let stderr = stderr_of(&motioncue(&[
-            "platform",
-            "describe",
-            "--config",
-            path.to_str().expect("utf-8"),
-        ]));
+        let path = path.to_str().expect("utf-8");
+        if expected == "envelope.pose" {
+            // `platform describe` looks at the geometry: an envelope the legs
+            // cannot reach is a warning there, and an error where it drives.
+            let output = motioncue(&["platform", "describe", "--config", path]);
+            assert!(output.status.success());
+            let stderr = String::from_utf8_lossy(&output.stderr);
+            assert!(
+                stderr.contains("warning") && stderr.contains(expected),
+                "{stderr}"
+            );
+            let stderr = stderr_of(&motioncue(&[
+                "cue",
+                "--config",
+                path,
+                "--input",
+                "/nonexistent.csv",
+                "--output",
+                "/nonexistent-dir/x.csv",
+            ]));
+            assert!(stderr.contains(expected), "{expected}: {stderr}");
+            continue;
+        }
+        let stderr = stderr_of(&motioncue(&["platform", "describe", "--config", path]));
         assert!(stderr.contains(expected), "{expected}: {stderr}");
     }
 }
+
+const CRANK_ARM: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/configs/crank-arm-hobby.toml"
+);
+
+#[test]
+fn a_crank_arm_rig_is_described_and_its_kinematics_round_trip() {
+    let output = motioncue(&["platform", "describe", "--config", CRANK_ARM, "--json"]);
+    assert!(
+        !String::from_utf8_lossy(&output.stderr).contains("warning"),
+        "the shipped envelope fits"
+    );
+    let description = json_of(&output);
+    assert_eq!(description["actuator_kind"], "rotary");
+    assert_eq!(description["arms"].as_array().map(Vec::len), Some(6));
+    assert!(description.get("stroke_m").is_none());
+    assert!(description.get("mass_kg").is_none(), "no payload");
+    let neutral = &description["neutral_arm_angles"];
+    for actuator in 0..6 {
+        let rad = neutral["rad"][actuator].as_f64().expect("rad");
+        let deg = neutral["deg"][actuator].as_f64().expect("deg");
+        assert!((rad.to_degrees() - deg).abs() < 1e-9 && deg.abs() < 1e-3);
+    }
+    let x = &description["reach"]["single_axis"]["x"];
+    assert!(x[0].as_f64().expect("-x") > 0.05 && x[1].as_f64().expect("+x") > 0.05);
+
+    let pose = ["0.01", "-0.005", "-0.01", "0.05", "-0.03", "0.08"];
+    let mut args = vec!["platform", "ik", "--config", CRANK_ARM, "--pose"];
+    args.extend(pose);
+    let angles = json_of(&motioncue(&args))["arm_angles"]["deg"].clone();
+    let degrees: Vec<String> = (0..6)
+        .map(|actuator| format!("{}", angles[actuator].as_f64().expect("angle")))
+        .collect();
+    let mut args = vec!["platform", "fk", "--config", CRANK_ARM, "--angles-deg"];
+    args.extend(degrees.iter().map(String::as_str));
+    let solved = json_of(&motioncue(&args))["pose"].clone();
+    for (axis, value) in ["x", "y", "z", "roll", "pitch", "yaw"].iter().zip(pose) {
+        let expected: f64 = value.parse().expect("number");
+        let got = solved[axis].as_f64().expect(axis);
+        assert!((got - expected).abs() < 1e-9, "{axis}: {got} against {expected}");
+    }
+    // Leg lengths mean nothing to crank arms, and a pose out of reach names the actuator.
+    let stderr = stderr_of(&motioncue(&[
+        "platform", "fk", "--config", CRANK_ARM, "--legs", "1", "1", "1", "1", "1", "1",
+    ]));
+    assert!(stderr.contains("crank arms"), "{stderr}");
+    let stderr = stderr_of(&motioncue(&[
+        "platform", "ik", "--config", CRANK_ARM, "--pose", "0", "0", "0.12", "0", "0", "0",
+    ]));
+    assert!(stderr.contains("actuator 1") && stderr.contains("limits"), "{stderr}");
+}
+
+#[test]
+fn fit_prints_the_neutral_height_and_the_reach() {
+    let fitted = json_of(&motioncue(&[
+        "platform", "fit", "--config", REFERENCE, "--margin", "0.05", "--json",
+    ]));
+    // Mid-stroke is 2.0 m: the circular layout's legs are all equal at neutral.
+    let height = fitted["neutral_height_m"].as_f64().expect("height");
+    assert!(height > 1.8 && height < 2.0, "{height}");
+    for travel in fitted["neutral_travel"].as_array().expect("travel") {
+        assert!(travel.as_f64().expect("travel").abs() < 1e-6, "{travel}");
+    }
+    let box_half_widths = fitted["reach"]["box_half_widths"].as_array().expect("box");
+    assert_eq!(box_half_widths.len(), 6);
+    assert!(fitted.get("written").is_none());
+}
+
