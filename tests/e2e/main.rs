@@ -2,6 +2,7 @@
 
 mod cue_cli;
 mod fake_xplane;
+mod fit_cli;
 mod fly_cli;
 mod jsbsim_udp;
 mod listen_cli;
