@@ -63,6 +63,12 @@ impl LoadedConfig {
 
     /// The cueing stage `[cueing] algorithm` selects: the one place it is built.
     pub fn build_cueing(&self) -> anyhow::Result<Cueing> {
+        if self.model.crank_arms().is_some() {
+            anyhow::bail!(
+                "{} has crank arms (actuators.kind = \"rotary\"): cueing limits legs in leg space and drives linear legs only so far; `platform describe`, `ik`, `fk` and `fit` work on crank arms (docs/platform.md)",
+                self.model.name()
+            );
+        }
         Cueing::new(
             &self.washout,
             &self.cueing,

@@ -210,10 +210,7 @@ fn envelope_and_moog_tables_are_validated() {
     }
 }
 
-const CRANK_ARM: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/configs/crank-arm-hobby.toml"
-);
+const CRANK_ARM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/crank-arm-hobby.toml");
 
 #[test]
 fn a_crank_arm_rig_is_described_and_its_kinematics_round_trip() {
@@ -249,7 +246,10 @@ fn a_crank_arm_rig_is_described_and_its_kinematics_round_trip() {
     for (axis, value) in ["x", "y", "z", "roll", "pitch", "yaw"].iter().zip(pose) {
         let expected: f64 = value.parse().expect("number");
         let got = solved[axis].as_f64().expect(axis);
-        assert!((got - expected).abs() < 1e-9, "{axis}: {got} against {expected}");
+        assert!(
+            (got - expected).abs() < 1e-9,
+            "{axis}: {got} against {expected}"
+        );
     }
     // Leg lengths mean nothing to crank arms, and a pose out of reach names the actuator.
     let stderr = stderr_of(&motioncue(&[
@@ -259,7 +259,10 @@ fn a_crank_arm_rig_is_described_and_its_kinematics_round_trip() {
     let stderr = stderr_of(&motioncue(&[
         "platform", "ik", "--config", CRANK_ARM, "--pose", "0", "0", "0.12", "0", "0", "0",
     ]));
-    assert!(stderr.contains("actuator 1") && stderr.contains("limits"), "{stderr}");
+    assert!(
+        stderr.contains("actuator 1") && stderr.contains("limits"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -277,4 +280,3 @@ fn fit_prints_the_neutral_height_and_the_reach() {
     assert_eq!(box_half_widths.len(), 6);
     assert!(fitted.get("written").is_none());
 }
-
