@@ -190,16 +190,7 @@ fn largest_safe(low: f64, high: f64, safe: impl Fn(f64) -> bool) -> f64 {
     if !safe(low) {
         return low;
     }
-    let (mut good, mut bad) = (low, high);
-    for _ in 0..BISECTIONS {
-        let middle = 0.5 * (good + bad);
-        if safe(middle) {
-            good = middle;
-        } else {
-            bad = middle;
-        }
-    }
-    good
+    platform::largest_inside(low, high, BISECTIONS, safe)
 }
 
 /// The six legs' governors and the kinematics between pose and legs.

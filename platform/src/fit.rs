@@ -163,19 +163,11 @@ pub fn workspace_of(model: &PlatformModel, margin: f64) -> Result<Workspace, Con
         let half_widths = shape.map(|reach| reach * scale);
         pose_grid(&half_widths).all(|pose| model.reaches_with_margin(&pose, margin))
     };
-    let (mut inside, mut outside) = (0.0, 1.0);
-    if fits(1.0) {
-        inside = 1.0;
+    let inside = if fits(1.0) {
+        1.0
     } else {
-        for _ in 0..30 {
-            let middle = 0.5 * (inside + outside);
-            if fits(middle) {
-                inside = middle;
-            } else {
-                outside = middle;
-            }
-        }
-    }
+        largest_inside(0.0, 1.0, 30, fits)
+    };
     Ok(Workspace {
         margin,
         single_axis,
@@ -225,20 +217,30 @@ fn reach_along(model: &PlatformModel, axis: usize, sign: f64, margin: f64) -> f6
     for step in 1..=steps {
         let distance = cap * step as f64 / steps as f64;
         if !reaches(distance) {
-            let mut outside = distance;
-            for _ in 0..40 {
-                let middle = 0.5 * (inside + outside);
-                if reaches(middle) {
-                    inside = middle;
-                } else {
-                    outside = middle;
-                }
-            }
-            return inside;
+            return largest_inside(inside, distance, 40, reaches);
         }
         inside = distance;
     }
     cap
+}
+
+/// The largest value between `inside` (which `holds`) and `outside` (which does
+/// not) that holds, by `iterations` bisections.
+pub fn largest_inside(
+    mut inside: f64,
+    mut outside: f64,
+    iterations: usize,
+    holds: impl Fn(f64) -> bool,
+) -> f64 {
+    for _ in 0..iterations {
+        let middle = 0.5 * (inside + outside);
+        if holds(middle) {
+            inside = middle;
+        } else {
+            outside = middle;
+        }
+    }
+    inside
 }
 
 /// The 5^6 grid of poses over the box `[-half_widths, half_widths]`, in steps of

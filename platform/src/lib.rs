@@ -40,7 +40,8 @@ pub use dynamics::{
     FactoredJointDynamics, JointSpaceDynamics, STATIC_LOAD_SHARE, TaskSpaceDynamics,
 };
 pub use fit::{
-    FIT_ROTATION_CAP_RAD, FIT_TRANSLATION_CAP_M, RigFit, Workspace, fit, pose_grid, workspace_of,
+    FIT_ROTATION_CAP_RAD, FIT_TRANSLATION_CAP_M, RigFit, Workspace, fit, largest_inside, pose_grid,
+    workspace_of,
 };
 pub use kinematics::{
     ForwardKinematics, KinematicsError, LEG_ELEMENTS, LegGeometry, LegKinematics, MAX_TILT_RAD,

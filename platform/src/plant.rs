@@ -153,15 +153,8 @@ pub fn check_braked_plant(
         )
     } else {
         // The largest share of the offset that still holds, by bisection.
-        let (mut inside, mut outside) = (0.0, 1.0);
-        for _ in 0..40 {
-            let share = 0.5 * (inside + outside);
-            if needed(&with_offset(share)) <= limit {
-                inside = share;
-            } else {
-                outside = share;
-            }
-        }
+        let inside =
+            crate::fit::largest_inside(0.0, 1.0, 40, |share| needed(&with_offset(share)) <= limit);
         format!(
             "a centre of mass at most {:.3} m off the axis in this direction with this \
              payload.mass_kg and payload.inertia_kg_m2 (it is {off_axis_m:.3} m off): {brakes}",

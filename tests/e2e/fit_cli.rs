@@ -24,6 +24,16 @@ fn succeeded(output: &Output) -> &[u8] {
     &output.stdout
 }
 
+/// A JSON array of numbers.
+fn numbers(array: &Value) -> Vec<f64> {
+    array
+        .as_array()
+        .unwrap_or_else(|| panic!("{array} is not an array"))
+        .iter()
+        .map(|value| value.as_f64().expect("number"))
+        .collect()
+}
+
 fn json_file(path: &Path) -> Value {
     serde_json::from_slice(&std::fs::read(path).expect("read")).expect("JSON")
 }
@@ -48,19 +58,9 @@ fn the_fitted_small_rig_flies_the_take_off_on_most_of_its_stroke() {
         "platform", "describe", "--config", fitted, "--json",
     ])))
     .expect("JSON");
-    let stroke: Vec<f64> = description["stroke_m"]
-        .as_array()
-        .expect("stroke")
-        .iter()
-        .map(|value| value.as_f64().expect("number"))
-        .collect();
+    let stroke = numbers(&description["stroke_m"]);
     assert_eq!(stroke, [0.45, 0.6]);
-    let neutral: Vec<f64> = description["neutral_legs_m"]
-        .as_array()
-        .expect("neutral legs")
-        .iter()
-        .map(|value| value.as_f64().expect("number"))
-        .collect();
+    let neutral = numbers(&description["neutral_legs_m"]);
     // The fitted height puts every leg at mid-stroke, 0.525 m.
     for length in &neutral {
         assert!((length - 0.525).abs() < 1e-6, "{length}");
