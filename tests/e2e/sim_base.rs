@@ -703,3 +703,63 @@ fn sim_base_refuses_state_bits_that_overlap_the_machine_state() {
         "{stderr}"
     );
 }
+
+#[test]
+fn a_position_driven_config_drives_leg_frames_without_a_payload() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let reference = include_str!("../../configs/reference-hexapod.toml");
+    let start = reference.find("[payload]").expect("payload");
+    let end = reference
+        .find("# The paper's controller")
+        .expect("controller");
+    let text = format!("{}{}", &reference[..start], &reference[end..])
+        .replace("force_limit_n = 2000.0\n", "");
+    let path = dir.path().join("position-driven.toml");
+    std::fs::write(&path, text).expect("write");
+    let path = path.to_str().expect("utf-8");
+    let frame = rig_config(
+        dir.path(),
+        "format = \"binary\"\nheader = [255, 255]\nbig_endian = true\nterminator = [13, 10]\n",
+    );
+    let (rig, rig_address) = udp_rig();
+    let name = instance("nopayload");
+    let driver = Process::start(&[
+        "stage",
+        "driver",
+        "--instance",
+        &name,
+        "--config",
+        path,
+        "--leg-frame",
+        &rig_address,
+        "--leg-frame-config",
+        frame.to_str().expect("utf-8"),
+    ]);
+    let _cueing = Process::start(&["stage", "cueing", "--instance", &name, "--config", path]);
+    let input = Process::start(&["stage", "input", "--instance", &name, "--native", "0"]);
+    let address = input.address_after("listening native on ");
+    driver.wait_for("driving a DIY rig", Duration::from_secs(20));
+    let stop = Arc::new(AtomicBool::new(false));
+    let sender = send_motion(address, stop.clone());
+    let mut buffer = [0u8; 64];
+    let started = Instant::now();
+    let mut received = false;
+    while !received && started.elapsed() < Duration::from_secs(15) {
+        received = rig.recv(&mut buffer).is_ok_and(|length| length == 16);
+    }
+    stop.store(true, Ordering::SeqCst);
+    sender.join().expect("sender");
+    assert!(received, "no leg frame");
+    // The force path refuses the same config, naming what it lacks and who needs it.
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args(["fly", "--config", path, "--duration", "1", "--out"])
+        .arg(dir.path().join("fly"))
+        .output()
+        .expect("motioncue runs");
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("no `payload`") && stderr.contains("`fly`"),
+        "{stderr}"
+    );
+}
