@@ -285,7 +285,7 @@ fn describe(model: &PlatformModel) -> anyhow::Result<Description> {
     };
     Ok(Description {
         name: model.name().to_string(),
-        actuator_kind: if arms.is_some() { "rotary" } else { "linear" },
+        actuator_kind: model.actuator_kind().name(),
         base_joints_m: model
             .base_joints_m()
             .iter()

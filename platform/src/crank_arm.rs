@@ -5,7 +5,7 @@
 
 use nalgebra::{Matrix6, Vector3};
 
-use crate::config::ConfigError;
+use crate::config::{ActuatorKind, ConfigError};
 use crate::kinematics::{ForwardKinematics, KinematicsError, check_finite, check_rotation};
 use crate::model::{EulerSines, LegVector, PlatformModel, Pose};
 
@@ -194,6 +194,14 @@ impl PlatformModel {
     /// The crank arms of a rotary rig; `None` for linear legs.
     pub fn crank_arms(&self) -> Option<&CrankArms> {
         self.crank_arms.as_ref()
+    }
+
+    /// Linear legs or crank arms.
+    pub fn actuator_kind(&self) -> ActuatorKind {
+        match self.crank_arms {
+            Some(_) => ActuatorKind::Rotary,
+            None => ActuatorKind::Linear,
+        }
     }
 
     /// Closed-form crank-arm inverse kinematics at `pose`, checked: the pose
