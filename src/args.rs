@@ -120,3 +120,41 @@ pub fn read_log(path: &std::path::Path) -> anyhow::Result<pipeline::run_log::Loa
     }
     Ok(log)
 }
+
+/// The `--dashboard [ADDR]` option of the commands that run live.
+#[derive(Debug, Args)]
+pub struct DashboardArg {
+    /// Serve a live view of the run in the browser at ADDR (PORT or HOST:PORT;
+    /// 127.0.0.1:8080 when no ADDR is given, port 0 for any free one). Give
+    /// it after any LOG, or as `--dashboard=ADDR` (docs/dashboard.md).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8080",
+          value_parser = crate::sources::parse_address)]
+    pub dashboard: Option<std::net::SocketAddr>,
+}
+
+impl DashboardArg {
+    /// Starts the dashboard asked for, and says on `out` where to open it and
+    /// the controls' token (with `controls`); returns it and the loop's end of
+    /// the frame hand-over.
+    pub fn start(
+        &self,
+        description: impl FnOnce() -> dashboard::RunDescription,
+        controls: Option<dashboard::Controls>,
+        out: &mut impl std::io::Write,
+    ) -> anyhow::Result<Option<(dashboard::Dashboard, dashboard::FrameWriter)>> {
+        let Some(address) = self.dashboard else {
+            return Ok(None);
+        };
+        let (writer, frames) = dashboard::frame_channel();
+        let server = dashboard::Dashboard::start(dashboard::ServerOptions {
+            address,
+            description: description(),
+            frames,
+            controls,
+            playback: None,
+        })?;
+        writeln!(out, "{}", server.announcement())?;
+        out.flush()?;
+        Ok(Some((server, writer)))
+    }
+}

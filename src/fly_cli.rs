@@ -12,13 +12,14 @@ use ipc::AircraftMotion;
 use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 
 use cueing::AircraftInput;
+use pipeline::clock::{StopRequest, TickTiming};
 use pipeline::input::cue_input;
 use pipeline::lockstep::Pipeline;
 use pipeline::run_log::RunHeader;
 use report::batch_channel::{BatchReceiver, batch_channel};
 use report::flight::{Recorder, RunInfo, print_summary};
 
-use crate::args::{ConfigArg, CueingArg, LogArg};
+use crate::args::{ConfigArg, CueingArg, DashboardArg, LogArg};
 
 #[derive(Debug, Args)]
 pub struct FlyArgs {
@@ -55,6 +56,8 @@ pub struct FlyArgs {
     out: PathBuf,
     #[command(flatten)]
     log: LogArg,
+    #[command(flatten)]
+    dashboard: DashboardArg,
 }
 
 pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
@@ -70,6 +73,10 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
     {
         anyhow::bail!("--duration {duration} is out of range: expected 0 to 86400 s");
     }
+    anyhow::ensure!(
+        args.dashboard.dashboard.is_none() || args.realtime,
+        "--dashboard needs --realtime: a batch flight is over before a page could show it"
+    );
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
 
@@ -102,22 +109,48 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         cueing: Some(loaded.cueing.algorithm),
     })?;
     let fdm_dt = 1.0 / args.fdm_rate;
+    // Ctrl-C or SIGTERM ends the flight early; the outputs and the log are
+    // finished. In real time the platform parks first, as under `serve`, and a
+    // second signal ends it at once.
+    let stop = crate::args::stop_signals()?;
+    let stop_request = StopRequest::new(stop.clone(), None, true);
+    let controls = dashboard::Controls {
+        signals: stop.clone(),
+    };
+    let description =
+        || dashboard::RunDescription::new("fly", &source, &loaded, args.scheme.name());
+    let (_dashboard, mut feed) = match args.dashboard.start(description, Some(controls), out)? {
+        Some((server, writer)) => (
+            Some(server),
+            Some(dashboard::LockstepFeed::new(
+                writer,
+                pipeline.cueing().dt_s(),
+            )),
+        ),
+        None => (None, None),
+    };
+    let mut timing = TickTiming::default();
     let progress = progress_bar(duration_s);
     let started = Instant::now();
 
     let mut recorder = Recorder::create(&args.out, &loaded)?;
     let mut fdm_steps: u64 = 0;
     let mut script_running = true;
-    // Ctrl-C or SIGTERM ends the flight early; the outputs and the log are finished.
-    let stop = crate::args::stop_signals()?;
     recorder.aircraft(&motion);
     if let Some(log) = log.as_mut() {
         log.aircraft(0.0, &motion)?;
     }
     loop {
         let time_s = pipeline.time_s();
-        if time_s >= duration_s || stop.any() {
+        if time_s >= duration_s {
             break;
+        }
+        let stopping = stop_request.at(time_s);
+        if stopping.requested() {
+            if !args.realtime || stop_request.forced() || pipeline.parked() {
+                break;
+            }
+            pipeline.park(stopping);
         }
         // Step the FDM to the control clock.
         if time_s + 1e-12 >= (fdm_steps + 1) as f64 * fdm_dt {
@@ -142,6 +175,7 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
                 if let Some(wait) = target.checked_sub(started.elapsed()) {
                     std::thread::sleep(wait);
                 }
+                timing.record(started.elapsed().as_secs_f64() - time_s);
             }
         }
         if !script_running {
@@ -150,6 +184,14 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         let tick = pipeline.tick(&AircraftInput::Running(cue_input(&motion)))?;
         if let Some(log) = log.as_mut() {
             log.tick(time_s, &tick, [fdm_steps + 1, 0])?;
+        }
+        if let Some(feed) = feed.as_mut() {
+            let context = dashboard::TickContext {
+                input_status: None,
+                stop: stopping,
+                started,
+            };
+            feed.tick(&tick, context);
         }
         if let Some((_, record)) = tick.stepped {
             recorder.platform(record);
@@ -165,6 +207,7 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         simulated_s,
         wall_clock_s,
         fdm_rate_hz: args.fdm_rate,
+        tick_timing: args.realtime.then(|| timing.summary()),
     };
     let summary = recorder.finish(&pipeline, &run, None)?;
     print_summary(out, &summary, &args.out)?;

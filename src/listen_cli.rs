@@ -6,8 +6,10 @@
 //! `--input-timeout`, the platform fades to neutral over about two seconds (and
 //! the washout is fed an aircraft at rest); when the simulator pauses, the
 //! washout holds the platform and then takes it to neutral. Either way it comes
-//! back smoothly when running input returns. Ctrl-C or SIGTERM ends the run as
-//! `--duration` does: the outputs are written and RREF subscriptions cancelled.
+//! back smoothly when running input returns. Ctrl-C or SIGTERM (or a park
+//! from the dashboard) parks the platform along the fade and then ends the run
+//! as `--duration` does: the outputs are written and RREF subscriptions
+//! cancelled. A second one ends it at once.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -19,9 +21,10 @@ use clap::Args;
 use controller::Scheme;
 use cueing::AircraftInput;
 
-use crate::args::{ConfigArg, CueingArg, LogArg};
+use crate::args::{ConfigArg, CueingArg, DashboardArg, LogArg};
 use crate::sources::SourceArgs;
 use ipc::nanos_from_seconds;
+use pipeline::clock::{StopRequest, TickTiming};
 use pipeline::input::{Latest, aircraft_input};
 use pipeline::lockstep::Pipeline;
 use pipeline::run_log::RunHeader;
@@ -50,6 +53,8 @@ pub struct ListenArgs {
     out: PathBuf,
     #[command(flatten)]
     log: LogArg,
+    #[command(flatten)]
+    dashboard: DashboardArg,
 }
 
 pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
@@ -78,6 +83,25 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
         config: loaded.text.clone(),
         cueing: Some(loaded.cueing.algorithm),
     })?;
+    let controls = dashboard::Controls {
+        signals: stop.clone(),
+    };
+    let description =
+        || dashboard::RunDescription::new("listen", &source, &loaded, args.scheme.name());
+    let (_dashboard, mut feed) = match args.dashboard.start(description, Some(controls), out)? {
+        Some((server, writer)) => (
+            Some(server),
+            Some(dashboard::LockstepFeed::new(
+                writer,
+                pipeline.cueing().dt_s(),
+            )),
+        ),
+        None => (None, None),
+    };
+    // Ctrl-C or SIGTERM parks the platform, then ends the run; a second one
+    // ends it at once.
+    let stop_request = StopRequest::new(stop.clone(), None, true);
+    let mut timing = TickTiming::default();
     let mut recorder = Recorder::create(&args.out, &loaded)?;
     let started = Instant::now();
     let mut latest = Latest::default();
@@ -85,13 +109,21 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let mut next_report_s = 5.0;
     loop {
         let time_s = pipeline.time_s();
-        if time_s >= duration_s || stop.any() {
+        if time_s >= duration_s {
             break;
+        }
+        let stopping = stop_request.at(time_s);
+        if stopping.requested() {
+            if stop_request.forced() || pipeline.parked() {
+                break;
+            }
+            pipeline.park(stopping);
         }
         // Pace to the wall clock.
         if let Some(wait) = Duration::from_secs_f64(time_s).checked_sub(started.elapsed()) {
             std::thread::sleep(wait);
         }
+        timing.record(started.elapsed().as_secs_f64() - time_s);
         while let Ok(mut motion) = running.samples.try_recv() {
             motion.time_ns = nanos_from_seconds(time_s);
             recorder.aircraft(&motion);
@@ -107,9 +139,17 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
             AircraftInput::Running(_) => {}
         }
         let tick = pipeline.tick(&input)?;
+        let status = counters.status(0, 0);
         if let Some(log) = log.as_mut() {
-            let status = counters.status(0, 0);
             log.tick(time_s, &tick, [status.accepted, status.dropped_total()])?;
+        }
+        if let Some(feed) = feed.as_mut() {
+            let context = dashboard::TickContext {
+                input_status: Some(&status),
+                stop: stopping,
+                started,
+            };
+            feed.tick(&tick, context);
         }
         if let Some((_, record)) = tick.stepped {
             recorder.platform(record);
@@ -135,6 +175,7 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
         simulated_s: pipeline.time_s(),
         wall_clock_s: started.elapsed().as_secs_f64(),
         fdm_rate_hz: 0.0,
+        tick_timing: Some(timing.summary()),
     };
     let summary = recorder.finish(&pipeline, &run, Some(input))?;
     print_summary(out, &summary, &args.out)?;

@@ -11,7 +11,7 @@ use pipeline::run_log::RunHeader;
 use report::flight::{Recorder, RunInfo, print_summary};
 use report::log::ReplayReport;
 
-use crate::args::{CueingArg, LogArg};
+use crate::args::{CueingArg, DashboardArg, LogArg};
 
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
@@ -28,6 +28,9 @@ pub struct ReplayArgs {
     log_out: LogArg,
     #[command(flatten)]
     cueing: CueingArg,
+    /// With `--dashboard` the replay is paced to the wall clock, to be watched.
+    #[command(flatten)]
+    dashboard: DashboardArg,
 }
 
 /// Re-runs cueing, controller and plant on the log's aircraft motion, each
@@ -47,6 +50,19 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
         ..log.header.clone()
     })?;
     let mut replay = Replay::new(&log, &loaded, &args.input)?;
+    let scheme = log.header.scheme()?;
+    // A replay drives no platform: the page has nothing to engage or park.
+    let description = || dashboard::RunDescription::new("replay", &source, &loaded, scheme.name());
+    let (_dashboard, mut feed) = match args.dashboard.start(description, None, out)? {
+        Some((server, writer)) => (
+            Some(server),
+            Some(dashboard::LockstepFeed::new(
+                writer,
+                replay.pipeline().cueing().dt_s(),
+            )),
+        ),
+        None => (None, None),
+    };
     let mut recorder = Recorder::create(&args.out, &loaded)?;
     let started = Instant::now();
     while let Some(tick) = replay.tick(|time_s, motion| {
@@ -59,6 +75,18 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
         if let Some(relog) = relog.as_mut() {
             relog.tick(tick.time_s, &tick, [0, 0])?;
         }
+        if let Some(feed) = feed.as_mut() {
+            let ahead = std::time::Duration::from_secs_f64(tick.time_s);
+            if let Some(wait) = ahead.checked_sub(started.elapsed()) {
+                std::thread::sleep(wait);
+            }
+            let context = dashboard::TickContext {
+                input_status: None,
+                stop: pipeline::clock::Stop::No,
+                started,
+            };
+            feed.tick(&tick, context);
+        }
         if let Some((_, record)) = tick.stepped {
             recorder.platform(record);
         }
@@ -69,6 +97,7 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
         simulated_s: replay.pipeline().time_s(),
         wall_clock_s: started.elapsed().as_secs_f64(),
         fdm_rate_hz: 0.0,
+        tick_timing: None,
     };
     let summary = recorder.finish(replay.pipeline(), &run, None)?;
     let report = ReplayReport {

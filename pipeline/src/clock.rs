@@ -193,3 +193,94 @@ impl StopRequest {
         self.force && self.signals.count.load(Ordering::Relaxed) >= 2
     }
 }
+
+/// Lateness of a paced loop's wake-ups is counted in bins this wide (s) ...
+const LATENESS_BIN_S: f64 = 10e-6;
+/// ... up to this (s); later ones count in the last bin.
+const LATENESS_RANGE_S: f64 = 100e-3;
+
+/// How late a paced loop woke up for its ticks, in memory fixed at the start:
+/// a histogram of 10 µs bins up to 100 ms, and the mean and largest.
+#[derive(Debug, Clone)]
+pub struct TickTiming {
+    bins: Box<[u32]>,
+    ticks: u64,
+    late_sum_s: f64,
+    late_max_s: f64,
+}
+
+/// [`TickTiming`]'s figures (ms), as a run's summary gives them.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TickTimingSummary {
+    /// Paced wake-ups counted.
+    pub ticks: u64,
+    pub late_mean_ms: f64,
+    /// Upper edges of the bins holding the median and the 99th percentile.
+    pub late_p50_ms: f64,
+    pub late_p99_ms: f64,
+    pub late_max_ms: f64,
+}
+
+impl Default for TickTiming {
+    fn default() -> Self {
+        Self {
+            bins: vec![0; (LATENESS_RANGE_S / LATENESS_BIN_S).round() as usize].into_boxed_slice(),
+            ticks: 0,
+            late_sum_s: 0.0,
+            late_max_s: 0.0,
+        }
+    }
+}
+
+impl TickTiming {
+    /// One wake-up, `late_s` after it was due (negative counts as on time).
+    pub fn record(&mut self, late_s: f64) {
+        let late_s = late_s.max(0.0);
+        let bin = ((late_s / LATENESS_BIN_S) as usize).min(self.bins.len() - 1);
+        self.bins[bin] += 1;
+        self.ticks += 1;
+        self.late_sum_s += late_s;
+        self.late_max_s = self.late_max_s.max(late_s);
+    }
+
+    pub fn summary(&self) -> TickTimingSummary {
+        let quantile = |q: f64| {
+            let rank = (q * self.ticks as f64).ceil().max(1.0) as u64;
+            let mut seen = 0;
+            for (bin, count) in self.bins.iter().enumerate() {
+                seen += u64::from(*count);
+                if seen >= rank {
+                    return (bin + 1) as f64 * LATENESS_BIN_S * 1e3;
+                }
+            }
+            LATENESS_RANGE_S * 1e3
+        };
+        TickTimingSummary {
+            ticks: self.ticks,
+            late_mean_ms: self.late_sum_s / (self.ticks.max(1)) as f64 * 1e3,
+            late_p50_ms: quantile(0.5),
+            late_p99_ms: quantile(0.99),
+            late_max_ms: self.late_max_s * 1e3,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_timing_counts_lateness_in_bins() {
+        let mut timing = TickTiming::default();
+        for late_us in 1..=100 {
+            timing.record(late_us as f64 * 1e-6);
+        }
+        timing.record(-1.0);
+        timing.record(1.0);
+        let summary = timing.summary();
+        assert_eq!(summary.ticks, 102);
+        assert!((summary.late_p50_ms - 0.05).abs() < 0.0101, "{summary:?}");
+        assert!((summary.late_p99_ms - 0.1).abs() < 0.0101, "{summary:?}");
+        assert_eq!(summary.late_max_ms, 1000.0);
+    }
+}

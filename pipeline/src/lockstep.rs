@@ -32,6 +32,8 @@ pub struct CueRecord {
 pub struct Tick<'a> {
     /// When the tick ran (s).
     pub time_s: f64,
+    /// The aircraft input it ran on: running, paused or lost.
+    pub input: AircraftInput,
     /// The feedback the controller used on this tick.
     pub feedback: LegFeedback,
     pub command: ActuatorCommand,
@@ -82,6 +84,17 @@ impl Pipeline {
 
     pub fn model(&self) -> &PlatformModel {
         self.controlled.plant.model()
+    }
+
+    /// Parks from the next tick on (a stop asked for in a real-time run),
+    /// through the same controller input as the serve loops' parks.
+    pub fn park(&mut self, stop: crate::clock::Stop) {
+        self.controlled.park(stop);
+    }
+
+    /// A park was asked for and the platform has faded out to neutral.
+    pub fn parked(&self) -> bool {
+        self.controlled.parked()
     }
 
     /// One control tick with `aircraft` the latest aircraft motion. When it is
@@ -138,6 +151,7 @@ impl Pipeline {
         self.tick += 1;
         Ok(Tick {
             time_s,
+            input: *aircraft,
             feedback,
             command,
             stepped: if due {

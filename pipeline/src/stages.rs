@@ -19,6 +19,7 @@ use platform::{
     advance_pose,
 };
 
+use crate::clock::Stop;
 use crate::config::LoadedConfig;
 use motion_base::envelope::Envelope;
 
@@ -431,6 +432,8 @@ pub struct ControlledPlant {
     pub controller: ControllerStage,
     pub plant: PlantStage,
     command: ActuatorCommand,
+    /// A park asked for: the controller fades to neutral, as under `serve`.
+    stop: Stop,
 }
 
 impl ControlledPlant {
@@ -442,7 +445,21 @@ impl ControlledPlant {
             controller,
             plant,
             command: ActuatorCommand::default(),
+            stop: Stop::No,
         })
+    }
+
+    /// From now on parks along the normal fade, or as fast as the envelope
+    /// allows for [`Stop::Emergency`]; an emergency is never taken back.
+    pub fn park(&mut self, stop: Stop) {
+        if self.stop != Stop::Emergency {
+            self.stop = stop;
+        }
+    }
+
+    /// A park was asked for and the controller has faded out.
+    pub fn parked(&self) -> bool {
+        self.stop.requested() && self.command.status == u32::from(ControllerStatus::Idle)
     }
 
     /// The controller's tick at `time_s` on the plant's current reading; returns
@@ -456,8 +473,8 @@ impl ControlledPlant {
         let input = ControllerInput {
             reference,
             feedback: &feedback,
-            park: false,
-            emergency: false,
+            park: self.stop.requested(),
+            emergency: self.stop == Stop::Emergency,
         };
         let control = self.controller.step(time_s, input, &mut self.command)?;
         Ok((feedback, self.command, control))

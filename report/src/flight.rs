@@ -49,6 +49,9 @@ pub struct FlySummary {
     fidelity: cueing::perception::FidelityReport,
     #[serde(skip_serializing_if = "Option::is_none")]
     input: Option<InputCounts>,
+    /// How late the real-time loop woke for its paced ticks (real-time runs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    tick_timing: Option<pipeline::clock::TickTimingSummary>,
 }
 
 /// What a run was: where its motion came from and how long it took.
@@ -59,6 +62,8 @@ pub struct RunInfo<'a> {
     pub wall_clock_s: f64,
     /// FDM rate (Hz); 0 when the motion came from outside.
     pub fdm_rate_hz: f64,
+    /// The paced ticks' lateness, for a run paced to the wall clock.
+    pub tick_timing: Option<pipeline::clock::TickTimingSummary>,
 }
 
 /// One CSV row's numbers, formatted off the control thread.
@@ -311,6 +316,7 @@ impl Recorder {
             cueing_fallback_steps: pipeline.cueing().fallback_steps(),
             fidelity: self.fidelity.finish()?,
             input: None,
+            tick_timing: run.tick_timing,
         })
     }
 }
@@ -361,6 +367,18 @@ pub fn print_summary(out: &mut impl Write, summary: &FlySummary, dir: &Path) -> 
             out,
             "input: {} datagrams accepted, dropped {:?}, {:.1} s faded to neutral, {:.1} s paused",
             input.accepted, input.dropped, input.stale_s, input.paused_s
+        )?;
+    }
+    if let Some(timing) = &summary.tick_timing {
+        writeln!(
+            out,
+            "tick timing: {} paced ticks woke {:.3} ms late on average, p50 {:.3} ms, p99 {:.3} ms, \
+             largest {:.3} ms",
+            timing.ticks,
+            timing.late_mean_ms,
+            timing.late_p50_ms,
+            timing.late_p99_ms,
+            timing.late_max_ms
         )?;
     }
     writeln!(out, "wrote {}", dir.display())?;

@@ -1,6 +1,7 @@
 //! End-to-end tests: the `motioncue` binary as a user runs it.
 
 mod cue_cli;
+mod dashboard;
 mod fake_xplane;
 mod fit_cli;
 mod fly_cli;

@@ -1,0 +1,186 @@
+//! Handing frames from the control loop to the server without a lock: a
+//! triple buffer, written at a decimated rate. The writer never waits and
+//! never allocates; the server reads the newest frame when it wants one, and
+//! frames it had no time for are simply overwritten.
+
+use cueing::AircraftInput;
+use cueing::perception::{MotionSample, VestibularModel};
+use ipc::InputStatus;
+use pipeline::clock::Stop;
+use pipeline::lockstep::Tick;
+
+use crate::frame::{Engagement, Frame, InputState, Motion};
+
+/// Frames at most this often (Hz): within the 30-60 Hz the page draws at.
+pub const FRAME_RATE_HZ: f64 = 50.0;
+
+/// The control loop's end of the hand-over.
+pub struct FrameWriter {
+    input: triple_buffer::Input<Frame>,
+    sequence: u64,
+}
+
+/// The server's end: the newest frame written.
+pub struct FrameReader {
+    output: triple_buffer::Output<Frame>,
+}
+
+/// A writer and its reader.
+pub fn frame_channel() -> (FrameWriter, FrameReader) {
+    let (input, output) = triple_buffer::triple_buffer(&Frame::default());
+    (FrameWriter { input, sequence: 0 }, FrameReader { output })
+}
+
+impl FrameWriter {
+    /// Hands `frame` over, numbered; overwrites one the server has not read.
+    pub fn write(&mut self, mut frame: Frame) {
+        self.sequence += 1;
+        frame.sequence = self.sequence;
+        self.input.write(frame);
+    }
+}
+
+impl FrameReader {
+    /// The newest frame, when one came since the last call.
+    pub fn newest(&mut self) -> Option<Frame> {
+        self.output
+            .update()
+            .then(|| *self.output.peek_output_buffer())
+    }
+}
+
+impl InputState {
+    pub fn of(input: &AircraftInput) -> Self {
+        match input {
+            AircraftInput::Running(_) => InputState::Running,
+            AircraftInput::Paused => InputState::Paused,
+            AircraftInput::Lost => InputState::Lost,
+        }
+    }
+}
+
+impl From<MotionSample> for Motion {
+    fn from(sample: MotionSample) -> Self {
+        Motion {
+            specific_force_mps2: sample.specific_force_mps2,
+            angular_velocity_rad_s: sample.angular_velocity_rad_s,
+        }
+    }
+}
+
+impl From<cueing::CueInput> for Motion {
+    fn from(input: cueing::CueInput) -> Self {
+        Motion {
+            specific_force_mps2: input.specific_force_mps2,
+            angular_velocity_rad_s: input.angular_velocity_rad_s,
+        }
+    }
+}
+
+/// Perceived motion of the aircraft and of the platform, one washout step at
+/// a time (the models of `cueing::perception`, started at the first step).
+struct Perception {
+    dt_s: f64,
+    models: Option<[VestibularModel; 2]>,
+}
+
+impl Perception {
+    fn step(&mut self, aircraft: &Motion, platform: &Motion) -> Option<[Motion; 2]> {
+        let models = match &mut self.models {
+            Some(models) => models,
+            None => {
+                let model = |motion: &Motion| {
+                    VestibularModel::new(self.dt_s, &motion.specific_force_mps2).ok()
+                };
+                self.models.insert([model(aircraft)?, model(platform)?])
+            }
+        };
+        let perceive = |model: &mut VestibularModel, motion: &Motion| {
+            let perceived = model.step(&motion.specific_force_mps2, &motion.angular_velocity_rad_s);
+            Motion {
+                specific_force_mps2: perceived.specific_force_mps2,
+                angular_velocity_rad_s: perceived.angular_velocity_rad_s,
+            }
+        };
+        let [aircraft_model, platform_model] = models;
+        Some([
+            perceive(aircraft_model, aircraft),
+            perceive(platform_model, platform),
+        ])
+    }
+}
+
+/// What one tick of a one-process run (`fly`, `listen`, `replay`) shows,
+/// besides the tick itself.
+#[derive(Debug, Clone, Copy)]
+pub struct TickContext<'a> {
+    /// The input counts, for runs with UDP sources.
+    pub input_status: Option<&'a InputStatus>,
+    pub stop: Stop,
+    /// When the run started on the wall clock.
+    pub started: std::time::Instant,
+}
+
+/// Frames from the lockstep pipeline's ticks, at most [`FRAME_RATE_HZ`]; the
+/// perception models step at every washout step.
+pub struct LockstepFeed {
+    writer: FrameWriter,
+    perception: Perception,
+    next_frame_s: f64,
+    /// The frame being built; its engagement is the one last written.
+    frame: Frame,
+}
+
+impl LockstepFeed {
+    /// `washout_dt_s` is the cueing stage's period.
+    pub fn new(writer: FrameWriter, washout_dt_s: f64) -> Self {
+        Self {
+            writer,
+            perception: Perception {
+                dt_s: washout_dt_s,
+                models: None,
+            },
+            next_frame_s: 0.0,
+            frame: Frame::default(),
+        }
+    }
+
+    /// Takes one tick in; writes a frame when one is due, and at once when
+    /// the engagement changes (a park can end on any control tick).
+    pub fn tick(&mut self, tick: &Tick<'_>, context: TickContext<'_>) {
+        let engagement = Engagement::from_status(tick.command.status, context.stop.requested());
+        let changed = engagement != self.frame.engagement;
+        if let Some((reference, record)) = tick.stepped {
+            let aircraft = Motion::from(record.aircraft);
+            let platform = Motion::from(record.achieved);
+            let perceived = self.perception.step(&aircraft, &platform);
+            self.frame.commanded_pose = reference.pose;
+            self.frame.achieved_pose =
+                pipeline::stages::array6(record.control.measured_pose.as_slice());
+            self.frame.aircraft = aircraft;
+            self.frame.platform = Some(platform);
+            self.frame.perceived_aircraft = perceived.map(|[aircraft, _]| aircraft);
+            self.frame.perceived_platform = perceived.map(|[_, platform]| platform);
+        }
+        let due = tick.stepped.is_some() && tick.time_s + 1e-9 >= self.next_frame_s;
+        if !(due || changed) {
+            return;
+        }
+        if due {
+            self.next_frame_s = tick.time_s + 1.0 / FRAME_RATE_HZ;
+        }
+        let frame = &mut self.frame;
+        frame.time_s = tick.time_s;
+        frame.leg_length_m = tick.feedback.leg_length_m;
+        frame.leg_force_n = Some(tick.command.leg_force_n);
+        frame.saturated_mask = tick.command.saturated_mask;
+        frame.input = InputState::of(&tick.input);
+        if let Some(status) = context.input_status {
+            frame.input_accepted = status.accepted;
+            frame.input_dropped = status.dropped;
+        }
+        frame.engagement = engagement;
+        frame.real_time_factor = tick.time_s / context.started.elapsed().as_secs_f64().max(1e-9);
+        self.writer.write(*frame);
+    }
+}

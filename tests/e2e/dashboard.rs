@@ -1,0 +1,354 @@
+//! The dashboard in a real browser: headless Chromium driven through
+//! chromedriver (Debian's `chromium` and `chromium-driver`).
+//!
+//! Without them the tests fail, saying what to install, unless
+//! `MOTIONCUE_SKIP_BROWSER_TESTS=1` opts out. `MOTIONCUE_DASHBOARD_SCREENSHOTS=DIR`
+//! keeps the two screenshots in DIR (docs/ holds the ones made so).
+
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use fantoccini::{Client, ClientBuilder, Locator};
+use serde_json::{Value, json};
+
+use crate::support::Process;
+
+/// Where an executable is on PATH.
+fn on_path(name: &str) -> Option<PathBuf> {
+    std::env::var_os("PATH")?
+        .to_str()?
+        .split(':')
+        .map(|dir| Path::new(dir).join(name))
+        .find(|path| path.is_file())
+}
+
+/// chromium and chromedriver, or `None` when absent and the tests are opted out.
+fn browser_tools() -> Option<(PathBuf, PathBuf)> {
+    match (on_path("chromium"), on_path("chromedriver")) {
+        (Some(chromium), Some(driver)) => Some((chromium, driver)),
+        _ if std::env::var_os("MOTIONCUE_SKIP_BROWSER_TESTS").is_some() => {
+            eprintln!("skipping the browser test: MOTIONCUE_SKIP_BROWSER_TESTS is set");
+            None
+        }
+        _ => panic!(
+            "the dashboard's browser tests need headless Chromium and chromedriver: install \
+             them with `apt-get install -y chromium chromium-driver` (.ci/run does), or set \
+             MOTIONCUE_SKIP_BROWSER_TESTS=1 to skip these tests"
+        ),
+    }
+}
+
+/// Headless Chromium under chromedriver, on ports of their own.
+struct Browser {
+    client: Client,
+    driver: Child,
+    _profile: tempfile::TempDir,
+}
+
+impl Browser {
+    async fn open((chromium, driver): &(PathBuf, PathBuf)) -> Self {
+        use std::os::unix::process::CommandExt;
+        // A process group of its own, so Chromium goes with it (see Drop).
+        let mut driver = Command::new(driver)
+            .arg("--port=0")
+            .process_group(0)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("chromedriver starts");
+        let stdout = driver.stdout.take().expect("chromedriver's stdout");
+        let (port_tx, port_rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stdout)
+                .lines()
+                .map_while(Result::ok)
+            {
+                if let Some(rest) = line.split("started successfully on port ").nth(1) {
+                    let _ = port_tx.send(rest.trim_end_matches('.').trim().to_string());
+                }
+            }
+        });
+        let port = port_rx
+            .recv_timeout(Duration::from_secs(20))
+            .expect("chromedriver says its port");
+        let profile = tempfile::tempdir().expect("a profile directory");
+        let mut capabilities = serde_json::Map::new();
+        capabilities.insert(
+            "goog:chromeOptions".into(),
+            json!({
+                "binary": chromium,
+                "args": [
+                    "--headless=new",
+                    "--no-sandbox",
+                    "--disable-gpu",
+                    "--disable-dev-shm-usage",
+                    "--window-size=1600,1000",
+                    format!("--user-data-dir={}", profile.path().display()),
+                ],
+            }),
+        );
+        let client = ClientBuilder::new(hyper_util::client::legacy::connect::HttpConnector::new())
+            .capabilities(capabilities)
+            .connect(&format!("http://127.0.0.1:{port}"))
+            .await
+            .expect("a chromedriver session");
+        Self {
+            client,
+            driver,
+            _profile: profile,
+        }
+    }
+
+    async fn run(&self, script: &str) -> Value {
+        self.client
+            .execute(script, vec![])
+            .await
+            .unwrap_or_else(|error| panic!("{script}: {error}"))
+    }
+
+    /// Polls `script` until it returns true.
+    async fn wait_for(&self, script: &str, timeout: Duration) {
+        let deadline = Instant::now() + timeout;
+        while self.run(script).await != Value::Bool(true) {
+            let state = self
+                .run("return JSON.stringify({frames: dashboard.frames, frame: dashboard.frame, reply: dashboard.lastReply})")
+                .await;
+            assert!(
+                Instant::now() < deadline,
+                "not within {timeout:?}: {script}; page state {state}"
+            );
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    }
+
+    /// Presses a control button with `token` typed in; returns the reply's
+    /// HTTP status and body.
+    async fn press(&self, button: &str, token: &str) -> (u64, Value) {
+        self.run("dashboard.lastReply = null").await;
+        let field = self
+            .client
+            .find(Locator::Id("token"))
+            .await
+            .expect("token field");
+        field.clear().await.expect("clear");
+        field.send_keys(token).await.expect("type the token");
+        self.client
+            .find(Locator::Id(button))
+            .await
+            .expect("the button")
+            .click()
+            .await
+            .expect("click");
+        self.wait_for(
+            "return dashboard.lastReply !== null",
+            Duration::from_secs(60),
+        )
+        .await;
+        let reply = self.run("return dashboard.lastReply").await;
+        (
+            reply["status"].as_u64().expect("status"),
+            reply["body"].clone(),
+        )
+    }
+
+    async fn close(self) {
+        let _ = self.client.clone().close().await;
+    }
+}
+
+impl Drop for Browser {
+    /// chromedriver and the Chromium it started, even when a test failed.
+    fn drop(&mut self) {
+        // SAFETY: kill(2) on the process group of our own child.
+        unsafe {
+            libc::kill(-(self.driver.id() as libc::pid_t), libc::SIGKILL);
+        }
+        let _ = self.driver.wait();
+    }
+}
+
+/// A real-time flight with the dashboard on a free port: the process, the
+/// page's address and the token.
+fn fly_with_dashboard(duration_s: &str, out: &Path) -> (Process, String, String) {
+    let fly = Process::start(&[
+        "fly",
+        "--realtime",
+        "--duration",
+        duration_s,
+        "--out",
+        out.to_str().expect("utf-8 path"),
+        "--dashboard",
+        "127.0.0.1:0",
+    ]);
+    let address = fly
+        .address_after("dashboard: ")
+        .split_whitespace()
+        .next()
+        .expect("the page's address")
+        .to_string();
+    let token = fly.address_after("dashboard token: ");
+    (fly, address, token)
+}
+
+fn tick_timing(out: &Path) -> Value {
+    let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+    let summary: Value = serde_json::from_str(&summary).expect("JSON");
+    summary["tick_timing"].clone()
+}
+
+#[tokio::test]
+async fn the_page_shows_the_rig_moving_and_its_controls_need_the_token() {
+    let Some(tools) = browser_tools() else {
+        return;
+    };
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out");
+    let (mut fly, address, token) = fly_with_dashboard("300", &out);
+    let browser = Browser::open(&tools).await;
+    browser.client.goto(&address).await.expect("the page opens");
+    // Generous: the machine may be busy with other builds.
+    let timeout = Duration::from_secs(90);
+    browser
+        .wait_for(
+            "return dashboard.frame !== null && dashboard.frame.time_s > 4",
+            timeout,
+        )
+        .await;
+    let first_pose = browser.run("return dashboard.frame.achieved_pose").await;
+    let first_rig = browser
+        .client
+        .find(Locator::Id("rig"))
+        .await
+        .expect("the rig's canvas")
+        .screenshot()
+        .await
+        .expect("a screenshot of the rig");
+    let first = browser.client.screenshot().await.expect("a screenshot");
+    browser
+        .wait_for("return dashboard.frame.time_s > 8", timeout)
+        .await;
+    let second_pose = browser.run("return dashboard.frame.achieved_pose").await;
+    let second_rig = browser
+        .client
+        .find(Locator::Id("rig"))
+        .await
+        .expect("the rig's canvas")
+        .screenshot()
+        .await
+        .expect("a screenshot of the rig");
+    let second = browser.client.screenshot().await.expect("a screenshot");
+    if let Some(keep) = std::env::var_os("MOTIONCUE_DASHBOARD_SCREENSHOTS") {
+        let keep = PathBuf::from(keep);
+        std::fs::write(keep.join("dashboard-1.png"), &first).expect("keep screenshot 1");
+        std::fs::write(keep.join("dashboard-2.png"), &second).expect("keep screenshot 2");
+    }
+    // The rig moved: the achieved pose changed, and so did its drawing.
+    let moved = first_pose
+        .as_array()
+        .expect("a pose")
+        .iter()
+        .zip(second_pose.as_array().expect("a pose"))
+        .map(|(a, b)| (a.as_f64().expect("number") - b.as_f64().expect("number")).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        moved > 1e-3,
+        "the rig did not move: {first_pose} then {second_pose}"
+    );
+    assert_ne!(first_rig, second_rig, "the rig's drawing did not change");
+    // Every plot has data: 50 Hz frames over 8 s are hundreds of points each.
+    let points = browser
+        .run("return dashboard.plots.map(p => p.data.reduce((n, d) => n + d.length, 0))")
+        .await;
+    let points: Vec<u64> = points
+        .as_array()
+        .expect("a count per plot")
+        .iter()
+        .map(|n| n.as_u64().expect("a count"))
+        .collect();
+    assert!(
+        points.len() >= 8 && points.iter().all(|n| *n > 100),
+        "{points:?}"
+    );
+    let state = browser
+        .run("return ['engagement', 'input', 'cueing', 'scheme'].map(id => document.getElementById(id).textContent)")
+        .await;
+    assert_eq!(
+        state,
+        json!(["engaged", "running", "classical", "FDORTS-DP"])
+    );
+
+    // Without the token, or with a wrong one, the controls are refused and change nothing.
+    let (status, reply) = browser.press("park", "").await;
+    assert_eq!(status, 401, "{reply}");
+    let (status, reply) = browser.press("emergency", "not-the-token").await;
+    assert_eq!(status, 403, "{reply}");
+    let (status, reply) = browser.press("park", &token[..token.len() - 1]).await;
+    assert_eq!(status, 403, "{reply}");
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let engagement = browser.run("return dashboard.frame.engagement").await;
+    assert_eq!(engagement, json!("engaged"));
+
+    // With it: engage says it is engaged, park fades it out and the run ends.
+    let (status, reply) = browser.press("engage", &token).await;
+    assert_eq!(status, 200, "{reply}");
+    assert_eq!(reply["engagement"], json!("engaged"), "{reply}");
+    let (status, reply) = browser.press("park", &token).await;
+    assert_eq!(status, 202, "{reply}");
+    browser
+        .wait_for("return dashboard.frame.engagement === 'parking'", timeout)
+        .await;
+    browser
+        .wait_for("return dashboard.frame.engagement === 'parked'", timeout)
+        .await;
+    // The run ends once parked; the page says it lost the stream.
+    let (succeeded, lines) = fly.wait();
+    assert!(succeeded, "{lines:#?}");
+    browser.close().await;
+    let flown = tick_timing(&out);
+    assert!(flown["ticks"].as_u64().expect("ticks") > 100, "{flown}");
+}
+
+/// Paces `fly --realtime --dashboard` for 8 s with `browser` (if any) on the
+/// page for the first `attached` seconds; returns the tick timing.
+async fn timed_flight(browser: Option<Browser>, attached: Duration) -> Value {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out");
+    let (mut fly, address, _) = fly_with_dashboard("8", &out);
+    if let Some(browser) = browser {
+        browser.client.goto(&address).await.expect("the page opens");
+        browser
+            .wait_for("return dashboard.frames > 10", Duration::from_secs(30))
+            .await;
+        tokio::time::sleep(attached).await;
+        // Gone mid-run: the window, the socket and the browser with them.
+        browser.close().await;
+    }
+    let (succeeded, lines) = fly.wait();
+    assert!(succeeded, "{lines:#?}");
+    tick_timing(&out)
+}
+
+#[tokio::test]
+async fn a_browser_leaving_mid_run_leaves_the_tick_timing_as_it_was() {
+    let Some(tools) = browser_tools() else {
+        return;
+    };
+    let alone = timed_flight(None, Duration::ZERO).await;
+    let browser = Browser::open(&tools).await;
+    let watched = timed_flight(Some(browser), Duration::from_secs(3)).await;
+    println!("tick timing without a browser: {alone}");
+    println!("tick timing with a browser attached, then gone mid-run: {watched}");
+    let figure = |timing: &Value, key: &str| timing[key].as_f64().expect(key);
+    // Generous bounds: Chromium renders on the same two cores as the run (and
+    // other tests may be running), which shows in the tail; the median is the
+    // loop's own. The figures are printed above.
+    for (key, factor, margin_ms) in [("late_p50_ms", 3.0, 1.0), ("late_p99_ms", 5.0, 20.0)] {
+        let (before, after) = (figure(&alone, key), figure(&watched, key));
+        assert!(
+            after <= factor * before + margin_ms,
+            "{key}: {after} ms with a browser against {before} ms without"
+        );
+    }
+}
