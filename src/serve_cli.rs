@@ -39,7 +39,7 @@ use pipeline::serve::{
 use pipeline::simulated_base::SimulatedBase;
 use sources::{Counters, describe, start_sources};
 
-use crate::args::{ConfigArg, CueingArg, LogArg, stop_signals};
+use crate::args::{ConfigArg, CueingArg, DashboardArg, LogArg, stop_signals};
 use crate::sources::SourceArgs;
 
 /// Options every stage shares; `serve` passes its own to each stage.
@@ -153,6 +153,28 @@ fn die_with_parent() -> anyhow::Result<()> {
 pub struct ServeArgs {
     #[command(flatten)]
     options: StageOptions,
+    /// Served by `serve` itself, from the stages' telemetry.
+    #[command(flatten)]
+    dashboard: DashboardArg,
+}
+
+/// `serve`'s own options less `--dashboard [ADDR]`, which is not a stage's.
+fn stage_options(arguments: impl Iterator<Item = String>) -> Vec<String> {
+    let mut options = Vec::new();
+    let mut arguments = arguments.peekable();
+    while let Some(argument) = arguments.next() {
+        if argument == "--dashboard" {
+            let value = arguments
+                .peek()
+                .map(|next| crate::sources::parse_address(next));
+            if matches!(value, Some(Ok(_))) {
+                arguments.next();
+            }
+        } else if !argument.starts_with("--dashboard=") {
+            options.push(argument);
+        }
+    }
+    options
 }
 
 #[derive(Debug, Args)]
@@ -171,6 +193,9 @@ fn stage_names() -> impl clap::builder::TypedValueParser<Value = StageName> {
         .try_map(|name| name.parse::<StageName>())
 }
 
+/// How often `serve` looks at its stages (and feeds the dashboard).
+const SUPERVISOR_PERIOD: Duration = Duration::from_millis(20);
+
 /// Starts every stage as a child process and waits for them. Ctrl-C or SIGTERM
 /// is passed on to the stages, which park before they exit.
 pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
@@ -183,10 +208,11 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let signals = stop_signals()?;
     let executable = std::env::current_exe().context("cannot find the motioncue executable")?;
     // The stages take exactly the options serve was given.
-    let options: Vec<String> = std::env::args()
-        .skip_while(|argument| argument != "serve")
-        .skip(1)
-        .collect();
+    let options = stage_options(
+        std::env::args()
+            .skip_while(|argument| argument != "serve")
+            .skip(1),
+    );
     let mut children: Vec<(StageName, Child)> = Vec::new();
     let driven = &args.options;
     let stages: &[StageName] = if driven.drives_a_base() {
@@ -210,6 +236,20 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
         Some(owner.subscriber::<LegFeedback>()?)
     } else {
         None
+    };
+    let controls = dashboard::Controls {
+        signals: signals.clone(),
+    };
+    let source = format!("serve instance {}", args.options.instance);
+    let scheme = args.options.scheme.name();
+    let description = || dashboard::RunDescription::new("serve", &source, &loaded, scheme);
+    let (_dashboard, mut feed) = match args.dashboard.start(description, Some(controls), out)? {
+        Some((server, writer)) => {
+            let period_s = SUPERVISOR_PERIOD.as_secs_f64();
+            let feed = dashboard::ServeFeed::new(&owner, writer, period_s, driven.input_timeout)?;
+            (Some(server), Some(feed))
+        }
+        None => (None, None),
     };
     let mut last_feedback = None;
     let mut forwarded = 0;
@@ -282,7 +322,13 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
                 index += 1;
             }
         }
-        std::thread::sleep(Duration::from_millis(20));
+        if let Some(running) = feed.as_mut()
+            && let Err(error) = running.poll(signals.any())
+        {
+            writeln!(out, "dashboard: {error:#}; no more frames")?;
+            feed = None;
+        }
+        std::thread::sleep(SUPERVISOR_PERIOD);
     }
     anyhow::ensure!(
         failures.is_empty(),

@@ -77,14 +77,24 @@ impl From<cueing::CueInput> for Motion {
     }
 }
 
-/// Perceived motion of the aircraft and of the platform, one washout step at
-/// a time (the models of `cueing::perception`, started at the first step).
-struct Perception {
+/// Perceived motion of the aircraft and of the platform, one step at a time
+/// (the models of `cueing::perception`, started at the first step).
+pub(crate) struct Perception {
     dt_s: f64,
     models: Option<[VestibularModel; 2]>,
 }
 
 impl Perception {
+    pub(crate) fn new(dt_s: f64) -> Self {
+        Self { dt_s, models: None }
+    }
+
+    /// The aircraft's alone (the second model is left at rest).
+    pub(crate) fn step_one(&mut self, aircraft: &Motion) -> Option<Motion> {
+        let rest = Motion::from(cueing::CueInput::AT_REST);
+        self.step(aircraft, &rest).map(|[aircraft, _]| aircraft)
+    }
+
     fn step(&mut self, aircraft: &Motion, platform: &Motion) -> Option<[Motion; 2]> {
         let models = match &mut self.models {
             Some(models) => models,
@@ -136,10 +146,7 @@ impl LockstepFeed {
     pub fn new(writer: FrameWriter, washout_dt_s: f64) -> Self {
         Self {
             writer,
-            perception: Perception {
-                dt_s: washout_dt_s,
-                models: None,
-            },
+            perception: Perception::new(washout_dt_s),
             next_frame_s: 0.0,
             frame: Frame::default(),
         }

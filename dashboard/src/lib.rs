@@ -8,9 +8,11 @@
 
 pub mod feed;
 pub mod frame;
+pub mod serve_feed;
 pub mod server;
 pub mod token;
 
 pub use feed::{FrameReader, FrameWriter, LockstepFeed, TickContext, frame_channel};
 pub use frame::{Engagement, Frame, RunDescription};
+pub use serve_feed::ServeFeed;
 pub use server::{Controls, Dashboard, PlaybackRequest, ServerOptions};
