@@ -145,16 +145,28 @@ impl DashboardArg {
         let Some(address) = self.dashboard else {
             return Ok(None);
         };
-        let (writer, frames) = dashboard::frame_channel();
-        let server = dashboard::Dashboard::start(dashboard::ServerOptions {
-            address,
-            description: description(),
-            frames,
-            controls,
-            playback: None,
-        })?;
-        writeln!(out, "{}", server.announcement())?;
-        out.flush()?;
-        Ok(Some((server, writer)))
+        start_dashboard(address, description(), controls, None, out).map(Some)
     }
+}
+
+/// Starts a dashboard at `address`, and says on `out` where to open it and
+/// the controls' token; returns it and the writer's end of the frame hand-over.
+pub fn start_dashboard(
+    address: std::net::SocketAddr,
+    description: dashboard::RunDescription,
+    controls: Option<dashboard::Controls>,
+    playback: Option<std::sync::mpsc::Sender<dashboard::PlaybackRequest>>,
+    out: &mut impl std::io::Write,
+) -> anyhow::Result<(dashboard::Dashboard, dashboard::FrameWriter)> {
+    let (writer, frames) = dashboard::frame_channel();
+    let server = dashboard::Dashboard::start(dashboard::ServerOptions {
+        address,
+        description,
+        frames,
+        controls,
+        playback,
+    })?;
+    writeln!(out, "{}", server.announcement())?;
+    out.flush()?;
+    Ok((server, writer))
 }

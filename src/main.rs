@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod args;
 mod cue_cli;
+mod dashboard_cli;
 mod fly_cli;
 mod listen_cli;
 mod log_cli;
@@ -46,6 +47,9 @@ enum Command {
     /// Re-run cueing, controller and plant from a run log's aircraft motion and
     /// compare the actuator commands with the log's, bit for bit.
     Replay(log_cli::ReplayArgs),
+    /// Play a run log back at real speed in the dashboard's page, with pause
+    /// and seek.
+    Dashboard(dashboard_cli::DashboardArgs),
     /// Write a run log's messages as CSV, one file per message type.
     Export(log_cli::ExportArgs),
     /// Draw PNG plots of a run log.
@@ -80,6 +84,7 @@ fn main() -> ExitCode {
         Command::Paper(args) => paper_cli::run(args, &mut stdout),
         Command::Cue(args) => cue_cli::run(args, &mut stdout),
         Command::Replay(args) => log_cli::replay(args, &mut stdout),
+        Command::Dashboard(args) => dashboard_cli::run(args, &mut stdout),
         Command::Export(args) => log_cli::export(args, &mut stdout),
         Command::Plot(args) => log_cli::plot(args, &mut stdout),
         Command::Serve(args) => serve_cli::serve(args, &mut stdout),

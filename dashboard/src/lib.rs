@@ -8,6 +8,7 @@
 
 pub mod feed;
 pub mod frame;
+pub mod playback;
 pub mod serve_feed;
 pub mod server;
 pub mod token;

@@ -65,18 +65,25 @@ impl<T: Transport> ServeFeed<T> {
                 Motion::from(cue_input(motion))
             });
         let frame = &mut self.frame;
+        apply_telemetry(frame, &telemetry, parking);
         frame.time_s = seconds_from_nanos(telemetry.time_ns);
-        frame.commanded_pose = telemetry.reference_pose;
-        frame.achieved_pose = telemetry.measured_pose;
-        frame.leg_length_m = telemetry.leg_length_m;
-        frame.leg_force_n = Some(telemetry.leg_force_n);
-        frame.saturated_mask = telemetry.saturated_mask;
         frame.aircraft = aircraft;
         frame.perceived_aircraft = self.perception.step_one(&aircraft);
         frame.input = InputState::of(&input);
-        frame.engagement = Engagement::from_status(telemetry.status, parking);
         frame.real_time_factor = 1.0;
         self.writer.write(*frame);
         Ok(())
     }
+}
+
+/// What a telemetry snapshot tells of the platform; `parking` when a stop was
+/// asked for.
+pub(crate) fn apply_telemetry(frame: &mut Frame, telemetry: &Telemetry, parking: bool) {
+    frame.commanded_pose = telemetry.reference_pose;
+    frame.achieved_pose = telemetry.measured_pose;
+    frame.leg_length_m = telemetry.leg_length_m;
+    frame.leg_force_n = Some(telemetry.leg_force_n);
+    frame.saturated_mask = telemetry.saturated_mask;
+    frame.input_accepted = frame.input_accepted.max(telemetry.input_accepted);
+    frame.engagement = Engagement::from_status(telemetry.status, parking);
 }

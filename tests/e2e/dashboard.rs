@@ -352,3 +352,75 @@ async fn a_browser_leaving_mid_run_leaves_the_tick_timing_as_it_was() {
         );
     }
 }
+
+#[tokio::test]
+async fn a_log_plays_back_in_the_page_with_pause_and_seek() {
+    let Some(tools) = browser_tools() else {
+        return;
+    };
+    let dir = tempfile::tempdir().expect("temp dir");
+    let log = dir.path().join("run.mclog");
+    let flown = Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args(["fly", "--duration", "6", "--out"])
+        .arg(dir.path().join("out"))
+        .arg("--log")
+        .arg(&log)
+        .output()
+        .expect("fly runs");
+    assert!(flown.status.success(), "{flown:?}");
+    let mut playback = Process::start(&[
+        "dashboard",
+        log.to_str().expect("utf-8 path"),
+        "--address",
+        "127.0.0.1:0",
+    ]);
+    let address = playback.address_after("dashboard: ");
+    let browser = Browser::open(&tools).await;
+    browser.client.goto(&address).await.expect("the page opens");
+    let timeout = Duration::from_secs(60);
+    browser
+        .wait_for(
+            "return dashboard.frame !== null && dashboard.frame.time_s > 1",
+            timeout,
+        )
+        .await;
+    let shown = browser
+        .run("return [document.getElementById('playback').hidden, document.getElementById('park').disabled, dashboard.run.duration_s]")
+        .await;
+    assert_eq!(shown[0], json!(false), "{shown}");
+    assert_eq!(shown[1], json!(true), "no controls in a playback: {shown}");
+    assert!(
+        (shown[2].as_f64().expect("duration") - 6.0).abs() < 0.1,
+        "{shown}"
+    );
+    browser
+        .client
+        .find(Locator::Id("pause"))
+        .await
+        .expect("pause")
+        .click()
+        .await
+        .expect("click");
+    browser
+        .wait_for("return dashboard.frame.paused === true", timeout)
+        .await;
+    let paused_at = browser.run("return dashboard.frame.time_s").await;
+    tokio::time::sleep(Duration::from_millis(600)).await;
+    assert_eq!(
+        browser.run("return dashboard.frame.time_s").await,
+        paused_at
+    );
+    // Seek with the slider, as a person would drag it.
+    browser
+        .run("const s = document.getElementById('seek'); s.value = 4.5; s.dispatchEvent(new Event('change'))")
+        .await;
+    browser
+        .wait_for(
+            "return Math.abs(dashboard.frame.time_s - 4.5) < 0.05",
+            timeout,
+        )
+        .await;
+    browser.close().await;
+    let (succeeded, lines) = playback.terminate();
+    assert!(succeeded, "{lines:#?}");
+}
