@@ -149,6 +149,35 @@ impl DashboardArg {
     }
 }
 
+impl DashboardArg {
+    /// For a one-process run (`fly`, `listen`, `replay`): the dashboard asked
+    /// for, and the feed its loop writes. `controls` act on `signals` when given.
+    pub fn start_lockstep(
+        &self,
+        description: impl FnOnce() -> dashboard::RunDescription,
+        pipeline: &pipeline::lockstep::Pipeline,
+        signals: Option<&pipeline::clock::StopSignals>,
+        out: &mut impl std::io::Write,
+    ) -> anyhow::Result<(
+        Option<dashboard::Dashboard>,
+        Option<dashboard::LockstepFeed>,
+    )> {
+        let controls = signals.map(|signals| dashboard::Controls {
+            signals: signals.clone(),
+        });
+        Ok(match self.start(description, controls, out)? {
+            Some((server, writer)) => (
+                Some(server),
+                Some(dashboard::LockstepFeed::new(
+                    writer,
+                    pipeline.cueing().dt_s(),
+                )),
+            ),
+            None => (None, None),
+        })
+    }
+}
+
 /// Starts a dashboard at `address`, and says on `out` where to open it and
 /// the controls' token; returns it and the writer's end of the frame hand-over.
 pub fn start_dashboard(

@@ -114,21 +114,11 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
     // second signal ends it at once.
     let stop = crate::args::stop_signals()?;
     let stop_request = StopRequest::new(stop.clone(), None, true);
-    let controls = dashboard::Controls {
-        signals: stop.clone(),
-    };
     let description =
         || dashboard::RunDescription::new("fly", &source, &loaded, args.scheme.name());
-    let (_dashboard, mut feed) = match args.dashboard.start(description, Some(controls), out)? {
-        Some((server, writer)) => (
-            Some(server),
-            Some(dashboard::LockstepFeed::new(
-                writer,
-                pipeline.cueing().dt_s(),
-            )),
-        ),
-        None => (None, None),
-    };
+    let (_dashboard, mut feed) =
+        args.dashboard
+            .start_lockstep(description, &pipeline, Some(&stop), out)?;
     let mut timing = TickTiming::default();
     let progress = progress_bar(duration_s);
     let started = Instant::now();

@@ -83,21 +83,11 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
         config: loaded.text.clone(),
         cueing: Some(loaded.cueing.algorithm),
     })?;
-    let controls = dashboard::Controls {
-        signals: stop.clone(),
-    };
     let description =
         || dashboard::RunDescription::new("listen", &source, &loaded, args.scheme.name());
-    let (_dashboard, mut feed) = match args.dashboard.start(description, Some(controls), out)? {
-        Some((server, writer)) => (
-            Some(server),
-            Some(dashboard::LockstepFeed::new(
-                writer,
-                pipeline.cueing().dt_s(),
-            )),
-        ),
-        None => (None, None),
-    };
+    let (_dashboard, mut feed) =
+        args.dashboard
+            .start_lockstep(description, &pipeline, Some(&stop), out)?;
     // Ctrl-C or SIGTERM parks the platform, then ends the run; a second one
     // ends it at once.
     let stop_request = StopRequest::new(stop.clone(), None, true);

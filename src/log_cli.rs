@@ -50,19 +50,12 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
         ..log.header.clone()
     })?;
     let mut replay = Replay::new(&log, &loaded, &args.input)?;
-    let scheme = log.header.scheme()?;
     // A replay drives no platform: the page has nothing to engage or park.
+    let scheme = log.header.scheme()?;
     let description = || dashboard::RunDescription::new("replay", &source, &loaded, scheme.name());
-    let (_dashboard, mut feed) = match args.dashboard.start(description, None, out)? {
-        Some((server, writer)) => (
-            Some(server),
-            Some(dashboard::LockstepFeed::new(
-                writer,
-                replay.pipeline().cueing().dt_s(),
-            )),
-        ),
-        None => (None, None),
-    };
+    let (_dashboard, mut feed) =
+        args.dashboard
+            .start_lockstep(description, replay.pipeline(), None, out)?;
     let mut recorder = Recorder::create(&args.out, &loaded)?;
     let started = Instant::now();
     while let Some(tick) = replay.tick(|time_s, motion| {
