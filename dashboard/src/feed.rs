@@ -187,7 +187,8 @@ impl LockstepFeed {
             frame.input_dropped = status.dropped;
         }
         frame.engagement = engagement;
-        frame.real_time_factor = tick.time_s / context.started.elapsed().as_secs_f64().max(1e-9);
+        frame.real_time_factor =
+            Some(tick.time_s / context.started.elapsed().as_secs_f64().max(1e-9));
         self.writer.write(*frame);
     }
 }

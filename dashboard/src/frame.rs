@@ -93,8 +93,8 @@ pub struct Frame {
     pub engagement: Engagement,
     /// The motion base's state, where a base is driven.
     pub driver: Option<&'static str>,
-    /// Run time over wall-clock time since the start.
-    pub real_time_factor: f64,
+    /// Run time over wall-clock time since the start, where it is known.
+    pub real_time_factor: Option<f64>,
     /// Playback of a log: whether paused (absent for a live run).
     pub paused: Option<bool>,
 }

@@ -56,7 +56,7 @@ impl Recorded {
         let mut frame = Frame {
             time_s,
             paused: Some(paused),
-            real_time_factor: if paused { 0.0 } else { 1.0 },
+            real_time_factor: Some(if paused { 0.0 } else { 1.0 }),
             ..Frame::default()
         };
         if let Some(telemetry) = Self::at(&self.telemetry, time_s) {

@@ -70,7 +70,6 @@ impl<T: Transport> ServeFeed<T> {
         frame.aircraft = aircraft;
         frame.perceived_aircraft = self.perception.step_one(&aircraft);
         frame.input = InputState::of(&input);
-        frame.real_time_factor = 1.0;
         self.writer.write(*frame);
         Ok(())
     }
