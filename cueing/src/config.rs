@@ -75,9 +75,9 @@ pub struct RotationalConfig {
     pub damping: Axes,
 }
 
-/// Where the references may go: each leg inside its stroke less a margin, under
-/// leg speed, acceleration and jerk limits ([`crate::leg_limits`]), and each pose
-/// axis inside a soft limit of its own.
+/// Where the references may go: each leg inside its stroke (or each crank arm
+/// inside its angle limits) less a margin, under speed, acceleration and jerk
+/// limits ([`crate::leg_limits`]), and each pose axis inside a soft limit of its own.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WorkspaceConfig {
@@ -96,6 +96,14 @@ pub struct WorkspaceConfig {
     pub leg_acceleration_limit_mps2: f64,
     /// Largest leg jerk while braking (m/s^3): what keeps the acceleration continuous.
     pub leg_jerk_limit_mps3: f64,
+    /// Crank rigs: arm angle kept free at both limits (rad).
+    pub arm_angle_margin_rad: f64,
+    /// Crank rigs: largest arm speed of a reference (rad/s), at most the motors' limit.
+    pub arm_speed_limit_rad_s: f64,
+    /// Crank rigs: largest arm acceleration a reference brakes with (rad/s^2).
+    pub arm_acceleration_limit_rad_s2: f64,
+    /// Crank rigs: largest arm jerk while braking (rad/s^3).
+    pub arm_jerk_limit_rad_s3: f64,
 }
 
 impl WorkspaceConfig {
@@ -168,6 +176,10 @@ impl Default for WorkspaceConfig {
             leg_speed_limit_mps: 0.8,
             leg_acceleration_limit_mps2: 6.0,
             leg_jerk_limit_mps3: 60.0,
+            arm_angle_margin_rad: 0.09,
+            arm_speed_limit_rad_s: 4.0,
+            arm_acceleration_limit_rad_s2: 60.0,
+            arm_jerk_limit_rad_s3: 600.0,
         }
     }
 }
@@ -271,6 +283,30 @@ impl WashoutConfig {
             w.leg_jerk_limit_mps3,
             0.1,
             10_000.0,
+        )?;
+        range(
+            "workspace.arm_angle_margin_rad",
+            w.arm_angle_margin_rad,
+            0.0,
+            1.0,
+        )?;
+        range(
+            "workspace.arm_speed_limit_rad_s",
+            w.arm_speed_limit_rad_s,
+            1e-3,
+            100.0,
+        )?;
+        range(
+            "workspace.arm_acceleration_limit_rad_s2",
+            w.arm_acceleration_limit_rad_s2,
+            1e-2,
+            1_000.0,
+        )?;
+        range(
+            "workspace.arm_jerk_limit_rad_s3",
+            w.arm_jerk_limit_rad_s3,
+            0.1,
+            100_000.0,
         )?;
         let hold = &self.hold;
         range("hold.hold_s", hold.hold_s, 0.0, 60.0)?;

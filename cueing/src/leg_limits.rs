@@ -1,77 +1,90 @@
-//! Limits in leg space: every reference keeps each leg inside its stroke less a
-//! margin, under a leg speed, acceleration and jerk limit, by braking in time.
+//! Limits in actuator space: every reference keeps each actuator (a linear
+//! leg's length or a crank arm's angle) inside its travel less a margin, under
+//! a speed, acceleration and jerk limit, by braking in time.
 //!
-//! A Stewart platform's six leg lengths are coordinates of its pose, so the
-//! reference is limited leg by leg and mapped back by forward kinematics:
+//! Six actuator coordinates are coordinates of the pose, so the reference is
+//! limited actuator by actuator and mapped back by forward kinematics
+//! ([`platform::ActuatorKinematics`]; lengths in m or angles in rad):
 //!
-//! 1. The washout's pose, twist and twist rate become leg length, speed and
-//!    acceleration: `L(X)`, `Ldot = J t`, `Lddot = J tdot + Jdot t`.
-//! 2. Each leg passes them through unchanged while they are *safe*: from the
-//!    leg's state a stop with jerk at most `j`, acceleration at most `a` and speed
+//! 1. The washout's pose, twist and twist rate become actuator position, speed
+//!    and acceleration: `q(X)`, `qdot = J t`, `qddot = J tdot + Jdot t`.
+//! 2. Each actuator passes them through unchanged while they are *safe*: from
+//!    its state a stop with jerk at most `j`, acceleration at most `a` and speed
 //!    at most `v` ends inside the limits ([`stopping_travel`], closed form).
-//! 3. When the next state would not be safe, the leg leaves the reference and
-//!    moves with the jerk closest to the one that tracks it
-//!    (`a* = Lddot_r + k_v (Ldot_r - Ldot) + k_p (L_r - L)`) that keeps it safe;
+//! 3. When the next state would not be safe, the actuator leaves the reference
+//!    and moves with the jerk closest to the one that tracks it
+//!    (`a* = qddot_r + k_v (qdot_r - qdot) + k_p (q_r - q)`) that keeps it safe;
 //!    the jerk is constant over a step and integrated exactly. It joins the
-//!    reference again once within a few micrometres of it.
-//! 4. Forward kinematics gives the pose back, `t = J^-1 Ldot` and
-//!    `tdot = J^-1 (Lddot - Jdot t)`.
+//!    reference again once within a few micrometres (microradians) of it. A
+//!    reference whose rods a crank rig cannot close, or would close using more
+//!    than [`ROD_REACH_LIMIT`] of their reach, is drawn back towards neutral
+//!    to the nearest one they can, and the arms track that until the
+//!    reference is within reach again.
+//! 4. Forward kinematics gives the pose back, `t = J^-1 qdot` and
+//!    `tdot = J^-1 (qddot - Jdot t)`.
 //!
 //! So position, velocity and acceleration stay continuous (the jerk is bounded)
-//! and a leg never reaches a limit to be clipped there. While every leg follows
-//! its reference the output is the input, bit for bit.
+//! and an actuator never reaches a limit to be clipped there. While every
+//! actuator follows its reference the output is the input, bit for bit.
 
 use platform::{
-    ConfigError, ForwardKinematics, LegVector, Lu6, PlatformModel, TaskTrajectory, Twist,
+    ActuatorKind, ActuatorKinematics, ConfigError, ForwardKinematics, KinematicsError, LegVector,
+    Lu6, PlatformModel, Pose, TaskTrajectory, Twist,
 };
 
 use crate::config::WorkspaceConfig;
 
-/// A leg rejoins its reference within these (m, m/s, m/s^2).
+/// An actuator rejoins its reference within these (m, m/s, m/s^2, or the same
+/// in rad).
 const REJOIN_LENGTH_M: f64 = 2e-6;
 const REJOIN_SPEED_MPS: f64 = 2e-5;
 const REJOIN_ACCELERATION_MPS2: f64 = 2e-3;
 /// Bisection steps for the safe jerk: `2 j / 2^24` is far below any change
 /// that matters.
 const BISECTIONS: usize = 24;
+/// The largest share of its reach a crank rig's rod may use in a reference
+/// (`|K| / sqrt(M^2 + N^2)`, 1 where the rod stands square to the arm's swing):
+/// beyond it the reference is drawn back towards neutral, leaving the arms
+/// room to brake before the rods could not close.
+pub const ROD_REACH_LIMIT: f64 = 0.7;
 
-/// One leg's limits.
+/// One actuator's limits, in m (legs) or rad (arms) and their time derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LegBounds {
-    /// Shortest and longest length allowed (m): the stroke less the margin.
-    pub length_m: [f64; 2],
-    pub speed_mps: f64,
-    pub acceleration_mps2: f64,
-    pub jerk_mps3: f64,
+pub struct ActuatorBounds {
+    /// Lowest and highest position allowed: the travel less the margin.
+    pub position: [f64; 2],
+    pub speed: f64,
+    pub acceleration: f64,
+    pub jerk: f64,
 }
 
-/// A leg's length, speed and acceleration.
+/// An actuator's position, speed and acceleration (m or rad, per s, per s^2).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct LegState {
-    pub length_m: f64,
-    pub speed_mps: f64,
-    pub acceleration_mps2: f64,
+pub struct ActuatorState {
+    pub position: f64,
+    pub speed: f64,
+    pub acceleration: f64,
 }
 
-impl LegState {
+impl ActuatorState {
     /// After `dt_s` at constant `jerk`, integrated exactly.
     pub fn advanced(&self, jerk: f64, dt_s: f64) -> Self {
-        let (v, a) = (self.speed_mps, self.acceleration_mps2);
+        let (v, a) = (self.speed, self.acceleration);
         Self {
-            length_m: self.length_m
+            position: self.position
                 + v * dt_s
                 + a * dt_s * dt_s / 2.0
                 + jerk * dt_s * dt_s * dt_s / 6.0,
-            speed_mps: v + a * dt_s + jerk * dt_s * dt_s / 2.0,
-            acceleration_mps2: a + jerk * dt_s,
+            speed: v + a * dt_s + jerk * dt_s * dt_s / 2.0,
+            acceleration: a + jerk * dt_s,
         }
     }
 
     fn mirrored(&self) -> Self {
         Self {
-            length_m: -self.length_m,
-            speed_mps: -self.speed_mps,
-            acceleration_mps2: -self.acceleration_mps2,
+            position: -self.position,
+            speed: -self.speed,
+            acceleration: -self.acceleration,
         }
     }
 }
@@ -112,36 +125,36 @@ pub fn stopping_travel(v: f64, a: f64, a_max: f64, j: f64) -> f64 {
     travel.max(0.0)
 }
 
-/// Safe towards the longer end: acceleration, the speed once the acceleration
+/// Safe towards the upper end: acceleration, the speed once the acceleration
 /// is released, and the stop all within the limits.
-fn safe_towards_longest(state: &LegState, bounds: &LegBounds, longest_m: f64) -> bool {
-    let (v, a) = (state.speed_mps, state.acceleration_mps2);
-    let j = bounds.jerk_mps3;
+fn safe_towards_highest(state: &ActuatorState, bounds: &ActuatorBounds, highest: f64) -> bool {
+    let (v, a) = (state.speed, state.acceleration);
+    let j = bounds.jerk;
     let released_speed = if a > 0.0 { v + a * a / (2.0 * j) } else { v };
-    a <= bounds.acceleration_mps2
-        && released_speed <= bounds.speed_mps
-        && state.length_m + stopping_travel(v, a, bounds.acceleration_mps2, j) <= longest_m
+    a <= bounds.acceleration
+        && released_speed <= bounds.speed
+        && state.position + stopping_travel(v, a, bounds.acceleration, j) <= highest
 }
 
-impl LegBounds {
-    fn safe_up(&self, state: &LegState) -> bool {
-        safe_towards_longest(state, self, self.length_m[1])
+impl ActuatorBounds {
+    fn safe_up(&self, state: &ActuatorState) -> bool {
+        safe_towards_highest(state, self, self.position[1])
     }
 
-    fn safe_down(&self, state: &LegState) -> bool {
-        safe_towards_longest(&state.mirrored(), self, -self.length_m[0])
+    fn safe_down(&self, state: &ActuatorState) -> bool {
+        safe_towards_highest(&state.mirrored(), self, -self.position[0])
     }
 
     /// Whether a stop within the limits exists from `state` both ways.
-    pub fn safe(&self, state: &LegState) -> bool {
+    pub fn safe(&self, state: &ActuatorState) -> bool {
         self.safe_up(state) && self.safe_down(state)
     }
 }
 
-/// One leg's governor.
+/// One actuator's governor.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct LegGovernor {
-    state: LegState,
+    state: ActuatorState,
     following: bool,
 }
 
@@ -150,22 +163,27 @@ const TRACK_KP: f64 = 16.0;
 const TRACK_KV: f64 = 8.0;
 
 impl LegGovernor {
-    /// The leg's next state given its reference's.
-    fn step(&mut self, reference: &LegState, bounds: &LegBounds, dt_s: f64) -> LegState {
+    /// The actuator's next state given its reference's.
+    fn step(
+        &mut self,
+        reference: &ActuatorState,
+        bounds: &ActuatorBounds,
+        dt_s: f64,
+    ) -> ActuatorState {
         if self.following && bounds.safe(reference) {
             self.state = *reference;
             return self.state;
         }
         self.following = false;
         let state = self.state;
-        let wanted_acceleration = reference.acceleration_mps2
-            + TRACK_KV * (reference.speed_mps - state.speed_mps)
-            + TRACK_KP * (reference.length_m - state.length_m);
-        let j_max = bounds.jerk_mps3;
-        let wanted = ((wanted_acceleration - state.acceleration_mps2) / dt_s).clamp(-j_max, j_max);
+        let wanted_acceleration = reference.acceleration
+            + TRACK_KV * (reference.speed - state.speed)
+            + TRACK_KP * (reference.position - state.position);
+        let j_max = bounds.jerk;
+        let wanted = ((wanted_acceleration - state.acceleration) / dt_s).clamp(-j_max, j_max);
         let next = |jerk: f64| state.advanced(jerk, dt_s);
         let jerk = if !bounds.safe_up(&next(wanted)) {
-            // The largest jerk at or below `wanted` that is safe towards the longest end.
+            // The largest jerk at or below `wanted` that is safe towards the upper end.
             largest_safe(-j_max, wanted, |jerk| bounds.safe_up(&next(jerk)))
         } else if !bounds.safe_down(&next(wanted)) {
             -largest_safe(-j_max, -wanted, |jerk| bounds.safe_down(&next(-jerk)))
@@ -173,10 +191,9 @@ impl LegGovernor {
             wanted
         };
         self.state = next(jerk);
-        let near = (self.state.length_m - reference.length_m).abs() < REJOIN_LENGTH_M
-            && (self.state.speed_mps - reference.speed_mps).abs() < REJOIN_SPEED_MPS
-            && (self.state.acceleration_mps2 - reference.acceleration_mps2).abs()
-                < REJOIN_ACCELERATION_MPS2;
+        let near = (self.state.position - reference.position).abs() < REJOIN_LENGTH_M
+            && (self.state.speed - reference.speed).abs() < REJOIN_SPEED_MPS
+            && (self.state.acceleration - reference.acceleration).abs() < REJOIN_ACCELERATION_MPS2;
         if near && bounds.safe(reference) {
             self.following = true;
         }
@@ -193,129 +210,242 @@ fn largest_safe(low: f64, high: f64, safe: impl Fn(f64) -> bool) -> f64 {
     platform::largest_inside(low, high, BISECTIONS, safe)
 }
 
-/// The six legs' governors and the kinematics between pose and legs.
+/// What bounds one kind of actuator in `[washout.workspace]`, with its keys.
+struct KindLimits {
+    margin: f64,
+    speed: f64,
+    acceleration: f64,
+    jerk: f64,
+    margin_key: &'static str,
+    speed_key: &'static str,
+    /// `m` or `rad`.
+    unit: &'static str,
+    /// `leg` or `arm`, and what its travel is called.
+    actuator: &'static str,
+    travel: &'static str,
+}
+
+impl KindLimits {
+    fn of(kind: ActuatorKind, config: &WorkspaceConfig) -> Self {
+        match kind {
+            ActuatorKind::Linear => Self {
+                margin: config.stroke_margin_m,
+                speed: config.leg_speed_limit_mps,
+                acceleration: config.leg_acceleration_limit_mps2,
+                jerk: config.leg_jerk_limit_mps3,
+                margin_key: "washout.workspace.stroke_margin_m",
+                speed_key: "washout.workspace.leg_speed_limit_mps",
+                unit: "m",
+                actuator: "leg",
+                travel: "stroke",
+            },
+            ActuatorKind::Rotary => Self {
+                margin: config.arm_angle_margin_rad,
+                speed: config.arm_speed_limit_rad_s,
+                acceleration: config.arm_acceleration_limit_rad_s2,
+                jerk: config.arm_jerk_limit_rad_s3,
+                margin_key: "washout.workspace.arm_angle_margin_rad",
+                speed_key: "washout.workspace.arm_speed_limit_rad_s",
+                unit: "rad",
+                actuator: "arm",
+                travel: "limits",
+            },
+        }
+    }
+}
+
+/// The six actuators' governors and the kinematics between pose and actuators.
 #[derive(Debug, Clone)]
-pub struct LegSpaceLimiter {
+pub struct ActuatorSpaceLimiter {
     model: PlatformModel,
-    bounds: LegBounds,
-    legs: [LegGovernor; 6],
+    bounds: [ActuatorBounds; 6],
+    actuators: [LegGovernor; 6],
     forward_kinematics: ForwardKinematics,
     dt_s: f64,
-    /// Steps on which any leg left its reference.
+    /// Steps on which any actuator left its reference.
     governed_steps: u64,
     /// Steps on which forward kinematics failed and the last output was held.
     kinematics_failures: u64,
+    /// Steps whose reference a crank rig's rods could not reach.
+    unreachable_references: u64,
     last_output: TaskTrajectory,
 }
 
-impl LegSpaceLimiter {
+impl ActuatorSpaceLimiter {
     /// For `model` at steps of `dt_s`, starting at rest at neutral. A workspace
-    /// the legs cannot have (neutral legs within the margin of a stroke end, or
-    /// limits beyond the actuators') is an error naming the key.
+    /// the actuators cannot have (neutral within the margin of a travel end, or
+    /// a speed limit beyond the actuators') is an error naming the key.
     pub fn new(
         model: &PlatformModel,
         config: &WorkspaceConfig,
         dt_s: f64,
     ) -> Result<Self, ConfigError> {
-        let [shortest, longest] = model.stroke_m();
-        let margin = config.stroke_margin_m;
-        let neutral = model.legs(&platform::Pose::zeros()).lengths_m;
-        for (leg, length) in neutral.iter().enumerate() {
-            if *length - shortest <= margin || longest - *length <= margin {
+        let kind = model.actuator_kind();
+        let limits = KindLimits::of(kind, config);
+        let unit = limits.unit;
+        let margin = limits.margin;
+        let neutral = model
+            .actuator_kinematics(&Pose::zeros())
+            .map_err(|error| ConfigError::Inconsistent {
+                key: "geometry".into(),
+                reason: format!("at the neutral pose, {error}"),
+            })?
+            .positions;
+        let travel = model.actuator_limits();
+        for (index, (position, [low, high])) in neutral.iter().zip(travel).enumerate() {
+            if *position - low <= margin || high - *position <= margin {
                 return Err(ConfigError::Inconsistent {
-                    key: "washout.workspace.stroke_margin_m".into(),
+                    key: limits.margin_key.into(),
                     reason: format!(
-                        "leg {} is {length:.4} m at neutral, within the {margin} m margin of its stroke [{shortest}, {longest}] m: no workspace is left",
-                        leg + 1
+                        "{} {} is {position:.4} {unit} at neutral, within the {margin} {unit} margin of its {} [{low}, {high}] {unit}: no workspace is left",
+                        limits.actuator,
+                        index + 1,
+                        limits.travel
                     ),
                 });
             }
         }
-        if config.leg_speed_limit_mps > model.velocity_limit_mps() {
+        if limits.speed > model.actuator_speed_limit() {
             return Err(ConfigError::OutOfRange {
-                key: "washout.workspace.leg_speed_limit_mps".into(),
-                value: config.leg_speed_limit_mps.to_string(),
+                key: limits.speed_key.into(),
+                value: limits.speed.to_string(),
                 expected: format!(
-                    "at most the actuators' velocity_limit_mps, {} m/s",
-                    model.velocity_limit_mps()
+                    "at most the actuators' speed limit, {} {unit}/s",
+                    model.actuator_speed_limit()
                 ),
             });
         }
-        let rest = LegGovernor {
-            state: LegState::default(),
+        let mut actuators = [LegGovernor {
+            state: ActuatorState::default(),
             following: true,
-        };
-        let mut legs = [rest; 6];
-        for (governor, length) in legs.iter_mut().zip(neutral.iter()) {
-            governor.state.length_m = *length;
+        }; 6];
+        for (governor, position) in actuators.iter_mut().zip(neutral.iter()) {
+            governor.state.position = *position;
         }
         Ok(Self {
             model: model.clone(),
-            bounds: LegBounds {
-                length_m: [shortest + margin, longest - margin],
-                speed_mps: config.leg_speed_limit_mps,
-                acceleration_mps2: config.leg_acceleration_limit_mps2,
-                jerk_mps3: config.leg_jerk_limit_mps3,
-            },
-            legs,
+            bounds: travel.map(|[low, high]| ActuatorBounds {
+                position: [low + margin, high - margin],
+                speed: limits.speed,
+                acceleration: limits.acceleration,
+                jerk: limits.jerk,
+            }),
+            actuators,
             forward_kinematics: ForwardKinematics::new(),
             dt_s,
             governed_steps: 0,
             kinematics_failures: 0,
+            unreachable_references: 0,
             last_output: TaskTrajectory {
-                pose: platform::Pose::zeros(),
+                pose: Pose::zeros(),
                 twist: Twist::zeros(),
                 twist_rate: Twist::zeros(),
             },
         })
     }
 
-    pub fn bounds(&self) -> &LegBounds {
+    /// Each actuator's limits, in m (legs) or rad (arms).
+    pub fn bounds(&self) -> &[ActuatorBounds; 6] {
         &self.bounds
     }
 
-    /// Steps on which a leg was braked off its reference.
+    /// Steps on which an actuator was braked off its reference.
     pub fn governed_steps(&self) -> u64 {
         self.governed_steps
     }
 
-    /// Steps on which forward kinematics failed (none expected inside the stroke).
+    /// Steps on which forward kinematics failed (none expected inside the travel).
     pub fn kinematics_failures(&self) -> u64 {
         self.kinematics_failures
     }
 
-    /// Whether every leg follows its reference.
+    /// Steps whose reference pose a crank rig's rods could not reach.
+    pub fn unreachable_references(&self) -> u64 {
+        self.unreachable_references
+    }
+
+    /// Whether every actuator follows its reference.
     pub fn following(&self) -> bool {
-        self.legs.iter().all(|leg| leg.following)
+        self.actuators.iter().all(|actuator| actuator.following)
+    }
+
+    /// The reference's actuator positions, speeds and accelerations; an error
+    /// when a rod cannot close or uses more than [`ROD_REACH_LIMIT`] of its reach.
+    fn actuator_motion(
+        &self,
+        reference: &TaskTrajectory,
+    ) -> Result<[ActuatorState; 6], KinematicsError> {
+        let ActuatorKinematics {
+            positions,
+            jacobian,
+            reach_used,
+        } = self.model.actuator_kinematics(&reference.pose)?;
+        if reach_used > ROD_REACH_LIMIT {
+            return Err(KinematicsError::Singular);
+        }
+        let speeds = jacobian * reference.twist;
+        let accelerations = jacobian * reference.twist_rate
+            + self
+                .model
+                .actuator_jacobian_dot_twist(&reference.pose, &reference.twist)?;
+        Ok(std::array::from_fn(|index| ActuatorState {
+            position: positions[index],
+            speed: speeds[index],
+            acceleration: accelerations[index],
+        }))
+    }
+
+    /// `reference` scaled towards neutral (pose, twist and twist rate alike) by
+    /// the largest factor whose rods stay within [`ROD_REACH_LIMIT`], and its
+    /// actuator motion; neutral at rest if even that fails.
+    fn drawn_back(&self, reference: &TaskTrajectory) -> [ActuatorState; 6] {
+        let scaled = |factor: f64| TaskTrajectory {
+            pose: reference.pose * factor,
+            twist: reference.twist * factor,
+            twist_rate: reference.twist_rate * factor,
+        };
+        let factor = platform::largest_inside(0.0, 1.0, BISECTIONS, |factor| {
+            self.actuator_motion(&scaled(factor)).is_ok()
+        });
+        self.actuator_motion(&scaled(factor))
+            .or_else(|_| self.actuator_motion(&TaskTrajectory::default()))
+            .unwrap_or_else(|_| {
+                self.actuators.map(|actuator| ActuatorState {
+                    position: actuator.state.position,
+                    ..ActuatorState::default()
+                })
+            })
     }
 
     /// The limited trajectory for this step's `reference`.
     pub fn apply(&mut self, reference: &TaskTrajectory) -> TaskTrajectory {
-        let kinematics = self.model.legs(&reference.pose);
-        let speeds = kinematics.leg_velocities(&reference.twist);
-        let accelerations = kinematics.jacobian * reference.twist_rate
-            + kinematics.jacobian_dot_twist(&reference.twist);
-        let mut lengths = LegVector::zeros();
-        let mut leg_speeds = LegVector::zeros();
-        let mut leg_accelerations = LegVector::zeros();
-        for (leg, governor) in self.legs.iter_mut().enumerate() {
-            let wanted = LegState {
-                length_m: kinematics.lengths_m[leg],
-                speed_mps: speeds[leg],
-                acceleration_mps2: accelerations[leg],
-            };
-            let state = governor.step(&wanted, &self.bounds, self.dt_s);
-            lengths[leg] = state.length_m;
-            leg_speeds[leg] = state.speed_mps;
-            leg_accelerations[leg] = state.acceleration_mps2;
+        let motion = self.actuator_motion(reference);
+        let reachable = motion.is_ok();
+        let wanted = motion.unwrap_or_else(|_| {
+            self.unreachable_references += 1;
+            self.drawn_back(reference)
+        });
+        let mut positions = LegVector::zeros();
+        let mut speeds = LegVector::zeros();
+        let mut accelerations = LegVector::zeros();
+        for (index, governor) in self.actuators.iter_mut().enumerate() {
+            if !reachable {
+                governor.following = false;
+            }
+            let state = governor.step(&wanted[index], &self.bounds[index], self.dt_s);
+            // The stop is no reference to rejoin: the next reachable one is.
+            governor.following &= reachable;
+            positions[index] = state.position;
+            speeds[index] = state.speed;
+            accelerations[index] = state.acceleration;
         }
-        if self.legs.iter().all(|leg| leg.following) {
+        if self.following() {
             self.forward_kinematics.warm_start(reference.pose);
             self.last_output = *reference;
             return *reference;
         }
         self.governed_steps += 1;
-        self.last_output = match self.pose_of_legs(&lengths, &leg_speeds, &leg_accelerations) {
+        self.last_output = match self.pose_of_actuators(&positions, &speeds, &accelerations) {
             Some(output) => output,
             None => {
                 self.kinematics_failures += 1;
@@ -325,20 +455,22 @@ impl LegSpaceLimiter {
         self.last_output
     }
 
-    /// Pose, twist and twist rate of legs with these lengths, speeds and accelerations.
-    fn pose_of_legs(
+    /// Pose, twist and twist rate of actuators with these positions, speeds and
+    /// accelerations.
+    fn pose_of_actuators(
         &mut self,
-        lengths: &LegVector,
+        positions: &LegVector,
         speeds: &LegVector,
         accelerations: &LegVector,
     ) -> Option<TaskTrajectory> {
-        let (pose, kinematics) = self
+        let (pose, jacobian) = self
             .forward_kinematics
-            .solve_with_legs(&self.model, lengths)
+            .solve_actuator_positions(&self.model, positions)
             .ok()?;
-        let lu = Lu6::new(&kinematics.jacobian)?;
+        let lu = Lu6::new(&jacobian)?;
         let twist = lu.solve(speeds);
-        let twist_rate = lu.solve(&(accelerations - kinematics.jacobian_dot_twist(&twist)));
+        let jacobian_dot_twist = self.model.actuator_jacobian_dot_twist(&pose, &twist).ok()?;
+        let twist_rate = lu.solve(&(accelerations - jacobian_dot_twist));
         Some(TaskTrajectory {
             pose,
             twist,

@@ -38,7 +38,7 @@ use crate::filters::{
     translational_washout,
 };
 use crate::hold::InputHold;
-use crate::leg_limits::LegSpaceLimiter;
+use crate::leg_limits::ActuatorSpaceLimiter;
 use crate::workspace::{AxisLimiter, Motion1};
 
 /// Standard gravity (m/s^2).
@@ -116,7 +116,7 @@ pub struct Washout {
     config: WashoutConfig,
     dt_s: f64,
     axis_limits: AxisLimiter,
-    leg_limits: LegSpaceLimiter,
+    leg_limits: ActuatorSpaceLimiter,
     hold: InputHold,
     force_smoothing: [StateSpace<1>; 3],
     rate_smoothing: [StateSpace<2>; 3],
@@ -146,7 +146,7 @@ impl Washout {
             config: *config,
             dt_s: dt,
             axis_limits: AxisLimiter::new(&config.workspace),
-            leg_limits: LegSpaceLimiter::new(model, &config.workspace, dt)?,
+            leg_limits: ActuatorSpaceLimiter::new(model, &config.workspace, dt)?,
             hold: InputHold::new(&config.hold, dt),
             force_smoothing: std::array::from_fn(|_| first_order_low_pass(tau, dt)),
             rate_smoothing: std::array::from_fn(|_| double_low_pass(tau, dt)),

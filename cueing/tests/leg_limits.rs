@@ -3,7 +3,8 @@
 //! drive the legs far past their stroke.
 
 use cueing::WorkspaceConfig;
-use cueing::leg_limits::{LegBounds, LegSpaceLimiter, LegState, stopping_travel};
+use cueing::leg_limits::{ActuatorBounds, ActuatorSpaceLimiter, ActuatorState, stopping_travel};
+use cueing::workspace::{Motion1, SoftLimit};
 use platform::{PlatformConfig, PlatformModel, Pose, TaskTrajectory, Twist};
 use proptest::prelude::*;
 
@@ -63,10 +64,10 @@ fn the_closed_form_stop_matches_a_simulated_one() {
 
 #[test]
 fn constant_jerk_is_integrated_exactly() {
-    let state = LegState {
-        length_m: 2.0,
-        speed_mps: 0.3,
-        acceleration_mps2: -1.0,
+    let state = ActuatorState {
+        position: 2.0,
+        speed: 0.3,
+        acceleration: -1.0,
     };
     let (jerk, dt) = (7.0, 0.01);
     let mut fine = state;
@@ -74,8 +75,8 @@ fn constant_jerk_is_integrated_exactly() {
         fine = fine.advanced(jerk, dt / 1000.0);
     }
     let coarse = state.advanced(jerk, dt);
-    assert!((fine.length_m - coarse.length_m).abs() < 1e-12);
-    assert!((fine.speed_mps - coarse.speed_mps).abs() < 1e-12);
+    assert!((fine.position - coarse.position).abs() < 1e-12);
+    assert!((fine.speed - coarse.speed).abs() < 1e-12);
 }
 
 /// A pose at rest.
@@ -130,9 +131,9 @@ proptest! {
         let model = reference();
         let config = WorkspaceConfig::default();
         let dt = 0.01;
-        let mut limiter = LegSpaceLimiter::new(&model, &config, dt).expect("limiter");
-        let LegBounds { length_m: [shortest, longest], speed_mps, acceleration_mps2, jerk_mps3 } =
-            *limiter.bounds();
+        let mut limiter = ActuatorSpaceLimiter::new(&model, &config, dt).expect("limiter");
+        let ActuatorBounds { position: [shortest, longest], speed: speed_mps, acceleration: acceleration_mps2, jerk: jerk_mps3 } =
+            limiter.bounds()[0];
         // Rotations up to 0.4 rad and translations up to 1.5 m.
         let amplitude = std::array::from_fn(|axis| {
             if axis < 3 { amplitude[axis] } else { amplitude[axis] * 0.27 }
@@ -185,7 +186,7 @@ proptest! {
 fn far_from_the_limits_the_output_is_the_reference() {
     let model = reference();
     let mut limiter =
-        LegSpaceLimiter::new(&model, &WorkspaceConfig::default(), 0.01).expect("limiter");
+        ActuatorSpaceLimiter::new(&model, &WorkspaceConfig::default(), 0.01).expect("limiter");
     for step in 0..500 {
         let t = f64::from(step) * 0.01;
         let wanted = sweep(
@@ -202,8 +203,8 @@ fn far_from_the_limits_the_output_is_the_reference() {
 fn a_reference_far_out_is_met_before_the_stroke_and_left_smoothly() {
     let model = reference();
     let config = WorkspaceConfig::default();
-    let mut limiter = LegSpaceLimiter::new(&model, &config, 0.01).expect("limiter");
-    let longest = limiter.bounds().length_m[1];
+    let mut limiter = ActuatorSpaceLimiter::new(&model, &config, 0.01).expect("limiter");
+    let longest = limiter.bounds()[0].position[1];
     // 0.8 m up (z is down), which lengthens every leg past the stroke, for 4 s,
     // then neutral again for 8 s.
     let mut longest_seen = 0.0f64;
@@ -223,4 +224,201 @@ fn a_reference_far_out_is_met_before_the_stroke_and_left_smoothly() {
     );
     assert!(output.pose.amax() < 1e-5, "home: {:?}", output.pose);
     assert!(limiter.following());
+}
+
+const CRANK_ARM_HOBBY: &str = include_str!("../../configs/crank-arm-hobby.toml");
+
+fn crank_arm_rig() -> PlatformModel {
+    PlatformConfig::from_toml(CRANK_ARM_HOBBY)
+        .expect("crank-arm config")
+        .validate()
+        .expect("crank-arm rig")
+}
+
+/// Arm angles (rad) by the model's own checked inverse kinematics (every rod
+/// closes, every arm within its limits, or `None`), their rates `J t`, and their
+/// accelerations by a central difference of `J t` along the trajectory.
+fn arm_motion(
+    model: &PlatformModel,
+    trajectory: &TaskTrajectory,
+) -> Option<(
+    platform::LegVector,
+    platform::LegVector,
+    platform::LegVector,
+)> {
+    let arms = model.arm_angles(&trajectory.pose).ok()?;
+    let rates = arms.jacobian * trajectory.twist;
+    let h = 1e-6;
+    let rate_at = |s: f64| {
+        let pose = platform::advance_pose(&trajectory.pose, &trajectory.twist, s);
+        let twist = trajectory.twist + trajectory.twist_rate * s;
+        model
+            .arm_angles(&pose)
+            .ok()
+            .map(|arms| arms.jacobian * twist)
+    };
+    let accelerations = match (rate_at(h), rate_at(-h)) {
+        (Some(after), Some(before)) => (after - before) / (2.0 * h),
+        // At the very limit one side may step out: a one-sided difference.
+        (Some(after), None) => (after - rates) / h,
+        (None, Some(before)) => (rates - before) / h,
+        (None, None) => return None,
+    };
+    Some((arms.angles_rad, rates, accelerations))
+}
+
+/// [`sweep`] with each axis passed through the washout's soft limit at
+/// `limits`, as the washout bends it before the actuators' limits.
+fn soft_limited_sweep(
+    t: f64,
+    amplitude: [f64; 6],
+    frequency: [f64; 6],
+    limits: [f64; 6],
+) -> TaskTrajectory {
+    let soft = limits.map(|limit| SoftLimit::new(limit, 0.5));
+    let pose_at = |t: f64| -> [f64; 6] {
+        let u = t.clamp(0.0, 1.0);
+        let ramp = u.powi(4) * (35.0 - 84.0 * u + 70.0 * u * u - 20.0 * u.powi(3));
+        std::array::from_fn(|axis| {
+            let value = ramp * amplitude[axis] * (frequency[axis] * t).sin();
+            soft[axis]
+                .apply(&Motion1 {
+                    value,
+                    ..Motion1::default()
+                })
+                .value
+        })
+    };
+    reference_along(pose_at, t)
+}
+
+/// Soft axis limits for the crank rig's test: about twice the largest box
+/// `platform fit` finds, so the arm limits bind on combinations of axes.
+const CRANK_AXIS_LIMITS: [f64; 6] = [0.05, 0.05, 0.05, 0.12, 0.12, 0.15];
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// On a crank-arm rig, whatever the reference asks (bent by the washout's
+    /// axis limits, past the arm limits on combinations of axes), every output
+    /// pose has its arm angles, by the model's own checked inverse kinematics,
+    /// inside the limits less the margin, arm rates under the limit, and arm
+    /// speed and acceleration changing by at most what the acceleration and
+    /// jerk limits allow.
+    #[test]
+    fn crank_arms_stay_inside_and_brake_smoothly(
+        amplitude in prop::array::uniform6(0.0..3.0f64),
+        frequency in prop::array::uniform6(0.3..6.0f64),
+    ) {
+        let model = crank_arm_rig();
+        let config = WorkspaceConfig::default();
+        let dt = 0.01;
+        let mut limiter = ActuatorSpaceLimiter::new(&model, &config, dt).expect("limiter");
+        let margin = config.arm_angle_margin_rad;
+        let (speed, acceleration, jerk) = (
+            config.arm_speed_limit_rad_s,
+            config.arm_acceleration_limit_rad_s2,
+            config.arm_jerk_limit_rad_s3,
+        );
+        let limits = model.crank_arms().expect("crank arms").arms().map(|arm| arm.limits_rad());
+        // Up to three times each axis limit.
+        let amplitude = std::array::from_fn(|axis| amplitude[axis] * CRANK_AXIS_LIMITS[axis]);
+        let mut previous: Option<(platform::LegVector, platform::LegVector, platform::LegVector)> = None;
+        let mut previous_wanted: Option<platform::LegVector> = None;
+        for step in 0..600 {
+            let t = f64::from(step) * dt;
+            let wanted = soft_limited_sweep(t, amplitude, frequency, CRANK_AXIS_LIMITS);
+            let output = limiter.apply(&wanted);
+            let (angles, rates, accelerations) = arm_motion(&model, &output)
+                .ok_or_else(|| TestCaseError::fail(format!("t {t}: output pose {:?} out of reach", output.pose)))?;
+            // The reference's own arm accelerations, where it has them.
+            let wanted_accelerations = arm_motion(&model, &wanted).map(|(_, _, a)| a);
+            for arm in 0..6 {
+                let [low, high] = limits[arm];
+                let spare = (angles[arm] - low).min(high - angles[arm]);
+                prop_assert!(spare >= margin - 1e-9, "t {t}: arm {} at {} rad, {spare} rad from a limit", arm + 1, angles[arm]);
+                prop_assert!(rates[arm].abs() <= speed + 1e-6, "t {t}: arm {} rate {}", arm + 1, rates[arm]);
+            }
+            if let Some((before_angles, before_rates, before_accelerations)) = previous {
+                for arm in 0..6 {
+                    let moved = (angles[arm] - before_angles[arm]).abs();
+                    prop_assert!(moved <= speed * dt + acceleration * dt * dt,
+                        "t {t}: arm {} moved {moved}", arm + 1);
+                    let sped = (rates[arm] - before_rates[arm]).abs();
+                    prop_assert!(sped <= acceleration * dt + jerk * dt * dt + 1e-6,
+                        "t {t}: arm {} rate changed {sped}", arm + 1);
+                    let reference_jerked = match (wanted_accelerations, previous_wanted) {
+                        (Some(now), Some(before)) => (now[arm] - before[arm]).abs(),
+                        _ => 0.0,
+                    };
+                    // 2% for the finite differences near the rods' reach,
+                    // where the Jacobian grows.
+                    let jerked = (accelerations[arm] - before_accelerations[arm]).abs();
+                    prop_assert!(jerked <= (jerk * dt).max(reference_jerked) * 1.02 + 0.05,
+                        "t {t}: arm {} acceleration changed {jerked} (reference {reference_jerked})", arm + 1);
+                }
+            }
+            previous = Some((angles, rates, accelerations));
+            previous_wanted = wanted_accelerations;
+        }
+        prop_assert_eq!(limiter.kinematics_failures(), 0);
+    }
+}
+
+/// Drives the crank rig 4 s towards `z` (m, down) at rest, then 8 s at
+/// neutral; the least spare arm angle (rad) and the largest share of its reach
+/// any rod used, by the model's own inverse kinematics of every output.
+fn crank_arm_excursion(
+    limiter: &mut ActuatorSpaceLimiter,
+    model: &PlatformModel,
+    z: f64,
+) -> (f64, f64) {
+    let limits = model
+        .crank_arms()
+        .expect("crank arms")
+        .arms()
+        .map(|arm| arm.limits_rad());
+    let mut least_spare = f64::INFINITY;
+    let mut most_reach = 0.0f64;
+    let mut output = limiter.apply(&at_rest([0.0; 6]));
+    for step in 0..1200 {
+        let t = f64::from(step) * 0.01;
+        let z = if t < 4.0 { z * t.min(1.0) } else { 0.0 };
+        output = limiter.apply(&at_rest([0.0, 0.0, z, 0.0, 0.0, 0.0]));
+        let arms = model
+            .arm_angles(&output.pose)
+            .unwrap_or_else(|error| panic!("t {t}: {error}"));
+        for (angle, [low, high]) in arms.angles_rad.iter().zip(limits) {
+            least_spare = least_spare.min((angle - low).min(high - angle));
+        }
+        most_reach = most_reach.max(arms.reach_used.max());
+    }
+    assert!(output.pose.amax() < 1e-5, "home: {:?}", output.pose);
+    assert!(limiter.following());
+    (least_spare, most_reach)
+}
+
+#[test]
+fn a_crank_arm_reference_out_of_reach_is_met_before_the_limits_and_left_smoothly() {
+    let model = crank_arm_rig();
+    let config = WorkspaceConfig::default();
+    let margin = config.arm_angle_margin_rad;
+    // 0.15 m down: the arms would pass their lower limits.
+    let mut limiter = ActuatorSpaceLimiter::new(&model, &config, 0.01).expect("limiter");
+    let (least_spare, _) = crank_arm_excursion(&mut limiter, &model, 0.15);
+    assert!(limiter.governed_steps() > 0);
+    assert!(least_spare >= margin - 1e-9, "{least_spare}");
+    assert!(
+        least_spare - margin < 0.01,
+        "the arms came to within 0.01 rad of the margin: {least_spare}"
+    );
+    // 0.2 m up: no rod reaches; the reference is drawn back to the reach limit.
+    let mut limiter = ActuatorSpaceLimiter::new(&model, &config, 0.01).expect("limiter");
+    let (least_spare, most_reach) = crank_arm_excursion(&mut limiter, &model, -0.2);
+    assert!(limiter.unreachable_references() > 0);
+    assert!(least_spare >= margin - 1e-9, "{least_spare}");
+    assert!(
+        (most_reach - cueing::leg_limits::ROD_REACH_LIMIT).abs() < 0.01,
+        "the rods used {most_reach} of their reach"
+    );
 }

@@ -63,9 +63,9 @@ impl LoadedConfig {
 
     /// The cueing stage `[cueing] algorithm` selects: the one place it is built.
     pub fn build_cueing(&self) -> anyhow::Result<Cueing> {
-        if self.model.crank_arms().is_some() {
+        if self.model.crank_arms().is_some() && self.cueing.algorithm == Algorithm::Mpc {
             anyhow::bail!(
-                "{} has crank arms (actuators.kind = \"rotary\"): cueing limits legs in leg space and drives linear legs only so far; `platform describe`, `ik`, `fk` and `fit` work on crank arms (docs/platform.md)",
+                "cueing.algorithm = \"mpc\": {} has crank arms (actuators.kind = \"rotary\") and the MPC linearises leg lengths of linear legs; use the classical washout (cueing.algorithm = \"classical\"), which keeps crank arms inside their angle limits",
                 self.model.name()
             );
         }

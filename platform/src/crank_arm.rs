@@ -185,6 +185,9 @@ pub struct ArmKinematics {
     pub tips_m: [Vector3<f64>; 6],
     /// Platform joints, base frame (m).
     pub joints_m: [Vector3<f64>; 6],
+    /// Each rod's `|K| / sqrt(M^2 + N^2)`: how much of its reach it uses; at 1
+    /// the rod is square to the arm's swing and the Jacobian row diverges.
+    pub reach_used: LegVector,
     /// `d angle / d twist`: row i is `[d_i^T, (q_i x d_i)^T] / (d_i . t_i)`, with
     /// `d_i` the rod (tip to joint) and `t_i = u_i x (tip_i - motor_i)`.
     pub jacobian: Matrix6<f64>,
@@ -229,6 +232,7 @@ impl PlatformModel {
         let mut tips_m = [Vector3::zeros(); 6];
         let mut joints_m = [Vector3::zeros(); 6];
         let mut jacobian = Matrix6::zeros();
+        let mut reach_used = LegVector::zeros();
         for (index, arm) in arms.arms.iter().enumerate() {
             let joint = legs.position_m + legs.arms_m[index];
             let equation = arm.equation(&joint);
@@ -257,6 +261,7 @@ impl PlatformModel {
                 jacobian[(index, axis + 3)] = moment[axis] / along;
             }
             angles_rad[index] = angle;
+            reach_used[index] = equation.k.abs() / equation.reach();
             tips_m[index] = tip;
             joints_m[index] = joint;
         }
@@ -264,6 +269,7 @@ impl PlatformModel {
             angles_rad,
             tips_m,
             joints_m,
+            reach_used,
             jacobian,
         })
     }

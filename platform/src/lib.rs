@@ -21,6 +21,7 @@
 //! Stewart Platform under Actuator Saturation"). This crate does no I/O beyond
 //! reading a config file on request, and nothing in it allocates per control tick.
 
+mod actuator_space;
 mod config;
 mod crank_arm;
 mod dynamics;
@@ -30,6 +31,7 @@ mod lu6;
 mod model;
 mod plant;
 
+pub use actuator_space::ActuatorKinematics;
 pub use config::{
     ActuatorConfig, ActuatorKind, CircularLayout, ConfigError, ExplicitJoints, GeometryConfig,
     PLATFORM_TABLES, PayloadConfig, PerActuator, PlatformConfig, REFERENCE_HEXAPOD_TOML,
