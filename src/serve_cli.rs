@@ -433,7 +433,7 @@ fn start_driver(
     out: &mut impl Write,
 ) -> anyhow::Result<(Box<dyn Driver>, f64)> {
     let now_s = clock.now_s();
-    match (options.moog, open_diy_rig(options)?) {
+    match (options.moog, open_diy_rig(&loaded.model, options)?) {
         (Some(base), _) => {
             let config = loaded.moog;
             say(
@@ -464,8 +464,12 @@ fn start_driver(
 const DIY_PERIOD_S: f64 = 0.01;
 
 /// The DIY rig `--leg-frame` or `--leg-frame-serial` names, with where its
-/// frames go; `None` for any other base.
-fn open_diy_rig(options: &StageOptions) -> anyhow::Result<Option<(LegFrameDriver, String)>> {
+/// frames go; `None` for any other base. Its frames must carry what `model`'s
+/// actuators take: leg lengths (`stroke_m`) or arm angles (`arm_angles_deg`).
+fn open_diy_rig(
+    model: &platform::PlatformModel,
+    options: &StageOptions,
+) -> anyhow::Result<Option<(LegFrameDriver, String)>> {
     let (link, target) = match (options.leg_frame, &options.leg_frame_serial) {
         (Some(rig), _) => (FrameLink::udp(rig)?, rig.to_string()),
         (None, Some(port)) => (
@@ -482,6 +486,33 @@ fn open_diy_rig(options: &StageOptions) -> anyhow::Result<Option<(LegFrameDriver
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let config: LegFrameConfig = toml::from_str(&text)
         .with_context(|| format!("invalid leg-frame config {}", path.display()))?;
+    let crank_arms = model.crank_arms().is_some();
+    anyhow::ensure!(
+        config.carries_arm_angles() == crank_arms,
+        "leg-frame config {}: {} has {}, so its frames need `{}` (the {} at count 0 and at full_scale), not `{}`",
+        path.display(),
+        model.name(),
+        if crank_arms {
+            "crank arms"
+        } else {
+            "linear legs"
+        },
+        if crank_arms {
+            "arm_angles_deg"
+        } else {
+            "stroke_m"
+        },
+        if crank_arms {
+            "arm angles in deg"
+        } else {
+            "leg lengths in m"
+        },
+        if crank_arms {
+            "stroke_m"
+        } else {
+            "arm_angles_deg"
+        },
+    );
     Ok(Some((LegFrameDriver::new(config, link)?, target)))
 }
 
@@ -506,7 +537,8 @@ fn bring_the_diy_rig_to_neutral(
         return Ok(());
     };
     let mut fade = NeutralFade::from_feedback(loaded, last)?;
-    let (mut driver, target) = open_diy_rig(options)?.context("no DIY rig was given")?;
+    let (mut driver, target) =
+        open_diy_rig(&loaded.model, options)?.context("no DIY rig was given")?;
     driver.engage();
     let clock = WallClock::start();
     let mut ticker = Ticker::new(DIY_PERIOD_S, 0.0);

@@ -1,4 +1,5 @@
-//! Actuator-position frames for DIY rigs: leg lengths scaled to counts and
+//! Actuator-position frames for DIY rigs: leg lengths or crank-arm angles
+//! scaled to counts and
 //! framed as binary (header, six values of 8 to 24 bits, terminator) or ASCII
 //! text (prefix, six decimal or hex values, separators, suffix), in any leg
 //! order and with any leg inverted; and [`LegFrameDriver`], which sends them to
@@ -6,7 +7,8 @@
 //!
 //! The scaling is explicit: a leg of length `L` on a stroke `[min, max]` is
 //! `round((L - min) / (max - min) * full_scale)` counts, clamped to
-//! `[0, full_scale]`; an inverted leg sends `full_scale` minus that.
+//! `[0, full_scale]`; an inverted leg sends `full_scale` minus that. A crank
+//! arm at angle `a` on `arm_angles_deg = [min, max]` is scaled the same way.
 
 use std::io::Write as _;
 
@@ -48,7 +50,8 @@ fn frame_order() -> [u8; 6] {
     [1, 2, 3, 4, 5, 6]
 }
 
-/// A DIY rig's frame and scaling. In TOML: `stroke_m`, `full_scale`, optional
+/// A DIY rig's frame and scaling. In TOML: `stroke_m` (linear legs) or
+/// `arm_angles_deg` (crank arms), `full_scale`, optional
 /// `bits` (16), `invert` (none) and `order` (1 to 6), and a `[frame]` table with
 /// `format = "binary"` or `"ascii"` and its fields.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -57,7 +60,12 @@ pub struct LegFrameConfig {
     #[serde(rename = "frame")]
     pub format: FrameFormat,
     /// Leg lengths (m) that map to count 0 and to `full_scale`: the stroke.
-    pub stroke_m: [f64; 2],
+    #[serde(default)]
+    pub stroke_m: Option<[f64; 2]>,
+    /// Crank arms: the arm angles (deg, from each arm's zero) that map to
+    /// count 0 and to `full_scale`, for example the arms' limits.
+    #[serde(default)]
+    pub arm_angles_deg: Option<[f64; 2]>,
     /// Counts at the longest leg, for example 4095 for a 12-bit drive.
     pub full_scale: u32,
     /// Bits per value: 8, 10, 12, 16 or 24.
@@ -78,6 +86,12 @@ pub struct LegFrameConfig {
 pub enum LegFrameError {
     #[error("`stroke_m` = {0:?}: expected two finite lengths, shortest first")]
     Stroke([f64; 2]),
+    #[error("`arm_angles_deg` = {0:?}: expected two finite angles, smallest first")]
+    ArmAngles([f64; 2]),
+    #[error(
+        "expected exactly one of `stroke_m` (linear legs, m) and `arm_angles_deg` (crank arms, deg): the values at count 0 and at `full_scale`"
+    )]
+    Scale,
     #[error("`full_scale` = {full_scale}: expected 1 to {largest} for {bits}-bit values")]
     FullScale {
         full_scale: u32,
@@ -90,15 +104,27 @@ pub enum LegFrameError {
     Order([u8; 6]),
     #[error("`frame.digits` = {0}: expected 0 to 10")]
     Digits(usize),
-    #[error("leg {leg} length {value} is not finite")]
-    NotFinite { leg: usize, value: f64 },
+    #[error("{actuator} {leg}: {value} is not finite (a pose out of reach)")]
+    NotFinite {
+        /// `leg` or `arm`.
+        actuator: &'static str,
+        leg: usize,
+        value: f64,
+    },
 }
 
 impl LegFrameConfig {
     pub fn validate(&self) -> Result<(), LegFrameError> {
-        let [shortest, longest] = self.stroke_m;
-        if !(shortest.is_finite() && longest.is_finite() && shortest < longest) {
-            return Err(LegFrameError::Stroke(self.stroke_m));
+        let increasing = |[low, high]: [f64; 2]| low.is_finite() && high.is_finite() && low < high;
+        match (self.stroke_m, self.arm_angles_deg) {
+            (Some(stroke), None) if !increasing(stroke) => {
+                return Err(LegFrameError::Stroke(stroke));
+            }
+            (None, Some(angles)) if !increasing(angles) => {
+                return Err(LegFrameError::ArmAngles(angles));
+            }
+            (Some(_), None) | (None, Some(_)) => {}
+            _ => return Err(LegFrameError::Scale),
         }
         if !FRAME_BITS.contains(&self.bits) {
             return Err(LegFrameError::Bits(self.bits));
@@ -126,14 +152,29 @@ impl LegFrameConfig {
         Ok(())
     }
 
-    /// Counts for a leg length, clamped to the stroke.
-    pub fn counts(&self, length_m: f64) -> u32 {
-        let [shortest, longest] = self.stroke_m;
-        let fraction = ((length_m - shortest) / (longest - shortest)).clamp(0.0, 1.0);
+    /// Whether the frames carry crank-arm angles (`arm_angles_deg`) rather
+    /// than leg lengths.
+    pub fn carries_arm_angles(&self) -> bool {
+        self.arm_angles_deg.is_some()
+    }
+
+    /// The values at count 0 and at `full_scale`: m for legs, rad for arms.
+    fn scale(&self) -> [f64; 2] {
+        match (self.stroke_m, self.arm_angles_deg) {
+            (Some(stroke), _) => stroke,
+            (None, Some([low, high])) => [low.to_radians(), high.to_radians()],
+            (None, None) => [0.0, 1.0],
+        }
+    }
+
+    /// Counts for a leg length (m) or arm angle (rad), clamped to the scale.
+    pub fn counts(&self, position: f64) -> u32 {
+        let [low, high] = self.scale();
+        let fraction = ((position - low) / (high - low)).clamp(0.0, 1.0);
         (fraction * f64::from(self.full_scale)).round() as u32
     }
 
-    /// Appends the frame for six leg lengths (m) to `out`.
+    /// Appends the frame for six leg lengths (m) or arm angles (rad) to `out`.
     pub fn encode(&self, lengths_m: &[f64; 6], out: &mut Vec<u8>) -> Result<(), LegFrameError> {
         if let Some((leg, value)) = lengths_m
             .iter()
@@ -141,6 +182,11 @@ impl LegFrameConfig {
             .find(|(_, value)| !value.is_finite())
         {
             return Err(LegFrameError::NotFinite {
+                actuator: if self.carries_arm_angles() {
+                    "arm"
+                } else {
+                    "leg"
+                },
                 leg: leg + 1,
                 value: *value,
             });
@@ -290,7 +336,7 @@ impl Driver for LegFrameDriver {
         }
         self.frame.clear();
         self.config
-            .encode(&command.leg_length_m, &mut self.frame)
+            .encode(&command.actuator_positions, &mut self.frame)
             .map_err(|error| DriverError::Fault(error.to_string()))?;
         self.link.send(&self.frame)?;
         if self.state == DriveState::Parking {

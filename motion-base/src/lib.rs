@@ -38,12 +38,14 @@ pub enum DriveState {
 }
 
 /// One command to a base: the pose setpoint relative to neutral (m, rad; x
-/// forward, y right, z down; roll, pitch, yaw), and the leg lengths that realise
-/// it (m), so pose-controlled and leg-controlled bases take the same command.
+/// forward, y right, z down; roll, pitch, yaw), and the actuator positions that
+/// realise it, so pose-controlled and actuator-controlled bases take the same
+/// command.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DriveCommand {
     pub pose: [f64; 6],
-    pub leg_length_m: [f64; 6],
+    /// Leg lengths (m) of linear legs, or arm angles (rad) of crank arms.
+    pub actuator_positions: [f64; 6],
 }
 
 /// What a base reported back.

@@ -9,7 +9,8 @@ fn binary() -> LegFrameConfig {
             big_endian: true,
             terminator: vec![b'\r', b'\n'],
         },
-        stroke_m: [1.6, 2.4],
+        stroke_m: Some([1.6, 2.4]),
+        arm_angles_deg: None,
         full_scale: 4095,
         bits: 16,
         invert: [false; 6],
@@ -94,7 +95,7 @@ fn configs_read_from_toml() {
 #[test]
 fn bad_configs_and_lengths_are_errors() {
     let mut config = binary();
-    config.stroke_m = [2.4, 1.6];
+    config.stroke_m = Some([2.4, 1.6]);
     assert_eq!(config.validate(), Err(LegFrameError::Stroke([2.4, 1.6])));
     let mut out = Vec::new();
     let error = binary()

@@ -494,7 +494,7 @@ fn drive_udp_base(
     driver.engage();
     let command = DriveCommand {
         pose: [0.0; 6],
-        leg_length_m: [1.8; 6],
+        actuator_positions: [1.8; 6],
     };
     let mut states = Vec::new();
     let period = 1.0 / 60.0;

@@ -55,12 +55,19 @@ pub const SILENT_TICKS: u32 = 20;
 /// "Parked" is said only with the measured pose this close to neutral (m, rad).
 pub const PARKED_AT_NEUTRAL: f64 = 2e-3;
 
-/// The command to a motion base for `pose`: the pose and its legs.
+/// The command to a motion base for `pose`: the pose and its leg lengths or arm
+/// angles. A pose a crank rig's rods cannot reach (the envelope upstream keeps
+/// commands inside a reachable box) has NaN angles, which a leg-frame driver
+/// refuses, naming the arm, and so parks.
 pub fn drive_command(model: &platform::PlatformModel, pose: [f64; 6]) -> DriveCommand {
-    let legs = model.legs(&Pose::from(pose));
+    let positions = model
+        .actuator_kinematics(&Pose::from(pose))
+        .map_or([f64::NAN; 6], |actuators| {
+            array6(actuators.positions.as_slice())
+        });
     DriveCommand {
         pose,
-        leg_length_m: array6(legs.lengths_m.as_slice()),
+        actuator_positions: positions,
     }
 }
 

@@ -763,3 +763,114 @@ fn a_position_driven_config_drives_leg_frames_without_a_payload() {
         "{stderr}"
     );
 }
+
+/// `serve --leg-frame` on the hobby crank-arm rig: every frame, parsed as the
+/// binary format documents it (header, six big-endian 16-bit counts,
+/// terminator) and scaled back by `arm_angles_deg`, has every arm inside its
+/// limits less the washout's arm margin, and the arms move continuously.
+#[test]
+fn serve_drives_a_crank_arm_rig_with_leg_frames_inside_the_arm_limits() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let crank = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/crank-arm-hobby.toml");
+    let frame = dir.path().join("crank-rig.toml");
+    std::fs::write(
+        &frame,
+        "arm_angles_deg = [-70.0, 70.0]\nfull_scale = 4095\nbits = 12\n[frame]\nformat = \"binary\"\nheader = [255, 255]\nbig_endian = true\nterminator = [13, 10]\n",
+    )
+    .expect("write");
+    let (rig, rig_address) = udp_rig();
+    let mut serve = Process::start(&[
+        "serve",
+        "--instance",
+        &instance("crankframes"),
+        "--config",
+        crank,
+        "--leg-frame",
+        &rig_address,
+        "--leg-frame-config",
+        frame.to_str().expect("utf-8"),
+        "--native",
+        "0",
+    ]);
+    let input = serve.address_after("listening native on ");
+    let stop = Arc::new(AtomicBool::new(false));
+    let sender = send_motion(input, stop.clone());
+    // Degrees per count, and the limits less the washout's default 0.09 rad
+    // margin, one count of rounding allowed.
+    let per_count = 140.0 / 4095.0;
+    let inside = 70.0 - 0.09f64.to_degrees() + per_count;
+    let mut frames: Vec<[f64; 6]> = Vec::new();
+    let mut buffer = [0u8; 64];
+    let begun = Instant::now();
+    while begun.elapsed() < Duration::from_secs(12) {
+        let Ok(length) = rig.recv(&mut buffer) else {
+            continue;
+        };
+        let frame = &buffer[..length];
+        assert_eq!(length, 16, "frame {frame:?}");
+        assert_eq!(&frame[..2], &[255, 255], "header of {frame:?}");
+        assert_eq!(&frame[14..], &[13, 10], "terminator of {frame:?}");
+        let angles: [f64; 6] = std::array::from_fn(|arm| {
+            let count = u16::from_be_bytes([frame[2 + 2 * arm], frame[3 + 2 * arm]]);
+            assert!(count <= 4095, "arm {} count {count}", arm + 1);
+            -70.0 + f64::from(count) * per_count
+        });
+        for (arm, angle) in angles.iter().enumerate() {
+            assert!(
+                angle.abs() <= inside,
+                "arm {} at {angle} deg, outside +-{inside} deg",
+                arm + 1
+            );
+        }
+        frames.push(angles);
+    }
+    stop.store(true, Ordering::SeqCst);
+    sender.join().expect("sender");
+    // SAFETY: kill(2) with SIGTERM on the serve child: it parks and exits.
+    unsafe {
+        libc::kill(serve.child.id() as libc::pid_t, libc::SIGTERM);
+    }
+    let _ = serve.wait();
+    assert!(frames.len() > 300, "{} frames", frames.len());
+    let moved = frames
+        .iter()
+        .flat_map(|angles| angles.iter().map(|angle| angle.abs()))
+        .fold(0.0f64, f64::max);
+    assert!(moved > 1.0, "the arms moved: at most {moved} deg");
+    // Continuous: under the 4 rad/s arm limit, 2.3 deg per 10 ms frame.
+    for pair in frames.windows(2) {
+        for (arm, (now, before)) in pair[1].iter().zip(&pair[0]).enumerate() {
+            let step = (now - before).abs();
+            assert!(step < 2.4, "arm {} jumped {step} deg", arm + 1);
+        }
+    }
+    println!(
+        "{} frames, arms at most {moved:.3} deg from zero, limit less margin {:.3} deg",
+        frames.len(),
+        70.0 - 0.09f64.to_degrees()
+    );
+}
+
+#[test]
+fn serve_refuses_leg_lengths_for_a_crank_arm_rig() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let crank = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/crank-arm-hobby.toml");
+    let frame = rig_config(
+        dir.path(),
+        "format = \"ascii\"\nprefix = \"<\"\nseparator = \",\"\nsuffix = \">\\n\"\n",
+    );
+    let (_rig, rig_address) = udp_rig();
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args(["stage", "driver", "--instance", &instance("crankstroke")])
+        .args(["--config", crank, "--leg-frame", &rig_address])
+        .arg("--leg-frame-config")
+        .arg(&frame)
+        .output()
+        .expect("motioncue runs");
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("crank arms") && stderr.contains("`arm_angles_deg`"),
+        "{stderr}"
+    );
+}
