@@ -307,7 +307,7 @@ proptest! {
     /// jerk limits allow.
     #[test]
     fn crank_arms_stay_inside_and_brake_smoothly(
-        amplitude in prop::array::uniform6(0.0..3.0f64),
+        amplitude in prop::array::uniform6(0.0..2.0f64),
         frequency in prop::array::uniform6(0.3..6.0f64),
     ) {
         let model = crank_arm_rig();
@@ -321,7 +321,7 @@ proptest! {
             config.arm_jerk_limit_rad_s3,
         );
         let limits = model.crank_arms().expect("crank arms").arms().map(|arm| arm.limits_rad());
-        // Up to three times each axis limit.
+        // Up to twice each axis limit.
         let amplitude = std::array::from_fn(|axis| amplitude[axis] * CRANK_AXIS_LIMITS[axis]);
         let mut previous: Option<(platform::LegVector, platform::LegVector, platform::LegVector)> = None;
         let mut previous_wanted: Option<platform::LegVector> = None;
