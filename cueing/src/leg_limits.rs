@@ -448,7 +448,15 @@ impl ActuatorSpaceLimiter {
         self.last_output = match self.pose_of_actuators(&positions, &speeds, &accelerations) {
             Some(output) => output,
             None => {
+                // Independent braking can reach lengths no nearby pose realises:
+                // the output holds, and the governors go back to what it is, so
+                // they brake on from there and the output never jumps to them.
                 self.kinematics_failures += 1;
+                if let Ok(held) = self.actuator_motion(&self.last_output) {
+                    for (governor, state) in self.actuators.iter_mut().zip(held) {
+                        governor.state = state;
+                    }
+                }
                 self.last_output
             }
         };
