@@ -516,13 +516,18 @@ impl Controller {
         // 4. Disturbance estimate and the control law (eq. 13). With mass
         //    adaptation, the estimate adds `mass_estimate` times the model's
         //    forces for the desired motion (the regressor of the mass error).
-        let mass_regressor = if self.features.mass_adaptation {
-            let (dynamic, bias) =
-                self.model
-                    .leg_forces_for(&desired_legs, &desired.twist, &desired.twist_rate)?;
-            dynamic + bias
-        } else {
-            LegVector::zeros()
+        //    The shaper has already worked those forces out for `X_d`.
+        let mass_regressor = match (&shaping, self.features.mass_adaptation) {
+            (_, false) => LegVector::zeros(),
+            (Some(shaped), true) => shaped.shaped_force_n,
+            (None, true) => {
+                let (dynamic, bias) = self.model.leg_forces_for(
+                    &desired_legs,
+                    &desired.twist,
+                    &desired.twist_rate,
+                )?;
+                dynamic + bias
+            }
         };
         let fuzzy_estimate_n = match self.disturbance_observer.as_mut() {
             Some(observer) => observer.estimate(
