@@ -95,6 +95,8 @@ struct Cued {
     rejected: u64,
     /// Steps on which the MPC fell back to the classical washout.
     fallback_steps: u64,
+    /// Steps on which the leg-space limits braked a leg off the reference.
+    leg_limited_steps: u64,
     gaps: Gaps,
     fidelity: FidelityStream,
 }
@@ -128,9 +130,10 @@ pub fn run(args: CueArgs, out: &mut impl Write) -> anyhow::Result<()> {
     )?;
     writeln!(
         out,
-        "cueing {}: {} steps fell back to the classical washout",
+        "cueing {}: {} steps fell back to the classical washout, legs braked on {} steps",
         loaded.cueing.algorithm.name(),
-        cued.fallback_steps
+        cued.fallback_steps,
+        cued.leg_limited_steps
     )?;
     let gaps = &cued.gaps;
     if gaps.count == 0 {
@@ -251,6 +254,7 @@ fn cue_file(
         steps,
         rejected: washout.rejected_inputs(),
         fallback_steps: washout.fallback_steps(),
+        leg_limited_steps: washout.leg_limited_steps(),
         gaps,
         fidelity,
     })

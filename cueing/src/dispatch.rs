@@ -64,6 +64,14 @@ impl Cueing {
         }
     }
 
+    /// Steps on which a leg was braked off the algorithm's reference.
+    pub fn leg_limited_steps(&self) -> u64 {
+        match self {
+            Cueing::Classical(washout) => washout.leg_limited_steps(),
+            Cueing::Mpc(mpc) => mpc.leg_limited_steps(),
+        }
+    }
+
     /// See [`Washout::settled_at_neutral`].
     pub fn settled_at_neutral(&self, tolerance: f64) -> bool {
         match self {

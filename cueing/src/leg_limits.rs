@@ -149,6 +149,23 @@ impl ActuatorBounds {
     pub fn safe(&self, state: &ActuatorState) -> bool {
         self.safe_up(state) && self.safe_down(state)
     }
+
+    /// The jerk nearest `wanted` (clamped to the jerk limit) after which, held
+    /// for `dt_s` from `state`, a stop within the limits still exists; the
+    /// hardest brake when none does.
+    pub fn safe_jerk(&self, state: &ActuatorState, wanted: f64, dt_s: f64) -> f64 {
+        let j_max = self.jerk;
+        let wanted = wanted.clamp(-j_max, j_max);
+        let next = |jerk: f64| state.advanced(jerk, dt_s);
+        if !self.safe_up(&next(wanted)) {
+            // The largest jerk at or below `wanted` that is safe towards the upper end.
+            largest_safe(-j_max, wanted, |jerk| self.safe_up(&next(jerk)))
+        } else if !self.safe_down(&next(wanted)) {
+            -largest_safe(-j_max, -wanted, |jerk| self.safe_down(&next(-jerk)))
+        } else {
+            wanted
+        }
+    }
 }
 
 /// One actuator's governor.
@@ -179,18 +196,8 @@ impl LegGovernor {
         let wanted_acceleration = reference.acceleration
             + TRACK_KV * (reference.speed - state.speed)
             + TRACK_KP * (reference.position - state.position);
-        let j_max = bounds.jerk;
-        let wanted = ((wanted_acceleration - state.acceleration) / dt_s).clamp(-j_max, j_max);
-        let next = |jerk: f64| state.advanced(jerk, dt_s);
-        let jerk = if !bounds.safe_up(&next(wanted)) {
-            // The largest jerk at or below `wanted` that is safe towards the upper end.
-            largest_safe(-j_max, wanted, |jerk| bounds.safe_up(&next(jerk)))
-        } else if !bounds.safe_down(&next(wanted)) {
-            -largest_safe(-j_max, -wanted, |jerk| bounds.safe_down(&next(-jerk)))
-        } else {
-            wanted
-        };
-        self.state = next(jerk);
+        let wanted = (wanted_acceleration - state.acceleration) / dt_s;
+        self.state = state.advanced(bounds.safe_jerk(&state, wanted, dt_s), dt_s);
         let near = (self.state.position - reference.position).abs() < REJOIN_LENGTH_M
             && (self.state.speed - reference.speed).abs() < REJOIN_SPEED_MPS
             && (self.state.acceleration - reference.acceleration).abs() < REJOIN_ACCELERATION_MPS2;

@@ -102,8 +102,9 @@ fn legs_stay_inside_the_stroke_less_the_margin_on_aggressive_input() {
         })
         .collect();
     eprintln!(
-        "least spare stroke {spare:.5} m (margin {margin}), largest |pose| {largest_pose:?}, fallbacks {}, iterations {:?}",
+        "least spare stroke {spare:.5} m (margin {margin}), largest |pose| {largest_pose:?}, fallbacks {}, legs braked on {} steps, iterations {:?}",
         stage.fallback_steps(),
+        stage.leg_limited_steps(),
         stage.solver_iterations()
     );
     // The legs bind: the platform comes within 5 mm of the margin ...
@@ -254,21 +255,43 @@ fn a_tiny_iteration_budget_falls_back_to_the_classical_washout_without_a_jump() 
     // legs, steep on this rig, at under their 0.8 m/s limit): no faster than that.
     assert!(dp <= 1.05 * 1.3 * dt, "{dp}");
     assert!(da < 0.5, "{da}");
-    // The classical washout keeps to its axis limits and the stroke, so the
-    // follower stays near them (it is not itself constrained).
-    let axis_limits = WashoutConfig::default().workspace.axis_limits();
-    let model = reference();
-    let [shortest, longest] = model.stroke_m();
+    // The follower brakes each axis inside the envelope, and the leg guard
+    // keeps every leg inside the stroke less the margin.
     for output in &outputs {
-        for (value, limit) in output.reference.pose.iter().zip(axis_limits) {
-            assert!(value.abs() <= 1.5 * limit, "{output:?}");
+        for (value, limit) in output.reference.pose.iter().zip(limits.pose) {
+            assert!(value.abs() <= limit * (1.0 + 1e-9), "{output:?}");
         }
-        let legs = model.legs(&output.reference.pose).lengths_m;
-        assert!(
-            legs.iter().all(|l| *l > shortest && *l < longest),
-            "{legs:?}"
-        );
     }
+    let margin = WashoutConfig::default().workspace.stroke_margin_m;
+    let spare = least_spare_stroke(&reference(), &outputs);
+    eprintln!(
+        "least spare stroke {spare:.5} m; legs braked on {} steps",
+        stage.leg_limited_steps()
+    );
+    assert!(spare >= margin, "a leg came {spare} m from its stroke end");
+}
+
+/// Every step falling back, with an envelope wider than the legs allow: the
+/// leg guard, not the box, keeps the follower's legs inside the stroke.
+#[test]
+fn a_fallback_follower_keeps_the_legs_inside_the_stroke_when_the_box_does_not() {
+    let config = MpcConfig {
+        max_iterations: 1,
+        ..MpcConfig::default()
+    };
+    let limits = wide_envelope();
+    let mut stage = mpc(&config, &limits);
+    let outputs = run(&mut stage, 6000, aggressive);
+    let margin = WashoutConfig::default().workspace.stroke_margin_m;
+    let spare = least_spare_stroke(&reference(), &outputs);
+    let [dp, dv, da] = largest_changes(&outputs);
+    eprintln!(
+        "wide envelope, all fallback: least spare stroke {spare:.5} m; legs braked on {} steps; largest change per step {dp:.5} {dv:.5} {da:.5}",
+        stage.leg_limited_steps()
+    );
+    assert_eq!(stage.fallback_steps(), 6000);
+    assert!(spare >= margin, "a leg came {spare} m from its stroke end");
+    assert!(da < 1.0, "{da}");
 }
 
 #[test]

@@ -46,6 +46,9 @@ pub struct FlySummary {
     cueing: String,
     /// MPC steps that fell back to the classical washout (0 for classical).
     cueing_fallback_steps: u64,
+    /// Cueing steps on which the leg-space limits braked a leg off the
+    /// algorithm's reference.
+    cueing_leg_limited_steps: u64,
     fidelity: cueing::perception::FidelityReport,
     #[serde(skip_serializing_if = "Option::is_none")]
     input: Option<InputCounts>,
@@ -314,6 +317,7 @@ impl Recorder {
             rejected_inputs: pipeline.rejected_inputs(),
             cueing: pipeline.cueing().algorithm().name().to_string(),
             cueing_fallback_steps: pipeline.cueing().fallback_steps(),
+            cueing_leg_limited_steps: pipeline.cueing().leg_limited_steps(),
             fidelity: self.fidelity.finish()?,
             input: None,
             tick_timing: run.tick_timing,
@@ -347,8 +351,8 @@ pub fn print_summary(out: &mut impl Write, summary: &FlySummary, dir: &Path) -> 
     )?;
     writeln!(
         out,
-        "cueing {}: {} steps fell back to the classical washout",
-        summary.cueing, summary.cueing_fallback_steps
+        "cueing {}: {} steps fell back to the classical washout, legs braked on {} steps",
+        summary.cueing, summary.cueing_fallback_steps, summary.cueing_leg_limited_steps
     )?;
     let f = &summary.fidelity;
     writeln!(

@@ -16,7 +16,10 @@
 //! leg length, speed and acceleration linearised at the current pose through
 //! the Jacobian. It is solved by [`qp::DualActiveSet`] within an
 //! iteration budget; on failure the platform follows the classical washout (run
-//! alongside) through a third-order follower for that step, so it never jumps.
+//! alongside) through a third-order follower for that step, braked per axis
+//! inside the `[envelope]`, so it never jumps. Every output then passes the
+//! washout's leg-space limiter ([`ActuatorSpaceLimiter`]), which a solved step
+//! never needs and a follower may.
 
 mod config;
 
@@ -27,6 +30,7 @@ pub use config::{Algorithm, CueingConfig, MpcConfig};
 
 use crate::config::WashoutConfig;
 use crate::hold::InputHold;
+use crate::leg_limits::{ActuatorBounds, ActuatorSpaceLimiter, ActuatorState};
 use crate::perception::VestibularParams;
 use crate::washout::{AircraftInput, CueInput, CueOutput, Washout, to_trajectory};
 use crate::workspace::Motion1;
@@ -276,6 +280,11 @@ pub struct MpcCueing {
     dt_s: f64,
     classical: Washout,
     hold: InputHold,
+    /// Per pose axis, the `[envelope]` limits a fallback step's follower keeps.
+    fallback_bounds: [ActuatorBounds; AXES],
+    /// The washout's actuator-space limits on every output: the QP keeps the
+    /// legs inside them, a fallback step's follower may not.
+    leg_guard: ActuatorSpaceLimiter,
     horizon: Horizon,
     solver: DualActiveSet,
     /// `K = H^-1 F`, row-major: the unconstrained moves are `-K x`.
@@ -447,11 +456,21 @@ impl MpcCueing {
         let margin_m = washout.workspace.stroke_margin_m + config.linearisation_margin_m;
         let mut horizon = Horizon::new(&lengths, model, margin_m, limits);
         horizon.set_leg_acceleration_limit(config.leg_acceleration_limit_mps2);
+        let w = config.fallback_frequency_rad_s;
+        let fallback_bounds = std::array::from_fn(|axis| ActuatorBounds {
+            position: [-limits.pose[axis], limits.pose[axis]],
+            speed: limits.velocity[axis],
+            acceleration: limits.acceleration[axis],
+            // The full acceleration built up or released in one time constant.
+            jerk: w * limits.acceleration[axis],
+        });
         Ok(Self {
             config: *config,
             model: model.clone(),
             dt_s: dt,
             hold: InputHold::new(&washout.hold, dt),
+            fallback_bounds,
+            leg_guard: ActuatorSpaceLimiter::new(model, &washout.workspace, dt)?,
             classical,
             horizon,
             solver,
@@ -484,6 +503,12 @@ impl MpcCueing {
         self.fallbacks
     }
 
+    /// Steps on which the leg guard braked a leg off the MPC's output (a
+    /// fallback step's follower, or the linearisation's error).
+    pub fn leg_limited_steps(&self) -> u64 {
+        self.leg_guard.governed_steps()
+    }
+
     /// Constraints dropped from the QP's active set over all solves.
     pub fn solver_drops(&self) -> u64 {
         self.solver.drops()
@@ -502,6 +527,7 @@ impl MpcCueing {
     /// state and the classical washout run alongside settled.
     pub fn settled_at_neutral(&self, tolerance: f64) -> bool {
         self.hold.at_neutral(tolerance)
+            && self.leg_guard.following()
             && self.state.iter().all(|value| value.abs() <= tolerance)
             && self.classical.settled_at_neutral(tolerance)
     }
@@ -526,7 +552,9 @@ impl MpcCueing {
             rate: axes[axis][1],
             acceleration: axes[axis][2],
         });
-        let reference = to_trajectory(&self.hold.step(&own, holding));
+        let reference = self
+            .leg_guard
+            .apply(&to_trajectory(&self.hold.step(&own, holding)));
         let output = CueOutput {
             time_s: self.steps as f64 * self.dt_s,
             reference,
@@ -601,7 +629,9 @@ impl MpcCueing {
     }
 
     /// The jerk of a third-order critically damped follower of the classical
-    /// washout's reference `classical`, from the platform's `axes`.
+    /// washout's reference `classical`, from the platform's `axes`, braked per
+    /// axis so that each stays inside the `[envelope]` (as the leg limiter
+    /// brakes a leg, [`ActuatorBounds::safe_jerk`]).
     fn follow(&self, axes: &[[f64; 3]; AXES], classical: &CueOutput) -> [f64; AXES] {
         let w = self.config.fallback_frequency_rad_s;
         let reference = &classical.reference;
@@ -625,7 +655,15 @@ impl MpcCueing {
                 (rates[axis - 3], accelerations[axis - 3])
             };
             let [p, v, a] = axes[axis];
-            w * w * w * (pose[axis] - p) + 3.0 * w * w * (rate - v) + 3.0 * w * (acceleration - a)
+            let wanted = w * w * w * (pose[axis] - p)
+                + 3.0 * w * w * (rate - v)
+                + 3.0 * w * (acceleration - a);
+            let state = ActuatorState {
+                position: p,
+                speed: v,
+                acceleration: a,
+            };
+            self.fallback_bounds[axis].safe_jerk(&state, wanted, self.dt_s)
         })
     }
 
