@@ -376,6 +376,30 @@ impl ActuatorSpaceLimiter {
         self.actuators.iter().all(|actuator| actuator.following)
     }
 
+    /// `pose` scaled towards neutral by the largest factor (within 1e-7) at
+    /// which every actuator is inside its travel less the margin and every rod
+    /// within [`ROD_REACH_LIMIT`]; `pose` itself when it already is. A target to
+    /// aim at: the trajectory towards it still goes through [`Self::apply`].
+    pub fn reachable_pose(&self, pose: &Pose) -> Pose {
+        let inside =
+            |factor: f64| {
+                self.model
+                    .actuator_kinematics(&(pose * factor))
+                    .is_ok_and(|actuators| {
+                        actuators.reach_used <= ROD_REACH_LIMIT
+                            && actuators.positions.iter().zip(&self.bounds).all(
+                                |(position, bounds)| {
+                                    (bounds.position[0]..=bounds.position[1]).contains(position)
+                                },
+                            )
+                    })
+            };
+        if !pose.iter().all(|value| value.is_finite()) || inside(1.0) {
+            return *pose;
+        }
+        pose * platform::largest_inside(0.0, 1.0, BISECTIONS, inside)
+    }
+
     /// The reference's actuator positions, speeds and accelerations; an error
     /// when a rod cannot close or uses more than [`ROD_REACH_LIMIT`] of its reach.
     fn actuator_motion(

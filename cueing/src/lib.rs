@@ -37,4 +37,4 @@ pub use dispatch::Cueing;
 pub use hold::HoldConfig;
 pub use mpc::{Algorithm, CueingConfig, MotionLimits, MpcConfig, MpcCueing};
 pub use scoring::PerceptionConfig;
-pub use washout::{AircraftInput, CueInput, CueOutput, Washout};
+pub use washout::{AircraftInput, CueInput, CueOutput, Washout, to_trajectory};

@@ -400,7 +400,7 @@ fn body_rates_to_euler_rates(roll: f64, pitch: f64) -> Matrix3<f64> {
 
 /// Pose, twist and twist rate from per-axis Euler-coordinate motion:
 /// `omega = E beta_dot`, `omega_dot = E beta_ddot + E_dot beta_dot`.
-pub(crate) fn to_trajectory(motion: &[Motion1; 6]) -> TaskTrajectory {
+pub fn to_trajectory(motion: &[Motion1; 6]) -> TaskTrajectory {
     let pose = Pose::from_fn(|axis, _| motion[axis].value);
     let euler_rates = Vector3::new(motion[3].rate, motion[4].rate, motion[5].rate);
     let euler_accelerations = Vector3::new(

@@ -105,8 +105,9 @@ pub fn load(path: Option<&Path>) -> anyhow::Result<LoadedConfig> {
 }
 
 /// As [`load`], for commands that look at the geometry alone (`platform`): the
-/// checks of the driver settings against the geometry (the `[envelope]` pose
-/// box and the load at its corners) come back as warnings, not errors.
+/// checks of the driver settings against the geometry (the load at the
+/// `[envelope]` pose box's corners) come back as warnings, not errors, with a
+/// warning where the box reaches beyond the actuators.
 pub fn load_geometry(path: Option<&Path>) -> anyhow::Result<(LoadedConfig, Vec<String>)> {
     load_with(path, Checks::DriverAsWarnings)
 }
@@ -130,17 +131,26 @@ fn load_with(path: Option<&Path>, checks: Checks) -> anyhow::Result<(LoadedConfi
 }
 
 /// The payload's weight must leave the legs force to move it at every corner of
-/// the envelope's pose box.
+/// the envelope's pose box the legs reach (the others are never commanded).
 fn check_envelope_load(
     model: &PlatformModel,
     envelope: &Envelope,
 ) -> Result<(), platform::ConfigError> {
-    let corners = (0..64u32).map(|corner| {
-        platform::Pose::from_fn(|axis, _| {
-            let sign = if corner >> axis & 1 == 1 { 1.0 } else { -1.0 };
-            sign * envelope.pose[axis]
+    let [shortest_m, longest_m] = model.stroke_m();
+    let corners = (0..64u32)
+        .map(|corner| {
+            platform::Pose::from_fn(|axis, _| {
+                let sign = if corner >> axis & 1 == 1 { 1.0 } else { -1.0 };
+                sign * envelope.pose[axis]
+            })
         })
-    });
+        .filter(|pose| {
+            model
+                .legs(pose)
+                .lengths_m
+                .iter()
+                .all(|length| (shortest_m..=longest_m).contains(length))
+        });
     model.check_static_load(corners, "envelope.pose")
 }
 
@@ -196,17 +206,24 @@ fn load_text_with(
     cueing.validate().with_context(invalid)?;
     let envelope: Envelope = platform::table_from_toml(text, "envelope").with_context(invalid)?;
     envelope.validate().with_context(invalid)?;
-    // Every pose the envelope allows must be one the legs can reach ...
-    driver_check(cueing::workspace::check_pose_box(
-        &model,
-        &envelope.pose,
-        0.0,
-        "envelope.pose",
-    ))?;
-    // ... and one where the payload's weight leaves the legs force to move it.
+    // Poses of the envelope the actuators cannot reach are no error where it
+    // drives: the driver brakes each actuator before its travel less the margin
+    // (`serve::DriverLoop`). `platform describe` says where they are.
+    let unreachable_envelope = match checks {
+        Checks::DriverAsWarnings => {
+            cueing::workspace::check_pose_box(&model, &envelope.pose, 0.0, "envelope.pose").err()
+        }
+        Checks::Strict => None,
+    };
+    // The payload's weight must leave the legs force to move it where they reach.
     if model.is_force_driven() {
         driver_check(check_envelope_load(&model, &envelope))?;
     }
+    warnings.extend(unreachable_envelope.map(|error| {
+        format!(
+            "config {source}: {error} (`serve` does not command these poses: it brakes each actuator before its travel less washout.workspace's margin)"
+        )
+    }));
     let moog: BridgeConfig = platform::table_from_toml(text, "moog").with_context(invalid)?;
     moog.validate().with_context(invalid)?;
     let perception = PerceptionConfig::from_toml(text).with_context(invalid)?;

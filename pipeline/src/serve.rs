@@ -19,6 +19,8 @@ use std::sync::Arc;
 use anyhow::Context;
 use controller::Scheme;
 use cueing::AircraftInput;
+use cueing::leg_limits::ActuatorSpaceLimiter;
+use cueing::workspace::Motion1;
 use ipc::recording::Frame;
 use ipc::transport::{Publish, Subscribe, Transport};
 use ipc::{
@@ -69,6 +71,49 @@ pub fn drive_command(model: &platform::PlatformModel, pose: [f64; 6]) -> DriveCo
         pose,
         actuator_positions: positions,
     }
+}
+
+/// The limits the driver holds each actuator to: its travel less
+/// `[washout.workspace]`'s margin and its own speed limit. The acceleration
+/// bound is twice what the envelope's accelerations make at neutral on the
+/// busiest actuator, and the jerk bound changes that in one period, so the
+/// limits brake only near the travel's ends and never fight the envelope.
+fn driver_actuator_limits(
+    config: &LoadedConfig,
+    period_s: f64,
+) -> anyhow::Result<ActuatorSpaceLimiter> {
+    let model = &config.model;
+    let jacobian = model
+        .actuator_kinematics(&Pose::zeros())
+        .context("actuator kinematics at neutral")?
+        .jacobian;
+    let acceleration = 2.0
+        * (0..6)
+            .map(|actuator| {
+                (0..6)
+                    .map(|axis| {
+                        jacobian[(actuator, axis)].abs() * config.envelope.acceleration[axis]
+                    })
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max);
+    let mut workspace = config.washout.workspace;
+    workspace.leg_speed_limit_mps = model.velocity_limit_mps();
+    workspace.leg_acceleration_limit_mps2 = acceleration;
+    workspace.leg_jerk_limit_mps3 = acceleration / period_s;
+    workspace.arm_speed_limit_rad_s = model.actuator_speed_limit();
+    workspace.arm_acceleration_limit_rad_s2 = acceleration;
+    workspace.arm_jerk_limit_rad_s3 = acceleration / period_s;
+    Ok(ActuatorSpaceLimiter::new(model, &workspace, period_s)?)
+}
+
+/// The envelope's output as a trajectory: its per-axis rates are Euler rates.
+fn enveloped_trajectory(limiter: &EnvelopeLimiter) -> platform::TaskTrajectory {
+    cueing::to_trajectory(&std::array::from_fn(|axis| Motion1 {
+        value: limiter.position()[axis],
+        rate: limiter.velocity()[axis],
+        acceleration: limiter.acceleration()[axis],
+    }))
 }
 
 /// Every element within `tolerance` of zero.
@@ -658,8 +703,10 @@ impl<T: Transport> Periodic for PlantLoop<T> {
 }
 
 /// Drives a motion base (a Moog-style base, a DIY rig, or the simulated base)
-/// through [`Driver`]. The newest reference goes through the envelope to the
-/// base at the driver's rate. It engages whenever input is live and the base is
+/// through [`Driver`]. The newest reference goes through the envelope and the
+/// actuator-space limits (`[washout.workspace]`: each leg or arm braked before
+/// its travel less the margin, whatever the envelope allows) to the base at the
+/// driver's rate. It engages whenever input is live and the base is
 /// idle (again after an input gap, never after a fault), ramps in along the
 /// envelope from neutral, and on a stop, input loss or a dead upstream stage
 /// fades to neutral and parks. Each time live input does not engage it, it says why.
@@ -670,6 +717,7 @@ pub struct DriverLoop<T: Transport> {
     period_s: f64,
     model: platform::PlatformModel,
     limiter: EnvelopeLimiter,
+    actuator_limits: ActuatorSpaceLimiter,
     peers: Arc<PeerStates>,
     input_timeout_s: f64,
     latest: Latest<PlatformReference>,
@@ -696,6 +744,7 @@ impl<T: Transport> DriverLoop<T> {
             period_s,
             model: context.config.model.clone(),
             limiter: EnvelopeLimiter::new(context.config.envelope)?,
+            actuator_limits: driver_actuator_limits(context.config, period_s)?,
             peers: context.peers.clone(),
             input_timeout_s: context.input_timeout_s,
             latest: Latest::default(),
@@ -737,9 +786,18 @@ impl<T: Transport> Periodic for DriverLoop<T> {
             Some(reference) if follow => reference.pose,
             _ => [0.0; 6],
         };
-        let pose = self.limiter.step(&target, self.period_s);
+        // Aim only at poses the actuators reach; the envelope's way there may
+        // still leave that set, and the actuator limits brake it.
+        let reachable = self.actuator_limits.reachable_pose(&Pose::from(target));
+        self.limiter
+            .step(&array6(reachable.as_slice()), self.period_s);
+        let limited = self
+            .actuator_limits
+            .apply(&enveloped_trajectory(&self.limiter));
+        let pose = array6(limited.pose.as_slice());
         let at_rest = at_neutral(&pose, PARK_POSE_AT_NEUTRAL)
-            && at_neutral(self.limiter.velocity(), PARK_VELOCITY_AT_REST);
+            && at_neutral(self.limiter.velocity(), PARK_VELOCITY_AT_REST)
+            && self.actuator_limits.following();
         let wants_park = stopping || (!live && self.engage_requested);
         if wants_park && at_rest && self.parking_since.is_none() {
             self.driver.park();

@@ -784,6 +784,105 @@ fn late_engage_and_dead_peer_over_iceoryx2() {
     engages_late_and_smoothly_and_fades_on_a_lost_stage(iceoryx());
 }
 
+/// An envelope far wider than the legs reach (every axis at once): wild
+/// references reach the base with every leg inside the stroke less the
+/// washout's margin, by the platform's own inverse kinematics, and no faster
+/// than the actuators' speed limit; a stop parks it at neutral.
+#[test]
+fn the_legs_hold_when_the_envelope_reaches_beyond_them() {
+    let transport = InProcess::new();
+    let mut config = config();
+    config.envelope.pose = [0.8, 0.8, 0.5, 0.5, 0.5, 0.5];
+    config.envelope.velocity = [1.5; 6];
+    config.envelope.acceleration = [10.0; 6];
+    let workspace = config.washout.workspace;
+    let peers = PeerStates::new();
+    let context = context(&transport, &config, &peers);
+    let mut references = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    let commands = Arc::new(Mutex::new(Vec::new()));
+    let base = RecordingBase {
+        commands: commands.clone(),
+        state: DriveState::Idle,
+    };
+    let period_s = 0.01;
+    let mut driver = DriverLoop::new(&context, Box::new(base), period_s).expect("driver");
+    let mut lockstep = Lockstep::new(vec![&mut driver]);
+    let mut step = 0u64;
+    lockstep.run(0.5, |_| {
+        references
+            .publish(&PlatformReference {
+                engaged: 1,
+                ..PlatformReference::default()
+            })
+            .expect("publish");
+    });
+    lockstep.run(8.0, |_| {
+        step += 1;
+        let sign = if step % 150 < 75 { 1.0 } else { -1.0 };
+        references
+            .publish(&PlatformReference {
+                pose: [sign * 0.8, -sign * 0.8, sign * 0.5, 0.5, -sign * 0.5, 0.5],
+                engaged: 1,
+                ..PlatformReference::default()
+            })
+            .expect("publish");
+    });
+    lockstep.stop = Stop::Park;
+    let done = lockstep.run(20.0, |_| {});
+    let said = lockstep.said();
+    drop(lockstep);
+    assert!(done, "the driver parked: {said}");
+    let commands = commands.lock().expect("not poisoned");
+    let model = &config.model;
+    let [shortest_m, longest_m] = model.stroke_m();
+    let margin_m = workspace.stroke_margin_m;
+    let legs: Vec<Vec<f64>> = commands
+        .iter()
+        .map(|command| {
+            let lengths = model
+                .inverse_kinematics(&platform::Pose::from(command.pose))
+                .expect("every commanded pose is reachable")
+                .lengths_m;
+            for (leg, (length, sent)) in lengths.iter().zip(command.actuator_positions).enumerate()
+            {
+                assert!(
+                    (length - sent).abs() < 1e-9,
+                    "leg {}: {length} {sent}",
+                    leg + 1
+                );
+            }
+            lengths.iter().copied().collect()
+        })
+        .collect();
+    let least_spare = legs
+        .iter()
+        .flatten()
+        .map(|length| (length - shortest_m).min(longest_m - length))
+        .fold(f64::INFINITY, f64::min);
+    let fastest = legs
+        .windows(2)
+        .flat_map(|pair| (0..6).map(|leg| ((pair[1][leg] - pair[0][leg]) / period_s).abs()))
+        .fold(0.0f64, f64::max);
+    eprintln!("least spare stroke {least_spare:.5} m, fastest leg {fastest:.4} m/s");
+    // The references' corners are far outside the stroke: the legs got near its end ...
+    assert!(least_spare < margin_m + 0.02, "{least_spare}");
+    // ... and never past the margin, nor faster than the limit.
+    assert!(least_spare >= margin_m - 1e-9, "{least_spare}");
+    // (Finite differences: the speed within a period may peak a little above
+    // its value at the period's ends.)
+    assert!(
+        fastest <= model.velocity_limit_mps() * (1.0 + 1e-3),
+        "{fastest}"
+    );
+    let last = commands.last().expect("commands").pose;
+    assert!(
+        last.iter().all(|v| v.abs() < 1e-4),
+        "parked at neutral: {last:?}"
+    );
+}
+
 #[test]
 fn envelope_in_process() {
     the_envelope_holds_whatever_the_references(InProcess::new());

@@ -43,10 +43,10 @@ fn the_fitted_small_rig_flies_the_take_off_on_most_of_its_stroke() {
     let dir = tempfile::tempdir().expect("temp dir");
     let fitted = dir.path().join("rig.toml");
     let fitted = fitted.to_str().expect("utf-8");
-    // As written, the small rig's envelope (the reference hexapod's) does not fit.
+    // As written, the small rig's washout limits (the reference hexapod's) do not fit.
     let output = motioncue(&["fly", "--config", SMALL_RIG, "--duration", "1"]);
     assert!(!output.status.success());
-    assert!(String::from_utf8_lossy(&output.stderr).contains("envelope.pose"));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("washout.workspace"));
 
     let fit: Value = serde_json::from_slice(succeeded(&motioncue(&[
         "platform", "fit", "--config", SMALL_RIG, "--out", fitted, "--json",

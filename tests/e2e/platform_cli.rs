@@ -184,8 +184,8 @@ fn envelope_and_moog_tables_are_validated() {
         std::fs::write(&path, reference.replace(from, to)).expect("write");
         let path = path.to_str().expect("utf-8");
         if expected == "envelope.pose" {
-            // `platform describe` looks at the geometry: an envelope the legs
-            // cannot reach is a warning there, and an error where it drives.
+            // `platform describe` warns of an envelope the legs cannot reach;
+            // where it drives it is no error, as the driver brakes the legs.
             let output = motioncue(&["platform", "describe", "--config", path]);
             assert!(output.status.success());
             let stderr = String::from_utf8_lossy(&output.stderr);
@@ -202,7 +202,10 @@ fn envelope_and_moog_tables_are_validated() {
                 "--output",
                 "/nonexistent-dir/x.csv",
             ]));
-            assert!(stderr.contains(expected), "{expected}: {stderr}");
+            assert!(
+                !stderr.contains(expected) && stderr.contains("/nonexistent"),
+                "{expected}: {stderr}"
+            );
             continue;
         }
         let stderr = stderr_of(&motioncue(&["platform", "describe", "--config", path]));
