@@ -35,6 +35,9 @@ fn moderate(k: usize) -> CueInput {
 mod support;
 use support::aggressive_motion as aggressive;
 
+#[path = "../tests/support/clarabel_qp.rs"]
+mod clarabel_qp;
+
 fn stage() -> MpcCueing {
     let model = PlatformConfig::reference_hexapod()
         .validate()
@@ -74,9 +77,44 @@ fn distribution(name: &str, input: fn(usize) -> CueInput, steps: usize) {
     );
 }
 
+/// The same steps' QPs solved by clarabel instead (set-up and solve, one by
+/// one): what the MPC would take with it.
+fn clarabel_distribution(name: &str, input: fn(usize) -> CueInput, steps: usize, every: usize) {
+    let mut mpc = stage();
+    mpc.record_qps();
+    let mut times_us = Vec::new();
+    let mut iterations = Vec::new();
+    for k in 0..steps {
+        mpc.step_input(&AircraftInput::Running(input(k)));
+        if k % every != 0 {
+            continue;
+        }
+        let qp = mpc.last_qp().expect("recorded").clone();
+        let started = Instant::now();
+        let solved = clarabel_qp::solve_with_clarabel(black_box(&qp));
+        times_us.push(started.elapsed().as_secs_f64() * 1e6);
+        iterations.push(solved.map_or(0, |(_, iterations)| iterations));
+    }
+    let count = times_us.len();
+    let mean = times_us.iter().sum::<f64>() / count as f64;
+    times_us.sort_by(f64::total_cmp);
+    let at = |q: f64| times_us[((count as f64 * q) as usize).min(count - 1)];
+    println!(
+        "clarabel/{name}: {count} QPs, mean {mean:.1} us, p50 {:.1} us, p99 {:.1} us, largest {:.1} us; \
+         {:.1} interior-point iterations per QP, at most {}",
+        at(0.5),
+        at(0.99),
+        times_us[count - 1],
+        iterations.iter().sum::<u32>() as f64 / count as f64,
+        iterations.iter().max().unwrap_or(&0)
+    );
+}
+
 fn mpc_step(c: &mut Criterion) {
     distribution("moderate", moderate, 20_000);
     distribution("aggressive", aggressive, 20_000);
+    clarabel_distribution("moderate", moderate, 20_000, 20);
+    clarabel_distribution("aggressive", aggressive, 20_000, 20);
     for (name, input) in [
         ("mpc/step moderate", moderate as fn(usize) -> CueInput),
         ("mpc/step aggressive", aggressive),

@@ -35,6 +35,6 @@ pub use config::{
 };
 pub use dispatch::Cueing;
 pub use hold::HoldConfig;
-pub use mpc::{Algorithm, CueingConfig, MotionLimits, MpcConfig, MpcCueing};
+pub use mpc::{Algorithm, CueingConfig, DenseQp, MotionLimits, MpcConfig, MpcCueing};
 pub use scoring::PerceptionConfig;
 pub use washout::{AircraftInput, CueInput, CueOutput, Washout, to_trajectory};

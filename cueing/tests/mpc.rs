@@ -42,6 +42,9 @@ fn mpc(config: &MpcConfig, limits: &MotionLimits) -> MpcCueing {
 #[path = "support/aggressive.rs"]
 mod support;
 
+#[path = "support/clarabel_qp.rs"]
+mod clarabel_qp;
+
 fn aggressive(k: usize) -> AircraftInput {
     AircraftInput::Running(support::aggressive_motion(k))
 }
@@ -255,7 +258,7 @@ fn a_tiny_iteration_budget_falls_back_to_the_classical_washout_without_a_jump() 
     // legs, steep on this rig, at under their 0.8 m/s limit): no faster than that.
     assert!(dp <= 1.05 * 1.3 * dt, "{dp}");
     assert!(da < 0.5, "{da}");
-    // The follower brakes each axis inside the envelope, and the leg guard
+    // The follower brakes each axis inside its pose limits, and the leg guard
     // keeps every leg inside the stroke less the margin.
     for output in &outputs {
         for (value, limit) in output.reference.pose.iter().zip(limits.pose) {
@@ -292,6 +295,51 @@ fn a_fallback_follower_keeps_the_legs_inside_the_stroke_when_the_box_does_not() 
     assert_eq!(stage.fallback_steps(), 6000);
     assert!(spare >= margin, "a leg came {spare} m from its stroke end");
     assert!(da < 1.0, "{da}");
+}
+
+/// The dual active-set solver against clarabel, a maintained interior-point
+/// solver written independently, on the QPs of real steps with the legs
+/// binding: both feasible, the same optimum.
+#[test]
+fn the_qp_solver_agrees_with_clarabel_on_real_steps() {
+    let mut stage = mpc(&MpcConfig::default(), &wide_envelope());
+    stage.record_qps();
+    let (mut compared, mut with_active) = (0, 0);
+    let (mut worst_objective, mut worst_move, mut worst_violation) = (0.0f64, 0.0f64, 0.0f64);
+    for k in 0..3000 {
+        stage.step_input(&aggressive(k));
+        if k % 30 != 29 {
+            continue;
+        }
+        let qp = stage.last_qp().expect("recorded");
+        let ours = qp
+            .solution
+            .as_ref()
+            .expect("this input solves within the budget");
+        let (theirs, _) = clarabel_qp::solve_with_clarabel(qp)
+            .unwrap_or_else(|status| panic!("step {k}: clarabel: {status:?}"));
+        let (objective, reference) = (qp.objective(ours), qp.objective(&theirs));
+        worst_objective =
+            worst_objective.max((objective - reference).abs() / reference.abs().max(1e-12));
+        let scale = theirs.iter().fold(0.0f64, |m, u| m.max(u.abs())).max(1e-9);
+        let moved = ours
+            .iter()
+            .zip(&theirs)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        worst_move = worst_move.max(moved / scale);
+        worst_violation = worst_violation.max(qp.largest_violation(ours));
+        compared += 1;
+        if qp.largest_violation(&theirs) > -1e-6 {
+            with_active += 1;
+        }
+    }
+    eprintln!(
+        "{compared} QPs, {with_active} with constraints active: objective off by at most {worst_objective:.2e} (relative), moves by {worst_move:.2e} of the largest, constraints violated by at most {worst_violation:.2e}"
+    );
+    assert!(with_active > compared / 4, "the constraints bind");
+    assert!(worst_objective < 1e-6, "{worst_objective}");
+    assert!(worst_move < 5e-3, "{worst_move}");
+    assert!(worst_violation < 1e-8, "{worst_violation}");
 }
 
 #[test]

@@ -17,7 +17,7 @@
 //! the Jacobian. It is solved by [`qp::DualActiveSet`] within an
 //! iteration budget; on failure the platform follows the classical washout (run
 //! alongside) through a third-order follower for that step, braked per axis
-//! inside the `[envelope]`, so it never jumps. Every output then passes the
+//! inside the pose, velocity and acceleration limits, so it never jumps. Every output then passes the
 //! washout's leg-space limiter ([`ActuatorSpaceLimiter`]), which a solved step
 //! never needs and a follower may.
 
@@ -272,6 +272,55 @@ impl Constraints for Horizon {
     }
 }
 
+/// One step's QP written out densely, `min 1/2 u' H u + q' u` subject to
+/// `A u >= b`, with the solution this stage found: to check the solver against
+/// another and to benchmark one ([`MpcCueing::record_qps`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct DenseQp {
+    /// Number of moves (variables).
+    pub variables: usize,
+    /// `H`, row-major, `variables` x `variables`.
+    pub hessian: Vec<f64>,
+    /// `q`.
+    pub linear: Vec<f64>,
+    /// `A`, row-major, one row per constraint.
+    pub rows: Vec<f64>,
+    /// `b`.
+    pub lower_bounds: Vec<f64>,
+    /// The moves this stage's solver found, when it found them (else `None`:
+    /// the step fell back).
+    pub solution: Option<Vec<f64>>,
+}
+
+impl DenseQp {
+    /// `1/2 u' H u + q' u`.
+    pub fn objective(&self, u: &[f64]) -> f64 {
+        let n = self.variables;
+        (0..n)
+            .map(|i| {
+                let row = &self.hessian[i * n..(i + 1) * n];
+                u[i] * (0.5 * row.iter().zip(u).map(|(h, x)| h * x).sum::<f64>() + self.linear[i])
+            })
+            .sum()
+    }
+
+    /// The largest `b_i - a_i' u` (positive: violated).
+    pub fn largest_violation(&self, u: &[f64]) -> f64 {
+        let n = self.variables;
+        self.lower_bounds
+            .iter()
+            .enumerate()
+            .map(|(i, b)| {
+                b - self.rows[i * n..(i + 1) * n]
+                    .iter()
+                    .zip(u)
+                    .map(|(a, x)| a * x)
+                    .sum::<f64>()
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
 /// The model-predictive cueing stage.
 #[derive(Debug, Clone)]
 pub struct MpcCueing {
@@ -280,7 +329,7 @@ pub struct MpcCueing {
     dt_s: f64,
     classical: Washout,
     hold: InputHold,
-    /// Per pose axis, the `[envelope]` limits a fallback step's follower keeps.
+    /// Per pose axis, the limits a fallback step's follower keeps (the QP's).
     fallback_bounds: [ActuatorBounds; AXES],
     /// The washout's actuator-space limits on every output: the QP keeps the
     /// legs inside them, a fallback step's follower may not.
@@ -289,6 +338,10 @@ pub struct MpcCueing {
     solver: DualActiveSet,
     /// `K = H^-1 F`, row-major: the unconstrained moves are `-K x`.
     gain: Vec<f64>,
+    /// `H`, row-major, kept for [`DenseQp`] only.
+    hessian: Vec<f64>,
+    /// The last step's QP, when recording ([`Self::record_qps`]).
+    recorded: Option<Box<DenseQp>>,
     /// One step's transition, row-major, and its jerk input matrix.
     step_state: Vec<f64>,
     step_input: Vec<f64>,
@@ -448,6 +501,7 @@ impl MpcCueing {
         };
         let solver = DualActiveSet::new(&hessian)
             .ok_or_else(|| inconsistent("the QP's Hessian is not positive definite"))?;
+        let hessian_row_major = row_major(&hessian);
         let gain = hessian
             .cholesky()
             .ok_or_else(|| inconsistent("the QP's Hessian is not positive definite"))?
@@ -475,6 +529,8 @@ impl MpcCueing {
             horizon,
             solver,
             gain: row_major(&gain),
+            hessian: hessian_row_major,
+            recorded: None,
             step_state: row_major(&step_state),
             step_input: row_major(&step_input),
             state: vec![0.0; STATES],
@@ -521,6 +577,17 @@ impl MpcCueing {
 
     pub fn config(&self) -> &MpcConfig {
         &self.config
+    }
+
+    /// From now on, write each step's QP out ([`Self::last_qp`]). That
+    /// allocates every step: for tests and benchmarks, never a real run.
+    pub fn record_qps(&mut self) {
+        self.recorded = Some(Box::default());
+    }
+
+    /// The last step's QP, when recording and a step has solved one.
+    pub fn last_qp(&self) -> Option<&DenseQp> {
+        self.recorded.as_deref().filter(|qp| qp.variables > 0)
     }
 
     /// As [`Washout::settled_at_neutral`]: the hold at neutral, every model
@@ -613,11 +680,17 @@ impl MpcCueing {
                 .map(|(k, x)| k * x)
                 .sum::<f64>();
         }
+        if self.recorded.is_some() {
+            self.record_qp();
+        }
         let solved = self.solver.solve(
             &mut self.moves,
             &mut self.horizon,
             self.config.max_iterations,
         );
+        if let Some(recorded) = self.recorded.as_mut() {
+            recorded.solution = solved.is_ok().then(|| self.moves.clone());
+        }
         let iterations = match solved {
             Ok(iterations) => iterations,
             Err(_) => self.config.max_iterations,
@@ -628,10 +701,46 @@ impl MpcCueing {
         (solved.is_ok() && jerk.iter().all(|j| j.is_finite())).then_some(jerk)
     }
 
+    /// Writes this step's QP into `recorded`: `q = -H u0` from the
+    /// unconstrained optimum `u0` in `moves`, and every constraint's row.
+    fn record_qp(&mut self) {
+        let n = self.moves.len();
+        let hessian = &self.hessian;
+        let linear = (0..n)
+            .map(|i| {
+                -hessian[i * n..(i + 1) * n]
+                    .iter()
+                    .zip(&self.moves)
+                    .map(|(h, u)| h * u)
+                    .sum::<f64>()
+            })
+            .collect();
+        let count = self.horizon.blocks * QUANTITIES * 2;
+        let zeros = vec![0.0; n];
+        let mut normal = vec![0.0; n];
+        let mut support = vec![0; n];
+        let mut rows = Vec::with_capacity(count * n);
+        let mut lower_bounds = Vec::with_capacity(count);
+        for id in 0..count {
+            normal.fill(0.0);
+            self.horizon.normal(id, &mut normal, &mut support);
+            rows.extend_from_slice(&normal);
+            lower_bounds.push(-self.horizon.slack(id, &zeros));
+        }
+        self.recorded = Some(Box::new(DenseQp {
+            variables: n,
+            hessian: self.hessian.clone(),
+            linear,
+            rows,
+            lower_bounds,
+            solution: None,
+        }));
+    }
+
     /// The jerk of a third-order critically damped follower of the classical
     /// washout's reference `classical`, from the platform's `axes`, braked per
-    /// axis so that each stays inside the `[envelope]` (as the leg limiter
-    /// brakes a leg, [`ActuatorBounds::safe_jerk`]).
+    /// axis so that each stays inside its limits (as the leg limiter brakes a
+    /// leg, [`ActuatorBounds::safe_jerk`]).
     fn follow(&self, axes: &[[f64; 3]; AXES], classical: &CueOutput) -> [f64; AXES] {
         let w = self.config.fallback_frequency_rad_s;
         let reference = &classical.reference;
