@@ -29,7 +29,7 @@ use ipc::{
 };
 use motion_base::envelope::EnvelopeLimiter;
 use motion_base::{DriveCommand, DriveState, Driver};
-use platform::{ForwardKinematics, LegVector, Pose};
+use platform::{ForwardKinematics, LegVector, Pose, TaskTrajectory, Twist};
 
 use crate::clock::{Clock, Stop, StopRequest, Ticker};
 use crate::config::LoadedConfig;
@@ -555,7 +555,7 @@ pub struct PlantLoop<T: Transport> {
     forward_kinematics: ForwardKinematics,
     last_command: Latest<ActuatorCommand>,
     /// Its own controller and the pose it parks from, while the controller is lost.
-    parker: Option<(ControllerStage, PlatformReference)>,
+    parker: Option<ControllerStage>,
     /// Whether the parker, once faded out, has parked the platform.
     parker_check: ParkCheck,
     parked: bool,
@@ -641,25 +641,28 @@ impl<T: Transport> Periodic for PlantLoop<T> {
                 .forward_kinematics
                 .solve(self.plant.model(), &legs)
                 .context("forward kinematics of the measured legs")?;
-            let from = PlatformReference {
-                time_ns: nanos_from_seconds(now_s),
-                pose: array6(pose.as_slice()),
-                ..PlatformReference::default()
-            };
-            let stage = ControllerStage::new(
+            let mut stage = ControllerStage::new(
                 &self.config,
                 Scheme::FdoRtsDirectionPreserving,
                 self.plant.feedback(),
                 1.0,
             )?;
-            self.parker = Some((stage, from));
+            // The parker stands for the base's own servo loop, which measures
+            // its actuators' speeds: it takes the platform over as it moves and
+            // brings it to rest, never stopping it dead.
+            stage.start_on(&TaskTrajectory {
+                pose,
+                twist: self.plant.truth().twist,
+                twist_rate: Twist::zeros(),
+            })?;
+            self.parker = Some(stage);
             say(out, StageName::Plant, now_s, "controller lost: parking")?;
         }
         let mut command = ActuatorCommand::default();
-        if let Some((stage, from)) = &mut self.parker {
+        if let Some(stage) = &mut self.parker {
             let feedback = *self.plant.feedback();
             let input = ControllerInput {
-                reference: Some(from),
+                reference: None,
                 feedback: &feedback,
                 park: true,
                 emergency: false,

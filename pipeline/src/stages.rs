@@ -263,6 +263,19 @@ impl ControllerStage {
     }
 }
 
+impl ControllerStage {
+    /// Takes over a platform moving along `trajectory` (pose, twist): the
+    /// observers and the shaper start on it, and with no references the target
+    /// coasts to rest from it rather than stop dead.
+    pub fn start_on(&mut self, trajectory: &TaskTrajectory) -> anyhow::Result<()> {
+        self.controller
+            .start_on(trajectory)
+            .context("starting the controller on the platform's motion")?;
+        self.last_target = *trajectory;
+        Ok(())
+    }
+}
+
 impl Stage for ControllerStage {
     type Input<'a> = ControllerInput<'a>;
     type Output = ActuatorCommand;

@@ -80,6 +80,13 @@ impl MotionFeed {
     }
 }
 
+/// Surge swinging by 6 m/s^2 at 0.8 Hz from 0.5 s: the legs are moving fast
+/// at 3 s.
+fn surge_swinging(now_s: f64) -> Option<f64> {
+    let phase = std::f64::consts::TAU * 0.8 * (now_s - 0.5);
+    Some(if now_s >= 0.5 { 6.0 * phase.sin() } else { 0.0 })
+}
+
 /// No surge for 1 s, then 2 m/s^2 for good.
 fn surge_from_1_s(now_s: f64) -> Option<f64> {
     Some(if now_s >= 1.0 { 2.0 } else { 0.0 })
@@ -194,7 +201,8 @@ struct LegMotion {
     previous: Option<([f64; 6], f64)>,
     speed_mps: f64,
     speed_change_mps: f64,
-    last_speed: [f64; 6],
+    /// Each leg's speed over the last window, once there was one.
+    last_speed: Option<[f64; 6]>,
 }
 
 impl LegMotion {
@@ -206,14 +214,16 @@ impl LegMotion {
             return;
         }
         if let Some((lengths, at_s)) = self.previous {
-            for (leg, length) in lengths.iter().enumerate() {
-                let speed = (feedback.leg_length_m[leg] - length) / (now_s - at_s);
+            let speeds: [f64; 6] = std::array::from_fn(|leg| {
+                (feedback.leg_length_m[leg] - lengths[leg]) / (now_s - at_s)
+            });
+            for (leg, speed) in speeds.iter().enumerate() {
                 self.speed_mps = self.speed_mps.max(speed.abs());
-                self.speed_change_mps = self
-                    .speed_change_mps
-                    .max((speed - self.last_speed[leg]).abs());
-                self.last_speed[leg] = speed;
+                if let Some(last) = self.last_speed {
+                    self.speed_change_mps = self.speed_change_mps.max((speed - last[leg]).abs());
+                }
             }
+            self.last_speed = Some(speeds);
         }
         self.previous = Some((feedback.leg_length_m, now_s));
     }
@@ -226,7 +236,7 @@ impl LegMotion {
         );
         assert!(self.speed_mps < 0.3, "leg speed {} m/s", self.speed_mps);
         // The plant's parker taking over from a controller that died mid-surge
-        // changed a leg's speed by 0.040 m/s in 10 ms (4 m/s^2), the most of
+        // changed a leg's speed by 0.018 m/s in 10 ms (1.8 m/s^2), the most of
         // these scenarios.
         assert!(
             self.speed_change_mps < 0.05,
@@ -311,7 +321,7 @@ fn fades_to_neutral_when_input_stops<T: Transport>(transport: T) {
 
 /// The controller dies while the platform is displaced: the plant parks it
 /// with its own controller and holds it on the brakes.
-fn plant_parks_when_the_controller_dies<T: Transport>(transport: T) {
+fn plant_parks_when_the_controller_dies<T: Transport>(transport: T, surge: fn(f64) -> Option<f64>) {
     let config = config();
     let peers = PeerStates::new();
     let context = context(&transport, &config, &peers);
@@ -320,18 +330,26 @@ fn plant_parks_when_the_controller_dies<T: Transport>(transport: T) {
     let (mut cueing, mut controller, mut plant) = simulated_stages(&context, &peers);
     let mut motion_feed = MotionFeed::default();
     let mut feed = |now_s: f64, motions: &mut T::Publisher<AircraftMotion>| {
-        motion_feed.feed(now_s, motions, surge_from_1_s);
+        motion_feed.feed(now_s, motions, surge);
     };
     let mut displaced = 0.0;
+    let mut before = LegMotion::default();
     {
         let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller, &mut cueing]);
         lockstep.run(3.0, |now_s| {
             feed(now_s, &mut motions);
             while let Some(feedback) = feedback_seen.receive().expect("receive") {
                 displaced = offset_from_neutral(&config, &feedback);
+                before.see(&feedback, now_s);
             }
         });
     }
+    let speed_at_loss = before
+        .last_speed
+        .unwrap_or_default()
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    println!("fastest leg when the controller is lost: {speed_at_loss:.3} m/s");
     assert!(
         displaced > 1e-3,
         "the surge moved the platform: {displaced} m"
@@ -766,12 +784,12 @@ fn fade_on_input_loss_over_iceoryx2() {
 
 #[test]
 fn park_on_a_dead_controller_in_process() {
-    plant_parks_when_the_controller_dies(InProcess::new());
+    plant_parks_when_the_controller_dies(InProcess::new(), surge_from_1_s);
 }
 
 #[test]
 fn park_on_a_dead_controller_over_iceoryx2() {
-    plant_parks_when_the_controller_dies(iceoryx());
+    plant_parks_when_the_controller_dies(iceoryx(), surge_from_1_s);
 }
 
 #[test]
@@ -881,6 +899,11 @@ fn the_legs_hold_when_the_envelope_reaches_beyond_them() {
         last.iter().all(|v| v.abs() < 1e-4),
         "parked at neutral: {last:?}"
     );
+}
+
+#[test]
+fn park_on_a_dead_controller_mid_swing_in_process() {
+    plant_parks_when_the_controller_dies(InProcess::new(), surge_swinging);
 }
 
 #[test]
