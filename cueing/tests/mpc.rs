@@ -342,6 +342,69 @@ fn the_qp_solver_agrees_with_clarabel_on_real_steps() {
     assert!(worst_violation < 1e-8, "{worst_violation}");
 }
 
+/// The hobby crank-arm rig on the aggressive input: by the rig's own inverse
+/// kinematics, every reference's arms inside their limits less the margin and
+/// every rod within the leg limiter's share of its reach, which binds first, so
+/// that the limiter has nothing to brake.
+#[test]
+fn arms_and_rods_stay_inside_their_limits_on_a_crank_arm_rig() {
+    let text = include_str!("../../configs/crank-arm-hobby.toml");
+    let model = PlatformConfig::from_toml(text)
+        .expect("parses")
+        .validate()
+        .expect("valid");
+    let washout = WashoutConfig::from_toml(text).expect("washout");
+    let limits = MotionLimits {
+        pose: washout.workspace.axis_limits(),
+        velocity: [0.2, 0.2, 0.2, 0.5, 0.5, 0.5],
+        acceleration: [3.0, 3.0, 3.0, 5.0, 5.0, 5.0],
+    };
+    let mut stage = MpcCueing::new(&washout, &MpcConfig::default(), &model, &limits).expect("mpc");
+    let outputs = run(&mut stage, 6000, aggressive);
+    let margin = washout.workspace.arm_angle_margin_rad;
+    let arms = model.crank_arms().expect("crank arms");
+    let mut least_spare = f64::INFINITY;
+    let mut most_reach = 0.0f64;
+    let mut fastest = 0.0f64;
+    let mut previous: Option<platform::LegVector> = None;
+    for output in &outputs {
+        let kinematics = model
+            .arm_angles(&output.reference.pose)
+            .expect("every pose reachable");
+        for (arm, angle) in arms.arms().iter().zip(kinematics.angles_rad.iter()) {
+            let [low, high] = arm.limits_rad();
+            least_spare = least_spare.min((angle - low).min(high - angle));
+        }
+        most_reach = most_reach.max(kinematics.reach_used.amax());
+        if let Some(previous) = previous {
+            fastest = fastest.max((kinematics.angles_rad - previous).amax() / stage.dt_s());
+        }
+        previous = Some(kinematics.angles_rad);
+    }
+    let [dp, dv, da] = largest_changes(&outputs);
+    eprintln!(
+        "crank arms: least spare angle {least_spare:.4} rad (margin {margin}), rods at most {most_reach:.4} of their reach, fastest arm {fastest:.3} rad/s; fallbacks {}, arms braked on {} steps; largest change per step {dp:.5} {dv:.5} {da:.5}",
+        stage.fallback_steps(),
+        stage.leg_limited_steps()
+    );
+    assert!(least_spare >= margin, "{least_spare}");
+    assert!(most_reach > 0.6, "the rods' reach binds: {most_reach}");
+    assert!(
+        most_reach <= cueing::leg_limits::ROD_REACH_LIMIT,
+        "{most_reach}"
+    );
+    assert!(
+        fastest <= washout.workspace.arm_speed_limit_rad_s * 1.001,
+        "{fastest}"
+    );
+    assert!(stage.fallback_steps() < 60, "{}", stage.fallback_steps());
+    assert!(
+        stage.leg_limited_steps() < 60,
+        "{}",
+        stage.leg_limited_steps()
+    );
+}
+
 #[test]
 fn two_runs_are_identical_to_the_bit() {
     let input = |k: usize| match k {

@@ -63,12 +63,6 @@ impl LoadedConfig {
 
     /// The cueing stage `[cueing] algorithm` selects: the one place it is built.
     pub fn build_cueing(&self) -> anyhow::Result<Cueing> {
-        if self.model.crank_arms().is_some() && self.cueing.algorithm == Algorithm::Mpc {
-            anyhow::bail!(
-                "cueing.algorithm = \"mpc\": {} has crank arms (actuators.kind = \"rotary\") and the MPC linearises leg lengths of linear legs; use the classical washout (cueing.algorithm = \"classical\"), which keeps crank arms inside their angle limits",
-                self.model.name()
-            );
-        }
         Cueing::new(
             &self.washout,
             &self.cueing,

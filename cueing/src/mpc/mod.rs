@@ -30,7 +30,7 @@ pub use config::{Algorithm, CueingConfig, MpcConfig};
 
 use crate::config::WashoutConfig;
 use crate::hold::InputHold;
-use crate::leg_limits::{ActuatorBounds, ActuatorSpaceLimiter, ActuatorState};
+use crate::leg_limits::{ActuatorBounds, ActuatorSpaceLimiter, ActuatorState, ROD_REACH_LIMIT};
 use crate::perception::VestibularParams;
 use crate::washout::{AircraftInput, CueInput, CueOutput, Washout, to_trajectory};
 use crate::workspace::Motion1;
@@ -49,8 +49,16 @@ const AIRCRAFT_CANAL: usize = 45;
 /// Model states.
 const STATES: usize = 54;
 /// Constrained quantities per block end: pose, velocity and acceleration per
-/// axis, then leg length, speed and acceleration per leg.
-const QUANTITIES: usize = 36;
+/// axis, then leg length (or arm angle), speed and acceleration per actuator,
+/// then each crank rig's rod's share of its reach (0 for linear legs).
+const QUANTITIES: usize = 42;
+/// The first rod-reach quantity.
+const REACH: usize = 36;
+/// Reach kept free below the leg limiter's [`ROD_REACH_LIMIT`], for the
+/// linearisation's error.
+const REACH_MARGIN: f64 = 0.05;
+/// Pose step of the reach's central differences (m, rad).
+const REACH_STEP: f64 = 1e-6;
 
 /// Pose, velocity and acceleration limits per axis (the `[envelope]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -78,13 +86,19 @@ struct Horizon {
     length_offset: [f64; 6],
     /// `Jdot twist` at the current state.
     acceleration_offset: [f64; 6],
+    /// `d reach / d pose` of each rod at the current pose, and the reach there
+    /// less that times the pose (zeros for linear legs).
+    reach_map: [[f64; AXES]; 6],
+    reach_offset: [f64; 6],
     lower: [f64; QUANTITIES],
     upper: [f64; QUANTITIES],
     tolerance: [f64; QUANTITIES],
 }
 
 impl Horizon {
-    fn new(lengths_s: &[f64], model: &PlatformModel, margin_m: f64, limits: &MotionLimits) -> Self {
+    /// For blocks of `lengths_s`, each actuator within `actuators` (position,
+    /// speed and acceleration) and each pose axis within `limits`.
+    fn new(lengths_s: &[f64], actuators: &[ActuatorBounds; 6], limits: &MotionLimits) -> Self {
         let blocks = lengths_s.len();
         let transition = |t: f64| [[1.0, t, 0.5 * t * t], [0.0, 1.0, t], [0.0, 0.0, 1.0]];
         let mut ends = vec![0.0; blocks + 1];
@@ -102,7 +116,6 @@ impl Horizon {
             }
         }
         let free_map = (0..blocks).map(|k| transition(ends[k + 1])).collect();
-        let [min_m, max_m] = model.stroke_m();
         let mut lower = [0.0; QUANTITIES];
         let mut upper = [0.0; QUANTITIES];
         for axis in 0..AXES {
@@ -114,11 +127,16 @@ impl Horizon {
                 lower[kind * AXES + axis] = -limit[axis];
             }
         }
-        for leg in 0..6 {
-            lower[18 + leg] = min_m + margin_m;
-            upper[18 + leg] = max_m - margin_m;
-            upper[24 + leg] = model.velocity_limit_mps();
-            lower[24 + leg] = -model.velocity_limit_mps();
+        for (leg, bounds) in actuators.iter().enumerate() {
+            [lower[18 + leg], upper[18 + leg]] = bounds.position;
+            upper[24 + leg] = bounds.speed;
+            lower[24 + leg] = -bounds.speed;
+            upper[30 + leg] = bounds.acceleration;
+            lower[30 + leg] = -bounds.acceleration;
+        }
+        for rod in 0..6 {
+            lower[REACH + rod] = -1.0;
+            upper[REACH + rod] = ROD_REACH_LIMIT - REACH_MARGIN;
         }
         let tolerance = std::array::from_fn(|q| 1e-9 * (upper[q] - lower[q]));
         Self {
@@ -130,47 +148,74 @@ impl Horizon {
             leg_map: [[0.0; AXES]; 6],
             length_offset: [0.0; 6],
             acceleration_offset: [0.0; 6],
+            reach_map: [[0.0; AXES]; 6],
+            reach_offset: [0.0; 6],
             lower,
             upper,
             tolerance,
         }
     }
 
-    fn set_leg_acceleration_limit(&mut self, limit: f64) {
-        for leg in 0..6 {
-            self.upper[30 + leg] = limit;
-            self.lower[30 + leg] = -limit;
-            self.tolerance[30 + leg] = 2e-9 * limit;
-        }
-    }
-
-    /// Linearises at the platform state `axes` (`[p, v, a]` per pose axis).
-    fn update(&mut self, axes: &[[f64; 3]; AXES], model: &PlatformModel) {
+    /// Linearises at the platform state `axes` (`[p, v, a]` per pose axis);
+    /// `false` when the actuators' kinematics fail there (a crank rig's rod
+    /// that cannot close).
+    fn update(&mut self, axes: &[[f64; 3]; AXES], model: &PlatformModel) -> bool {
         for (free, t) in self.free.iter_mut().zip(&self.free_map) {
             for (free, state) in free.iter_mut().zip(axes) {
                 *free = std::array::from_fn(|r| (0..3).map(|c| t[r][c] * state[c]).sum());
             }
         }
         let pose = Pose::from_fn(|axis, _| axes[axis][0]);
-        let legs = model.legs(&pose);
+        let Ok(actuators) = model.actuator_kinematics(&pose) else {
+            return false;
+        };
         let e = euler_rate_matrix(pose[4], pose[5]);
         let euler_rates = Vector3::new(axes[3][1], axes[4][1], axes[5][1]);
         let omega = e * euler_rates;
         let twist = Twist::new(
             axes[0][1], axes[1][1], axes[2][1], omega.x, omega.y, omega.z,
         );
-        let jdot_twist = legs.jacobian_dot_twist(&twist);
+        let Ok(jdot_twist) = model.actuator_jacobian_dot_twist(&pose, &twist) else {
+            return false;
+        };
+        let jacobian = &actuators.jacobian;
         for leg in 0..6 {
             for axis in 0..3 {
-                self.leg_map[leg][axis] = legs.jacobian[(leg, axis)];
-                self.leg_map[leg][3 + axis] = (0..3)
-                    .map(|b| legs.jacobian[(leg, 3 + b)] * e[(b, axis)])
-                    .sum();
+                self.leg_map[leg][axis] = jacobian[(leg, axis)];
+                self.leg_map[leg][3 + axis] =
+                    (0..3).map(|b| jacobian[(leg, 3 + b)] * e[(b, axis)]).sum();
             }
             let linear: f64 = (0..AXES).map(|a| self.leg_map[leg][a] * axes[a][0]).sum();
-            self.length_offset[leg] = legs.lengths_m[leg] - linear;
+            self.length_offset[leg] = actuators.positions[leg] - linear;
             self.acceleration_offset[leg] = jdot_twist[leg];
         }
+        model.crank_arms().is_none() || self.linearise_reach(model, &pose)
+    }
+
+    /// The rods' reach linearised at `pose` by central differences; `false`
+    /// when a rod cannot close within a step of it.
+    fn linearise_reach(&mut self, model: &PlatformModel, pose: &Pose) -> bool {
+        let reach = |pose: &Pose| model.arm_angles(pose).map(|arms| arms.reach_used);
+        let Ok(here) = reach(pose) else {
+            return false;
+        };
+        for axis in 0..AXES {
+            let mut ahead = *pose;
+            ahead[axis] += REACH_STEP;
+            let mut behind = *pose;
+            behind[axis] -= REACH_STEP;
+            let (Ok(ahead), Ok(behind)) = (reach(&ahead), reach(&behind)) else {
+                return false;
+            };
+            for rod in 0..6 {
+                self.reach_map[rod][axis] = (ahead[rod] - behind[rod]) / (2.0 * REACH_STEP);
+            }
+        }
+        for rod in 0..6 {
+            let linear: f64 = (0..AXES).map(|a| self.reach_map[rod][a] * pose[a]).sum();
+            self.reach_offset[rod] = here[rod] - linear;
+        }
+        true
     }
 
     /// `[p, v, a]` per axis at the end of block `k` for moves `u`.
@@ -192,6 +237,11 @@ impl Horizon {
     fn quantity(&self, q: usize, state: &[[f64; 3]; AXES]) -> f64 {
         if q < 18 {
             return state[q % AXES][q / AXES];
+        }
+        if q >= REACH {
+            let rod = q - REACH;
+            let map = &self.reach_map[rod];
+            return self.reach_offset[rod] + (0..AXES).map(|a| map[a] * state[a][0]).sum::<f64>();
         }
         let (kind, leg) = ((q - 18) / 6, (q - 18) % 6);
         let map = &self.leg_map[leg];
@@ -236,12 +286,16 @@ impl Constraints for Horizon {
         let (k, q, side) = Self::split(id);
         let sign = if side == 0 { 1.0 } else { -1.0 };
         let mut nonzeros = 0;
-        let kind = if q < 18 { q / AXES } else { (q - 18) / 6 };
+        let kind = match q {
+            0..18 => q / AXES,
+            REACH.. => 0,
+            _ => (q - 18) / 6,
+        };
         for axis in 0..AXES {
-            let coefficient = if q < 18 {
-                if q % AXES == axis { 1.0 } else { 0.0 }
-            } else {
-                self.leg_map[(q - 18) % 6][axis]
+            let coefficient = match q {
+                0..18 => f64::from(u8::from(q % AXES == axis)),
+                REACH.. => self.reach_map[q - REACH][axis],
+                _ => self.leg_map[(q - 18) % 6][axis],
             };
             if coefficient == 0.0 {
                 continue;
@@ -444,6 +498,39 @@ fn continuous_model(
     (a, b, q)
 }
 
+/// What the QP holds each actuator to: the leg limiter's travel (less the
+/// washout's margin) less `linearisation_margin_m` more, for the error of the
+/// linearisation. Linear legs: the actuators' speed limit and
+/// `leg_acceleration_limit_mps2`. Crank arms: the limiter's speed and
+/// acceleration, and the margin as arm-tip travel (`/` the shortest arm).
+fn actuator_bounds(
+    model: &PlatformModel,
+    config: &MpcConfig,
+    guard: &[ActuatorBounds; 6],
+) -> [ActuatorBounds; 6] {
+    let (margin, speed, acceleration) = match model.crank_arms() {
+        None => (
+            config.linearisation_margin_m,
+            Some(model.velocity_limit_mps()),
+            Some(config.leg_acceleration_limit_mps2),
+        ),
+        Some(arms) => {
+            let shortest_arm_m = arms
+                .arms()
+                .iter()
+                .map(|arm| arm.arm_length_m())
+                .fold(f64::INFINITY, f64::min);
+            (config.linearisation_margin_m / shortest_arm_m, None, None)
+        }
+    };
+    guard.map(|bounds| ActuatorBounds {
+        position: [bounds.position[0] + margin, bounds.position[1] - margin],
+        speed: speed.unwrap_or(bounds.speed),
+        acceleration: acceleration.unwrap_or(bounds.acceleration),
+        ..bounds
+    })
+}
+
 /// `(A_d, B_d)` for a jerk held over `dt_s`: the exponential of `[[A, B], [0, 0]] dt`.
 fn discretise(a: &DMatrix<f64>, b: &DMatrix<f64>, dt_s: f64) -> (DMatrix<f64>, DMatrix<f64>) {
     let (n, m) = (a.nrows(), b.ncols());
@@ -507,9 +594,12 @@ impl MpcCueing {
             .ok_or_else(|| inconsistent("the QP's Hessian is not positive definite"))?
             .solve(&linear);
         let (step_state, step_input) = discretise(&a, &b, dt);
-        let margin_m = washout.workspace.stroke_margin_m + config.linearisation_margin_m;
-        let mut horizon = Horizon::new(&lengths, model, margin_m, limits);
-        horizon.set_leg_acceleration_limit(config.leg_acceleration_limit_mps2);
+        let leg_guard = ActuatorSpaceLimiter::new(model, &washout.workspace, dt)?;
+        let horizon = Horizon::new(
+            &lengths,
+            &actuator_bounds(model, config, leg_guard.bounds()),
+            limits,
+        );
         let w = config.fallback_frequency_rad_s;
         let fallback_bounds = std::array::from_fn(|axis| ActuatorBounds {
             position: [-limits.pose[axis], limits.pose[axis]],
@@ -524,7 +614,7 @@ impl MpcCueing {
             dt_s: dt,
             hold: InputHold::new(&washout.hold, dt),
             fallback_bounds,
-            leg_guard: ActuatorSpaceLimiter::new(model, &washout.workspace, dt)?,
+            leg_guard,
             classical,
             horizon,
             solver,
@@ -671,7 +761,9 @@ impl MpcCueing {
 
     /// This step's jerk from the QP; `None` when it fails.
     fn solve(&mut self, axes: &[[f64; 3]; AXES]) -> Option<[f64; AXES]> {
-        self.horizon.update(axes, &self.model);
+        if !self.horizon.update(axes, &self.model) {
+            return None;
+        }
         for (row, value) in self.moves.iter_mut().enumerate() {
             let gain = &self.gain[row * STATES..(row + 1) * STATES];
             *value = -gain
