@@ -17,6 +17,14 @@ fn reference() -> PlatformModel {
         .expect("valid")
 }
 
+/// The rig a config file describes.
+fn model_of(text: &str) -> PlatformModel {
+    PlatformConfig::from_toml(text)
+        .expect("parses")
+        .validate()
+        .expect("valid")
+}
+
 /// The default `[envelope]`.
 fn envelope() -> MotionLimits {
     MotionLimits {
@@ -129,10 +137,7 @@ fn legs_stay_inside_the_stroke_less_the_margin_on_aggressive_input() {
 #[test]
 fn legs_stay_inside_the_stroke_on_another_rig() {
     let text = include_str!("../../configs/steep-hexapod.toml");
-    let model = PlatformConfig::from_toml(text)
-        .expect("parses")
-        .validate()
-        .expect("valid");
+    let model = model_of(text);
     // The default washout box does not fit this rig; a smaller one does.
     let mut washout = WashoutConfig::default();
     washout.workspace.translation_limit_m = [0.1, 0.1, 0.03];
@@ -238,15 +243,22 @@ fn lost_input_takes_the_platform_home() {
     );
 }
 
-#[test]
-fn a_tiny_iteration_budget_falls_back_to_the_classical_washout_without_a_jump() {
+/// 60 s of aggressive input with a one-change budget, so that nearly every
+/// step falls back.
+fn all_fallback(limits: &MotionLimits) -> (MpcCueing, Vec<CueOutput>) {
     let config = MpcConfig {
         max_iterations: 1,
         ..MpcConfig::default()
     };
-    let limits = envelope();
-    let mut stage = mpc(&config, &limits);
+    let mut stage = mpc(&config, limits);
     let outputs = run(&mut stage, 6000, aggressive);
+    (stage, outputs)
+}
+
+#[test]
+fn a_tiny_iteration_budget_falls_back_to_the_classical_washout_without_a_jump() {
+    let limits = envelope();
+    let (stage, outputs) = all_fallback(&limits);
     let [dp, dv, da] = largest_changes(&outputs);
     eprintln!(
         "fallbacks {} of 6000; largest change per step {dp:.5} {dv:.5} {da:.5}",
@@ -278,13 +290,7 @@ fn a_tiny_iteration_budget_falls_back_to_the_classical_washout_without_a_jump() 
 /// leg guard, not the box, keeps the follower's legs inside the stroke.
 #[test]
 fn a_fallback_follower_keeps_the_legs_inside_the_stroke_when_the_box_does_not() {
-    let config = MpcConfig {
-        max_iterations: 1,
-        ..MpcConfig::default()
-    };
-    let limits = wide_envelope();
-    let mut stage = mpc(&config, &limits);
-    let outputs = run(&mut stage, 6000, aggressive);
+    let (stage, outputs) = all_fallback(&wide_envelope());
     let margin = WashoutConfig::default().workspace.stroke_margin_m;
     let spare = least_spare_stroke(&reference(), &outputs);
     let [dp, dv, da] = largest_changes(&outputs);
@@ -349,10 +355,7 @@ fn the_qp_solver_agrees_with_clarabel_on_real_steps() {
 #[test]
 fn arms_and_rods_stay_inside_their_limits_on_a_crank_arm_rig() {
     let text = include_str!("../../configs/crank-arm-hobby.toml");
-    let model = PlatformConfig::from_toml(text)
-        .expect("parses")
-        .validate()
-        .expect("valid");
+    let model = model_of(text);
     let washout = WashoutConfig::from_toml(text).expect("washout");
     let limits = MotionLimits {
         pose: washout.workspace.axis_limits(),

@@ -512,14 +512,18 @@ impl Driver for RecordingBase {
     }
 }
 
-/// Wild references (far outside the box, jumping every tick) reach the base only
-/// inside the envelope's pose, velocity and acceleration limits; a stop parks it
-/// at neutral.
-fn the_envelope_holds_whatever_the_references<T: Transport>(transport: T) {
-    let config = config();
-    let envelope = config.envelope;
+/// Drives a recording base through the driver stage at 100 Hz: live references
+/// at neutral for 0.5 s, then `pose_at(step)` until `wild_until_s`, then a park
+/// given until `park_until_s`. Returns what the driver said and the commands.
+fn drive_references<T: Transport>(
+    transport: &T,
+    config: &LoadedConfig,
+    pose_at: impl Fn(u64) -> [f64; 6],
+    wild_until_s: f64,
+    park_until_s: f64,
+) -> (String, Vec<DriveCommand>) {
     let peers = PeerStates::new();
-    let context = context(&transport, &config, &peers);
+    let context = context(transport, config, &peers);
     let mut references = transport
         .publisher::<PlatformReference>()
         .expect("publisher");
@@ -528,37 +532,53 @@ fn the_envelope_holds_whatever_the_references<T: Transport>(transport: T) {
         commands: commands.clone(),
         state: DriveState::Idle,
     };
-    let period_s = 0.01;
-    let mut driver = DriverLoop::new(&context, Box::new(base), period_s).expect("driver");
+    let mut driver = DriverLoop::new(&context, Box::new(base), DRIVE_PERIOD_S).expect("driver");
     let mut lockstep = Lockstep::new(vec![&mut driver]);
     let mut step = 0u64;
     lockstep.run(0.5, |_| {
-        references
-            .publish(&PlatformReference {
-                engaged: 1,
-                ..PlatformReference::default()
-            })
-            .expect("publish");
+        references.publish(&engaged_at_neutral()).expect("publish");
     });
-    lockstep.run(5.0, |_| {
+    lockstep.run(wild_until_s, |_| {
         step += 1;
-        let sign = if step % 7 < 3 { 1.0 } else { -1.0 };
         references
             .publish(&PlatformReference {
-                pose: [sign * 3.0, -sign * 2.0, sign, 1.0, -1.0, sign * 2.0],
+                pose: pose_at(step),
                 engaged: 1,
                 ..PlatformReference::default()
             })
             .expect("publish");
     });
     lockstep.stop = Stop::Park;
-    let done = lockstep.run(15.0, |_| {});
+    let done = lockstep.run(park_until_s, |_| {});
     let said = lockstep.said();
     drop(lockstep);
     assert!(done, "the driver parked: {said}");
+    let commands = commands.lock().expect("not poisoned").clone();
+    (said, commands)
+}
+
+/// The driver stage's period in [`drive_references`] (s).
+const DRIVE_PERIOD_S: f64 = 0.01;
+
+/// Wild references (far outside the box, jumping every tick) reach the base only
+/// inside the envelope's pose, velocity and acceleration limits; a stop parks it
+/// at neutral.
+fn the_envelope_holds_whatever_the_references<T: Transport>(transport: T) {
+    let config = config();
+    let envelope = config.envelope;
+    let period_s = DRIVE_PERIOD_S;
+    let (said, commands) = drive_references(
+        &transport,
+        &config,
+        |step| {
+            let sign = if step % 7 < 3 { 1.0 } else { -1.0 };
+            [sign * 3.0, -sign * 2.0, sign, 1.0, -1.0, sign * 2.0]
+        },
+        5.0,
+        15.0,
+    );
     assert!(said.contains("driver: t = "), "{said}");
     assert!(said.ends_with("parked\n"), "{said}");
-    let commands = commands.lock().expect("not poisoned");
     let poses: Vec<[f64; 6]> = commands.iter().map(|command| command.pose).collect();
     let moved = poses.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(moved > 0.04, "the base followed: {moved}");
@@ -808,51 +828,22 @@ fn late_engage_and_dead_peer_over_iceoryx2() {
 /// than the actuators' speed limit; a stop parks it at neutral.
 #[test]
 fn the_legs_hold_when_the_envelope_reaches_beyond_them() {
-    let transport = InProcess::new();
     let mut config = config();
     config.envelope.pose = [0.8, 0.8, 0.5, 0.5, 0.5, 0.5];
     config.envelope.velocity = [1.5; 6];
     config.envelope.acceleration = [10.0; 6];
     let workspace = config.washout.workspace;
-    let peers = PeerStates::new();
-    let context = context(&transport, &config, &peers);
-    let mut references = transport
-        .publisher::<PlatformReference>()
-        .expect("publisher");
-    let commands = Arc::new(Mutex::new(Vec::new()));
-    let base = RecordingBase {
-        commands: commands.clone(),
-        state: DriveState::Idle,
-    };
-    let period_s = 0.01;
-    let mut driver = DriverLoop::new(&context, Box::new(base), period_s).expect("driver");
-    let mut lockstep = Lockstep::new(vec![&mut driver]);
-    let mut step = 0u64;
-    lockstep.run(0.5, |_| {
-        references
-            .publish(&PlatformReference {
-                engaged: 1,
-                ..PlatformReference::default()
-            })
-            .expect("publish");
-    });
-    lockstep.run(8.0, |_| {
-        step += 1;
-        let sign = if step % 150 < 75 { 1.0 } else { -1.0 };
-        references
-            .publish(&PlatformReference {
-                pose: [sign * 0.8, -sign * 0.8, sign * 0.5, 0.5, -sign * 0.5, 0.5],
-                engaged: 1,
-                ..PlatformReference::default()
-            })
-            .expect("publish");
-    });
-    lockstep.stop = Stop::Park;
-    let done = lockstep.run(20.0, |_| {});
-    let said = lockstep.said();
-    drop(lockstep);
-    assert!(done, "the driver parked: {said}");
-    let commands = commands.lock().expect("not poisoned");
+    let period_s = DRIVE_PERIOD_S;
+    let (_, commands) = drive_references(
+        &InProcess::new(),
+        &config,
+        |step| {
+            let sign = if step % 150 < 75 { 1.0 } else { -1.0 };
+            [sign * 0.8, -sign * 0.8, sign * 0.5, 0.5, -sign * 0.5, 0.5]
+        },
+        8.0,
+        20.0,
+    );
     let model = &config.model;
     let [shortest_m, longest_m] = model.stroke_m();
     let margin_m = workspace.stroke_margin_m;
