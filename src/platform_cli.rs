@@ -530,7 +530,8 @@ fn fit(
 
 /// `text` with the fitted neutral height, `[envelope] pose` (the box) and the
 /// washout's axis limits (the single-axis reach, each axis's smaller side),
-/// stroke margin, leg speed and tilt limits made to fit. Comments are not kept.
+/// stroke or arm-angle margin, leg or arm speed and tilt limits made to fit.
+/// Comments are not kept.
 fn fitted_config(text: &str, source: &str, fitted: &platform::RigFit) -> anyhow::Result<String> {
     let mut file =
         platform::parse_file(text).with_context(|| format!("invalid config {source}"))?;
@@ -565,7 +566,7 @@ fn fitted_config(text: &str, source: &str, fitted: &platform::RigFit) -> anyhow:
     let mut envelope = table(&mut file, "envelope")?;
     envelope.insert("pose".into(), array(&workspace.box_half_widths));
     file.insert("envelope".into(), toml::Value::Table(envelope));
-    if model.crank_arms().is_none() {
+    {
         let mut washout_table = table(&mut file, "washout")?;
         let mut limits = match washout_table.remove("workspace") {
             Some(toml::Value::Table(table)) => table,
@@ -573,19 +574,32 @@ fn fitted_config(text: &str, source: &str, fitted: &platform::RigFit) -> anyhow:
         };
         limits.insert("translation_limit_m".into(), array(&reach[..3]));
         limits.insert("rotation_limit_rad".into(), array(&reach[3..]));
-        let [shortest, longest] = model.stroke_m();
+        // The margin is a share of each actuator's travel: of the stroke, or of
+        // the narrowest arm's angle range.
+        let travel = model
+            .actuator_limits()
+            .iter()
+            .map(|[low, high]| high - low)
+            .fold(f64::INFINITY, f64::min);
+        let (margin_key, speed_key, speed) = match model.crank_arms() {
+            None => (
+                "stroke_margin_m",
+                "leg_speed_limit_mps",
+                washout.workspace.leg_speed_limit_mps,
+            ),
+            Some(_) => (
+                "arm_angle_margin_rad",
+                "arm_speed_limit_rad_s",
+                washout.workspace.arm_speed_limit_rad_s,
+            ),
+        };
         limits.insert(
-            "stroke_margin_m".into(),
-            toml::Value::Float(workspace.margin * (longest - shortest)),
+            margin_key.into(),
+            toml::Value::Float(workspace.margin * travel),
         );
         limits.insert(
-            "leg_speed_limit_mps".into(),
-            toml::Value::Float(
-                washout
-                    .workspace
-                    .leg_speed_limit_mps
-                    .min(model.velocity_limit_mps()),
-            ),
+            speed_key.into(),
+            toml::Value::Float(speed.min(model.actuator_speed_limit())),
         );
         washout_table.insert("workspace".into(), toml::Value::Table(limits));
         let mut tilt = match washout_table.remove("tilt") {

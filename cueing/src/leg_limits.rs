@@ -42,11 +42,9 @@ const REJOIN_ACCELERATION_MPS2: f64 = 2e-3;
 /// Bisection steps for the safe jerk: `2 j / 2^24` is far below any change
 /// that matters.
 const BISECTIONS: usize = 24;
-/// The largest share of its reach a crank rig's rod may use in a reference
-/// (`|K| / sqrt(M^2 + N^2)`, 1 where the rod stands square to the arm's swing):
-/// beyond it the reference is drawn back towards neutral, leaving the arms
-/// room to brake before the rods could not close.
-pub const ROD_REACH_LIMIT: f64 = 0.7;
+/// A reference whose rods use more of their reach than this is drawn back
+/// towards neutral.
+pub use platform::ROD_REACH_LIMIT;
 
 /// One actuator's limits, in m (legs) or rad (arms) and their time derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -193,10 +191,15 @@ impl LegGovernor {
         }
         self.following = false;
         let state = self.state;
-        let wanted_acceleration = reference.acceleration
-            + TRACK_KV * (reference.speed - state.speed)
-            + TRACK_KP * (reference.position - state.position);
-        let wanted = (wanted_acceleration - state.acceleration) / dt_s;
+        // The jerk after which the state meets `a = a_r + k_v (v_r - v) + k_p (p_r - p)`
+        // at the step's end, where the reference is: exact for a reference of
+        // constant jerk, so a braked actuator catches a moving reference up
+        // rather than lag it by the step.
+        let (p, v, a, dt) = (state.position, state.speed, state.acceleration, dt_s);
+        let wanted = (reference.acceleration - a
+            + TRACK_KV * (reference.speed - v - a * dt)
+            + TRACK_KP * (reference.position - p - v * dt - a * dt * dt / 2.0))
+            / (dt + TRACK_KV * dt * dt / 2.0 + TRACK_KP * dt * dt * dt / 6.0);
         self.state = state.advanced(bounds.safe_jerk(&state, wanted, dt_s), dt_s);
         let near = (self.state.position - reference.position).abs() < REJOIN_LENGTH_M
             && (self.state.speed - reference.speed).abs() < REJOIN_SPEED_MPS

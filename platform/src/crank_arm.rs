@@ -9,6 +9,13 @@ use crate::config::{ActuatorKind, ConfigError};
 use crate::kinematics::{ForwardKinematics, KinematicsError, check_finite, check_rotation};
 use crate::model::{EulerSines, LegVector, PlatformModel, Pose};
 
+/// The largest share of its reach a crank rig's rod may use in a commanded
+/// pose (`|K| / sqrt(M^2 + N^2)`, 1 where the rod stands square to the arm's
+/// swing): beyond it the arm angle's slope grows without bound, and the cueing
+/// keeps its references within it, leaving the arms room to brake before a rod
+/// could not close.
+pub const ROD_REACH_LIMIT: f64 = 0.7;
+
 /// Names of arm-angle elements, in order.
 pub const ARM_ELEMENTS: [&str; 6] = ["arm 1", "arm 2", "arm 3", "arm 4", "arm 5", "arm 6"];
 

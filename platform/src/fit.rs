@@ -3,6 +3,7 @@
 //! box of poses they reach (docs/platform.md, "Fitting a rig").
 
 use crate::config::{ConfigError, PlatformConfig};
+use crate::crank_arm::ROD_REACH_LIMIT;
 use crate::kinematics::{KinematicsError, check_rotation};
 use crate::model::{EulerSines, LegVector, PlatformModel, Pose};
 
@@ -61,10 +62,22 @@ impl PlatformModel {
     }
 
     /// Whether every actuator at `pose` keeps `margin` of its travel free at
-    /// both ends.
+    /// both ends, and every crank rig's rod uses at most [`ROD_REACH_LIMIT`]
+    /// of its reach.
     pub fn reaches_with_margin(&self, pose: &Pose, margin: f64) -> bool {
-        self.actuator_travel(pose)
-            .is_ok_and(|travel| travel.amax() <= 1.0 - 2.0 * margin)
+        let rods_within_reach = match &self.crank_arms {
+            None => true,
+            Some(arms) => {
+                check_rotation(pose).is_ok()
+                    && self
+                        .arm_kinematics(arms, pose, &EulerSines::of_pose(pose))
+                        .is_ok_and(|kinematics| kinematics.reach_used.amax() <= ROD_REACH_LIMIT)
+            }
+        };
+        rods_within_reach
+            && self
+                .actuator_travel(pose)
+                .is_ok_and(|travel| travel.amax() <= 1.0 - 2.0 * margin)
     }
 }
 

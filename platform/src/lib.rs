@@ -37,7 +37,9 @@ pub use config::{
     PLATFORM_TABLES, PayloadConfig, PerActuator, PlatformConfig, REFERENCE_HEXAPOD_TOML,
     RotaryConfig, check_range, parse_file, table_from_toml,
 };
-pub use crank_arm::{ARM_ELEMENTS, ArmEquation, ArmKinematics, CrankArm, CrankArms};
+pub use crank_arm::{
+    ARM_ELEMENTS, ArmEquation, ArmKinematics, CrankArm, CrankArms, ROD_REACH_LIMIT,
+};
 pub use dynamics::{
     FactoredJointDynamics, JointSpaceDynamics, STATIC_LOAD_SHARE, TaskSpaceDynamics,
 };

@@ -1,5 +1,6 @@
 //! `motioncue platform fit` on the small linear rig, then `fly` on what it wrote:
-//! one run gives a config that flies and uses most of the stroke.
+//! one run gives a config that flies and uses most of the stroke; and on the
+//! hobby crank-arm rig, whose fitted washout limits `cue` then uses.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -7,6 +8,7 @@ use std::process::{Command, Output};
 use serde_json::Value;
 
 const SMALL_RIG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/small-linear.toml");
+const CRANK_RIG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/crank-arm-hobby.toml");
 
 fn motioncue(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_motioncue"))
@@ -126,4 +128,45 @@ fn fit_refuses_a_margin_out_of_range_and_an_empty_workspace() {
     assert!(!output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("workspace is empty"), "{stderr}");
+}
+
+#[test]
+fn fit_writes_crank_arm_washout_limits_within_the_rods_reach() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let fitted = dir.path().join("crank.toml");
+    let fitted = fitted.to_str().expect("utf-8");
+    let fit: Value = serde_json::from_slice(succeeded(&motioncue(&[
+        "platform", "fit", "--config", CRANK_RIG, "--out", fitted, "--json",
+    ])))
+    .expect("JSON");
+    assert_eq!(fit["written"], fitted);
+    let written: toml::Table = std::fs::read_to_string(fitted)
+        .expect("read")
+        .parse()
+        .expect("TOML");
+    let workspace = &written["washout"]["workspace"];
+    // The margin is 5% of the arms' 140 degrees, at both ends.
+    let margin = workspace["arm_angle_margin_rad"]
+        .as_float()
+        .expect("margin");
+    assert!(
+        (margin - 0.05 * 140f64.to_radians()).abs() < 1e-9,
+        "{margin}"
+    );
+    let heave = workspace["translation_limit_m"][2]
+        .as_float()
+        .expect("heave");
+    // Up, a rod uses 0.7 of its reach within about 40 mm, long before the arms' limits.
+    assert!(heave > 0.03 && heave < 0.05, "{heave}");
+    let input = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/flights/takeoff.csv");
+    let output = dir.path().join("references.csv");
+    succeeded(&motioncue(&[
+        "cue",
+        "--config",
+        fitted,
+        "--input",
+        input,
+        "--output",
+        output.to_str().expect("utf-8"),
+    ]));
 }
