@@ -140,23 +140,47 @@ impl DashboardArg {
         &self,
         description: impl FnOnce() -> dashboard::RunDescription,
         controls: Option<dashboard::Controls>,
+        tuning: Option<dashboard::Tuning>,
         out: &mut impl std::io::Write,
     ) -> anyhow::Result<Option<(dashboard::Dashboard, dashboard::FrameWriter)>> {
         let Some(address) = self.dashboard else {
             return Ok(None);
         };
-        start_dashboard(address, description(), controls, None, out).map(Some)
+        start_dashboard(address, description(), controls, None, tuning, out).map(Some)
+    }
+
+    /// With a dashboard asked for and the classical washout: the gain controls,
+    /// `pipeline` taking their changes; saving writes to `config`'s file.
+    pub fn tuning(
+        &self,
+        pipeline: &mut pipeline::lockstep::Pipeline,
+        config: &ConfigArg,
+    ) -> Option<dashboard::Tuning> {
+        self.dashboard?;
+        let cueing::Cueing::Classical(washout) = pipeline.cueing() else {
+            return None;
+        };
+        let washout = *washout.config();
+        let (mailbox, receiver) = pipeline::retune::gains_mailbox();
+        pipeline.take_gains_from(receiver);
+        Some(dashboard::Tuning {
+            washout,
+            config_path: config.config.clone(),
+            mailbox,
+        })
     }
 }
 
 impl DashboardArg {
     /// For a one-process run (`fly`, `listen`, `replay`): the dashboard asked
-    /// for, and the feed its loop writes. `controls` act on `signals` when given.
+    /// for, and the feed its loop writes. `controls` act on `signals` when
+    /// given, the gain controls on `tuning` ([`DashboardArg::tuning`]).
     pub fn start_lockstep(
         &self,
         description: impl FnOnce() -> dashboard::RunDescription,
         pipeline: &pipeline::lockstep::Pipeline,
         signals: Option<&pipeline::clock::StopSignals>,
+        tuning: Option<dashboard::Tuning>,
         out: &mut impl std::io::Write,
     ) -> anyhow::Result<(
         Option<dashboard::Dashboard>,
@@ -165,7 +189,7 @@ impl DashboardArg {
         let controls = signals.map(|signals| dashboard::Controls {
             signals: signals.clone(),
         });
-        Ok(match self.start(description, controls, out)? {
+        Ok(match self.start(description, controls, tuning, out)? {
             Some((server, writer)) => (
                 Some(server),
                 Some(dashboard::LockstepFeed::new(
@@ -185,6 +209,7 @@ pub fn start_dashboard(
     description: dashboard::RunDescription,
     controls: Option<dashboard::Controls>,
     playback: Option<std::sync::mpsc::Sender<dashboard::PlaybackRequest>>,
+    tuning: Option<dashboard::Tuning>,
     out: &mut impl std::io::Write,
 ) -> anyhow::Result<(dashboard::Dashboard, dashboard::FrameWriter)> {
     let (writer, frames) = dashboard::frame_channel();
@@ -194,6 +219,7 @@ pub fn start_dashboard(
         frames,
         controls,
         playback,
+        tuning,
     })?;
     writeln!(out, "{}", server.announcement())?;
     out.flush()?;

@@ -31,7 +31,7 @@ pub fn run(args: DashboardArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let stop = crate::args::stop_signals()?;
     let (requests, received) = std::sync::mpsc::channel();
     let (_server, writer) =
-        crate::args::start_dashboard(args.address, description, None, Some(requests), out)?;
+        crate::args::start_dashboard(args.address, description, None, Some(requests), None, out)?;
     writeln!(
         out,
         "playing {} ({:.1} s) at real speed; Ctrl-C stops",

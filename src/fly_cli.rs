@@ -116,9 +116,10 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let stop_request = StopRequest::new(stop.clone(), None, true);
     let description =
         || dashboard::RunDescription::new("fly", &source, &loaded, args.scheme.name());
+    let tuning = args.dashboard.tuning(&mut pipeline, &args.config);
     let (_dashboard, mut feed) =
         args.dashboard
-            .start_lockstep(description, &pipeline, Some(&stop), out)?;
+            .start_lockstep(description, &pipeline, Some(&stop), tuning, out)?;
     let mut timing = TickTiming::default();
     let progress = progress_bar(duration_s);
     let started = Instant::now();

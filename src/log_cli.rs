@@ -55,7 +55,7 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let description = || dashboard::RunDescription::new("replay", &source, &loaded, scheme.name());
     let (_dashboard, mut feed) =
         args.dashboard
-            .start_lockstep(description, replay.pipeline(), None, out)?;
+            .start_lockstep(description, replay.pipeline(), None, None, out)?;
     let mut recorder = Recorder::create(&args.out, &loaded)?;
     let started = Instant::now();
     while let Some(tick) = replay.tick(|time_s, motion| {

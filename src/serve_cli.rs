@@ -243,14 +243,19 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let source = format!("serve instance {}", args.options.instance);
     let scheme = args.options.scheme.name();
     let description = || dashboard::RunDescription::new("serve", &source, &loaded, scheme);
-    let (_dashboard, mut feed) = match args.dashboard.start(description, Some(controls), out)? {
-        Some((server, writer)) => {
-            let period_s = SUPERVISOR_PERIOD.as_secs_f64();
-            let feed = dashboard::ServeFeed::new(&owner, writer, period_s, driven.input_timeout)?;
-            (Some(server), Some(feed))
-        }
-        None => (None, None),
-    };
+    let (_dashboard, mut feed) =
+        match args
+            .dashboard
+            .start(description, Some(controls), None, out)?
+        {
+            Some((server, writer)) => {
+                let period_s = SUPERVISOR_PERIOD.as_secs_f64();
+                let feed =
+                    dashboard::ServeFeed::new(&owner, writer, period_s, driven.input_timeout)?;
+                (Some(server), Some(feed))
+            }
+            None => (None, None),
+        };
     let mut last_feedback = None;
     let mut forwarded = 0;
     let mut emergency_forwarded = false;

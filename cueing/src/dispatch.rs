@@ -4,6 +4,7 @@
 use platform::{ConfigError, PlatformModel};
 
 use crate::config::WashoutConfig;
+use crate::gains::{Retune, WashoutGains};
 use crate::mpc::{Algorithm, CueingConfig, MotionLimits, MpcCueing};
 use crate::washout::{AircraftInput, CueInput, CueOutput, Washout};
 
@@ -77,6 +78,22 @@ impl Cueing {
         match self {
             Cueing::Classical(washout) => washout.settled_at_neutral(tolerance),
             Cueing::Mpc(mpc) => mpc.settled_at_neutral(tolerance),
+        }
+    }
+
+    /// The classical washout's gains; `None` for the MPC, which has none to tune.
+    pub fn washout_gains(&self) -> Option<WashoutGains> {
+        match self {
+            Cueing::Classical(washout) => Some(washout.gains()),
+            Cueing::Mpc(_) => None,
+        }
+    }
+
+    /// See [`Washout::retune`]; `false` for the MPC.
+    pub fn retune(&mut self, retune: &Retune) -> bool {
+        match self {
+            Cueing::Classical(washout) => washout.retune(retune),
+            Cueing::Mpc(_) => false,
         }
     }
 

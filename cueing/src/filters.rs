@@ -46,6 +46,18 @@ impl<const N: usize> StateSpace<N> {
         self.a * self.state + self.b * input
     }
 
+    /// Moves state `free` so that state `row`'s rate for `input` is `target`
+    /// (the others kept): how a filter with new coefficients takes over from
+    /// an old one without a step in that rate. Does nothing when `free` does
+    /// not drive `row`.
+    pub fn match_rate(&mut self, input: f64, row: usize, target: f64, free: usize) {
+        let gain = self.a[(row, free)];
+        if gain.abs() > f64::EPSILON {
+            let rate = self.rate(input)[row];
+            self.state[free] += (target - rate) / gain;
+        }
+    }
+
     /// Advances one step with `input` held.
     pub fn step(&mut self, input: f64) {
         self.state = self.a_discrete * self.state + self.b_discrete * input;

@@ -4,7 +4,8 @@
 //!
 //! - [`Washout`] is the stage: [`Washout::step`] takes [`CueInput`] and returns a
 //!   [`CueOutput`] at a fixed rate.
-//! - [`WashoutConfig`] is the `[washout]` table, validated.
+//! - [`WashoutConfig`] is the `[washout]` table, validated; [`WashoutGains`]
+//!   the part of it that may change mid-run ([`Washout::retune`] cross-fades).
 //! - A pause or a gap in the input ([`AircraftInput`]) holds the platform, takes
 //!   it to neutral and blends back on resume ([`HoldConfig`]).
 //! - [`workspace`] and [`leg_limits`] keep every reference inside the
@@ -21,6 +22,7 @@ pub mod achieved;
 mod config;
 mod dispatch;
 pub mod filters;
+mod gains;
 pub mod hold;
 pub mod leg_limits;
 pub mod mpc;
@@ -34,7 +36,8 @@ pub use config::{
     Axes, RotationalConfig, TiltConfig, TranslationalConfig, WashoutConfig, WorkspaceConfig,
 };
 pub use dispatch::Cueing;
+pub use gains::{Retune, RotationalGains, TranslationalGains, WashoutGains};
 pub use hold::HoldConfig;
 pub use mpc::{Algorithm, CueingConfig, DenseQp, MotionLimits, MpcConfig, MpcCueing};
 pub use scoring::PerceptionConfig;
-pub use washout::{AircraftInput, CueInput, CueOutput, Washout, to_trajectory};
+pub use washout::{AircraftInput, CueInput, CueOutput, RETUNE_FADE_S, Washout, to_trajectory};

@@ -37,6 +37,7 @@ use crate::filters::{
     StateSpace, double_low_pass, first_order_low_pass, rotational_washout, second_order_low_pass,
     translational_washout,
 };
+use crate::gains::{Retune, WashoutGains};
 use crate::hold::InputHold;
 use crate::leg_limits::ActuatorSpaceLimiter;
 use crate::workspace::{AxisLimiter, Motion1};
@@ -110,6 +111,194 @@ struct TiltAxis {
     motion: Motion1,
 }
 
+/// The filters one set of gains drives: the input smoothing and the
+/// high-pass channels. A gain change cross-fades from one bank to another.
+#[derive(Debug, Clone)]
+pub(crate) struct Bank {
+    pub(crate) config: WashoutConfig,
+    force_smoothing: [StateSpace<1>; 3],
+    rate_smoothing: [StateSpace<2>; 3],
+    translational: [StateSpace<3>; 3],
+    rotational: [StateSpace<2>; 3],
+}
+
+/// What a bank puts out at one step, and the inputs its filters step on.
+struct BankMotion {
+    translation: [Motion1; 3],
+    rotation: [Motion1; 3],
+    /// The translational filters' input, base frame (m/s^2).
+    acceleration: Vector3<f64>,
+    /// The rotational filters' input (rad/s).
+    euler_rates: Vector3<f64>,
+}
+
+impl Bank {
+    /// At rest, for `config` (checked by the caller).
+    pub(crate) fn new(config: &WashoutConfig) -> Self {
+        let dt = 1.0 / config.rate_hz;
+        let t = &config.translational;
+        let r = &config.rotational;
+        let tau = config.input_time_constant_s;
+        Self {
+            config: *config,
+            force_smoothing: std::array::from_fn(|_| first_order_low_pass(tau, dt)),
+            rate_smoothing: std::array::from_fn(|_| double_low_pass(tau, dt)),
+            translational: std::array::from_fn(|axis| {
+                translational_washout(
+                    t.natural_frequency_rad_s[axis],
+                    t.damping[axis],
+                    t.break_frequency_rad_s[axis],
+                    dt,
+                )
+            }),
+            rotational: std::array::from_fn(|axis| {
+                rotational_washout(r.natural_frequency_rad_s[axis], r.damping[axis], dt)
+            }),
+        }
+    }
+
+    /// Takes over from `other`, whose motion is `motion` this step: its
+    /// smoothing states, and high-pass states set so that translational
+    /// position, velocity and acceleration and rotational angle and rate start
+    /// where `other`'s are (the rest of the gap the cross-fade closes).
+    fn continue_from(&mut self, other: &Bank, motion: &BankMotion) {
+        for axis in 0..3 {
+            self.force_smoothing[axis].set_state(*other.force_smoothing[axis].state());
+            self.rate_smoothing[axis].set_state(*other.rate_smoothing[axis].state());
+            let translational = &mut self.translational[axis];
+            translational.set_state(*other.translational[axis].state());
+            // Position z2 and velocity z3 carry over; z1 sets the acceleration.
+            let acceleration = motion.translation[axis].acceleration;
+            translational.match_rate(motion.acceleration[axis], 2, acceleration, 0);
+            let rotational = &mut self.rotational[axis];
+            rotational.set_state(*other.rotational[axis].state());
+            // The angle w2 carries over; w1 sets its rate.
+            let rate = motion.rotation[axis].rate;
+            rotational.match_rate(motion.euler_rates[axis], 1, rate, 0);
+        }
+    }
+
+    fn settled(&self, tolerance: f64) -> bool {
+        let small = |values: &[f64]| values.iter().all(|value| value.abs() <= tolerance);
+        (0..3).all(|axis| {
+            small(self.force_smoothing[axis].state().as_slice())
+                && small(self.rate_smoothing[axis].state().as_slice())
+                && small(self.translational[axis].state().as_slice())
+                && small(self.rotational[axis].state().as_slice())
+        })
+    }
+
+    /// The channels' motion at the washout's attitude (`rotation`, and
+    /// `to_euler` from body to Euler rates).
+    fn motion(&self, rotation: &Matrix3<f64>, to_euler: &Matrix3<f64>) -> BankMotion {
+        let tau_s = self.config.input_time_constant_s;
+        // Smoothed inputs (the filters' held inputs for this step).
+        let force: [f64; 3] = std::array::from_fn(|axis| self.force_smoothing[axis].state()[0]);
+        let rates: [f64; 3] = std::array::from_fn(|axis| self.rate_smoothing[axis].state()[1]);
+        let rate_rates: [f64; 3] = std::array::from_fn(|axis| {
+            let state = self.rate_smoothing[axis].state();
+            (state[0] - state[1]) / tau_s
+        });
+
+        // Translational channel, in the base frame.
+        let acceleration = rotation * Vector3::from(force);
+        let translation: [Motion1; 3] = std::array::from_fn(|axis| {
+            let filter = &self.translational[axis];
+            let state = filter.state();
+            Motion1 {
+                value: state[1],
+                rate: state[2],
+                acceleration: filter.rate(acceleration[axis])[2],
+            }
+        });
+
+        // Rotational channel: body rates to Euler rates at the current attitude.
+        let euler_rates = to_euler * Vector3::from(rates);
+        let euler_rate_rates = to_euler * Vector3::from(rate_rates);
+        let r = &self.config.rotational;
+        let rotation: [Motion1; 3] = std::array::from_fn(|axis| {
+            let filter = &self.rotational[axis];
+            let rate = filter.rate(euler_rates[axis]);
+            let w = r.natural_frequency_rad_s[axis];
+            let zeta = r.damping[axis];
+            Motion1 {
+                value: filter.state()[1],
+                rate: rate[1],
+                acceleration: -w * w * filter.state()[1] - 2.0 * zeta * w * rate[1]
+                    + euler_rate_rates[axis],
+            }
+        });
+        BankMotion {
+            translation,
+            rotation,
+            acceleration,
+            euler_rates,
+        }
+    }
+
+    /// Advances every filter one step on `input`, after `motion`.
+    fn advance(&mut self, input: &CueInput, motion: &BankMotion) {
+        for axis in 0..3 {
+            let raw_force = self.raw_force(input, axis);
+            let raw_rate = self.raw_rate(input, axis);
+            self.force_smoothing[axis].step(raw_force);
+            self.rate_smoothing[axis].step(raw_rate);
+            self.translational[axis].step(motion.acceleration[axis]);
+            self.rotational[axis].step(motion.euler_rates[axis]);
+        }
+    }
+
+    /// Scaled, limited specific force beyond the 1 g of rest, body axis `axis`.
+    fn raw_force(&self, input: &CueInput, axis: usize) -> f64 {
+        let t = &self.config.translational;
+        let rest = CueInput::AT_REST.specific_force_mps2[axis];
+        (t.scale[axis] * (input.specific_force_mps2[axis] - rest))
+            .clamp(-t.limit_mps2[axis], t.limit_mps2[axis])
+    }
+
+    /// Scaled, limited body rate, axis `axis`.
+    fn raw_rate(&self, input: &CueInput, axis: usize) -> f64 {
+        let r = &self.config.rotational;
+        (r.scale[axis] * input.angular_velocity_rad_s[axis])
+            .clamp(-r.limit_rad_s[axis], r.limit_rad_s[axis])
+    }
+}
+
+/// How long a gain change cross-fades from the old filters' output to the
+/// new ones' (s).
+pub const RETUNE_FADE_S: f64 = 1.0;
+
+/// A cross-fade under way: the old bank, stepped alongside the new, and how
+/// far the fade has gone (s).
+#[derive(Debug, Clone)]
+struct Fade {
+    from: Bank,
+    elapsed_s: f64,
+}
+
+/// `a + w (b - a)` with `w` a quintic step (zero rate and acceleration at both
+/// ends) at `u` in 0..1 over `duration_s`: position, rate and acceleration of
+/// the blend, so a cross-fade leaves the reference twice differentiable.
+fn blend(a: Motion1, b: Motion1, u: f64, duration_s: f64) -> Motion1 {
+    let u = u.clamp(0.0, 1.0);
+    let w = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+    let w_rate = 30.0 * u * u * (1.0 - u) * (1.0 - u) / duration_s;
+    let w_acceleration = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (duration_s * duration_s);
+    let (d, d_rate, d_acceleration) = (
+        b.value - a.value,
+        b.rate - a.rate,
+        b.acceleration - a.acceleration,
+    );
+    Motion1 {
+        value: a.value + w * d,
+        rate: a.rate + w * d_rate + w_rate * d,
+        acceleration: a.acceleration
+            + w * d_acceleration
+            + 2.0 * w_rate * d_rate
+            + w_acceleration * d,
+    }
+}
+
 /// The washout stage.
 #[derive(Debug, Clone)]
 pub struct Washout {
@@ -118,12 +307,13 @@ pub struct Washout {
     axis_limits: AxisLimiter,
     leg_limits: ActuatorSpaceLimiter,
     hold: InputHold,
-    force_smoothing: [StateSpace<1>; 3],
-    rate_smoothing: [StateSpace<2>; 3],
-    translational: [StateSpace<3>; 3],
+    bank: Bank,
+    /// The cross-fade from the gains before the last change, while it lasts.
+    fade: Option<Fade>,
+    /// A change that came during a fade, started when it ends.
+    pending: Option<Bank>,
     tilt_low_pass: [StateSpace<2>; 2],
     tilt: [TiltAxis; 2],
-    rotational: [StateSpace<2>; 3],
     last_input: CueInput,
     attitude_rad: Vector3<f64>,
     steps: u64,
@@ -139,32 +329,19 @@ impl Washout {
     ) -> Result<Self, ConfigError> {
         config.validate()?;
         let dt = 1.0 / config.rate_hz;
-        let t = &config.translational;
-        let r = &config.rotational;
-        let tau = config.input_time_constant_s;
         Ok(Self {
             config: *config,
             dt_s: dt,
             axis_limits: AxisLimiter::new(&config.workspace),
             leg_limits: ActuatorSpaceLimiter::new(model, &config.workspace, dt)?,
             hold: InputHold::new(&config.hold, dt),
-            force_smoothing: std::array::from_fn(|_| first_order_low_pass(tau, dt)),
-            rate_smoothing: std::array::from_fn(|_| double_low_pass(tau, dt)),
-            translational: std::array::from_fn(|axis| {
-                translational_washout(
-                    t.natural_frequency_rad_s[axis],
-                    t.damping[axis],
-                    t.break_frequency_rad_s[axis],
-                    dt,
-                )
-            }),
+            bank: Bank::new(config),
+            fade: None,
+            pending: None,
             tilt_low_pass: std::array::from_fn(|_| {
                 second_order_low_pass(config.tilt.natural_frequency_rad_s, config.tilt.damping, dt)
             }),
             tilt: [TiltAxis::default(); 2],
-            rotational: std::array::from_fn(|axis| {
-                rotational_washout(r.natural_frequency_rad_s[axis], r.damping[axis], dt)
-            }),
             last_input: CueInput::AT_REST,
             attitude_rad: Vector3::zeros(),
             steps: 0,
@@ -184,6 +361,52 @@ impl Washout {
 
     pub fn config(&self) -> &WashoutConfig {
         &self.config
+    }
+
+    /// The gains in force, or being faded to.
+    pub fn gains(&self) -> WashoutGains {
+        WashoutGains::of(&self.pending.as_ref().unwrap_or(&self.bank).config)
+    }
+
+    /// How far a gain change's cross-fade has gone (0 to 1); `None` when none
+    /// is under way.
+    pub fn retune_progress(&self) -> Option<f64> {
+        self.fade
+            .as_ref()
+            .map(|fade| fade.elapsed_s / RETUNE_FADE_S)
+    }
+
+    /// Changes the gains from the next step on: the new filters start from the
+    /// old ones' states and the output cross-fades from the old filters' to
+    /// the new ones' over [`RETUNE_FADE_S`], so position, velocity and
+    /// acceleration stay continuous; the limiters still come after. A change
+    /// during a fade waits for it to end (the newest one wins). Allocates
+    /// nothing. `retune` must have been made for this washout's config (the
+    /// same rate): one that is not is ignored and `false` returned.
+    pub fn retune(&mut self, retune: &Retune) -> bool {
+        let config = retune.gains().applied_to(&self.config);
+        if config != retune.bank.config {
+            return false;
+        }
+        if self.fade.is_some() {
+            self.pending = Some(retune.bank.clone());
+        } else {
+            self.start_fade(retune.bank.clone());
+        }
+        true
+    }
+
+    fn start_fade(&mut self, mut bank: Bank) {
+        let attitude = self.attitude_rad;
+        let rotation = platform::rotation_from_euler(attitude.x, attitude.y, attitude.z);
+        let to_euler = body_rates_to_euler_rates(attitude.x, attitude.y);
+        bank.continue_from(&self.bank, &self.bank.motion(&rotation, &to_euler));
+        self.config = bank.config;
+        let from = std::mem::replace(&mut self.bank, bank);
+        self.fade = Some(Fade {
+            from,
+            elapsed_s: 0.0,
+        });
     }
 
     /// Steps on which a leg was braked off the washout's reference.
@@ -206,23 +429,13 @@ impl Washout {
         self.last_input == CueInput::AT_REST
             && self.leg_limits.following()
             && self.hold.at_neutral(tolerance)
-            && self
-                .force_smoothing
-                .iter()
-                .all(|f| small(f.state().as_slice()))
-            && self
-                .rate_smoothing
-                .iter()
-                .all(|f| small(f.state().as_slice()))
-            && self
-                .translational
-                .iter()
-                .all(|f| small(f.state().as_slice()))
+            && self.fade.is_none()
+            && self.pending.is_none()
+            && self.bank.settled(tolerance)
             && self
                 .tilt_low_pass
                 .iter()
                 .all(|f| small(f.state().as_slice()))
-            && self.rotational.iter().all(|f| small(f.state().as_slice()))
             && self.tilt.iter().all(|axis| {
                 let motion = axis.motion;
                 small(&[motion.value, motion.rate, motion.acceleration])
@@ -252,50 +465,30 @@ impl Washout {
             None => {}
         }
         let input = self.last_input;
-        let config = self.config;
-        let tau_s = config.input_time_constant_s;
 
-        // Smoothed inputs (the filters' held inputs for this step).
-        let force: [f64; 3] = std::array::from_fn(|axis| self.force_smoothing[axis].state()[0]);
-        let rates: [f64; 3] = std::array::from_fn(|axis| self.rate_smoothing[axis].state()[1]);
-        let rate_rates: [f64; 3] = std::array::from_fn(|axis| {
-            let state = self.rate_smoothing[axis].state();
-            (state[0] - state[1]) / tau_s
-        });
-
-        // Translational channel, in the base frame.
         let rotation = platform::rotation_from_euler(
             self.attitude_rad.x,
             self.attitude_rad.y,
             self.attitude_rad.z,
         );
-        let acceleration = rotation * Vector3::from(force);
-        let translation: [Motion1; 3] = std::array::from_fn(|axis| {
-            let filter = &self.translational[axis];
-            let state = filter.state();
-            Motion1 {
-                value: state[1],
-                rate: state[2],
-                acceleration: filter.rate(acceleration[axis])[2],
-            }
-        });
-
-        // Rotational channel: body rates to Euler rates at the current attitude.
         let to_euler = body_rates_to_euler_rates(self.attitude_rad.x, self.attitude_rad.y);
-        let euler_rates = to_euler * Vector3::from(rates);
-        let euler_rate_rates = to_euler * Vector3::from(rate_rates);
-        let rotation_hp: [Motion1; 3] = std::array::from_fn(|axis| {
-            let filter = &self.rotational[axis];
-            let rate = filter.rate(euler_rates[axis]);
-            let w = config.rotational.natural_frequency_rad_s[axis];
-            let zeta = config.rotational.damping[axis];
-            Motion1 {
-                value: filter.state()[1],
-                rate: rate[1],
-                acceleration: -w * w * filter.state()[1] - 2.0 * zeta * w * rate[1]
-                    + euler_rate_rates[axis],
-            }
+        let bank = self.bank.motion(&rotation, &to_euler);
+        let faded = self.fade.as_ref().map(|fade| {
+            let old = fade.from.motion(&rotation, &to_euler);
+            let u = fade.elapsed_s / RETUNE_FADE_S;
+            let mix = |a: &[Motion1; 3], b: &[Motion1; 3]| -> [Motion1; 3] {
+                std::array::from_fn(|axis| blend(a[axis], b[axis], u, RETUNE_FADE_S))
+            };
+            (
+                mix(&old.translation, &bank.translation),
+                mix(&old.rotation, &bank.rotation),
+                old,
+            )
         });
+        let (translation, rotation_hp) = match &faded {
+            Some((translation, rotation, _)) => (*translation, *rotation),
+            None => (bank.translation, bank.rotation),
+        };
 
         // Tilt: index 0 is roll, 1 is pitch.
         let [roll_tilt, pitch_tilt] = [self.tilt[0].motion, self.tilt[1].motion];
@@ -333,31 +526,19 @@ impl Washout {
             let attitude = self.axis_limits.apply(&unlimited);
             Vector3::new(attitude[3].value, attitude[4].value, attitude[5].value)
         };
-        for axis in 0..3 {
-            let raw_force = self.raw_force(&input, axis);
-            let raw_rate = self.raw_rate(&input, axis);
-            self.force_smoothing[axis].step(raw_force);
-            self.rate_smoothing[axis].step(raw_rate);
-            self.translational[axis].step(acceleration[axis]);
-            self.rotational[axis].step(euler_rates[axis]);
+        self.bank.advance(&input, &bank);
+        if let (Some(fade), Some((_, _, old))) = (self.fade.as_mut(), faded.as_ref()) {
+            fade.from.advance(&input, old);
+            fade.elapsed_s += self.dt_s;
+            if fade.elapsed_s >= RETUNE_FADE_S - 1e-9 {
+                self.fade = None;
+                if let Some(next) = self.pending.take() {
+                    self.start_fade(next);
+                }
+            }
         }
         self.advance_tilt(&input);
         output
-    }
-
-    /// Scaled, limited specific force beyond the 1 g of rest, body axis `axis`.
-    fn raw_force(&self, input: &CueInput, axis: usize) -> f64 {
-        let t = &self.config.translational;
-        let rest = CueInput::AT_REST.specific_force_mps2[axis];
-        (t.scale[axis] * (input.specific_force_mps2[axis] - rest))
-            .clamp(-t.limit_mps2[axis], t.limit_mps2[axis])
-    }
-
-    /// Scaled, limited body rate, axis `axis`.
-    fn raw_rate(&self, input: &CueInput, axis: usize) -> f64 {
-        let r = &self.config.rotational;
-        (r.scale[axis] * input.angular_velocity_rad_s[axis])
-            .clamp(-r.limit_rad_s[axis], r.limit_rad_s[axis])
     }
 
     /// Low-pass the x and y specific force, turn it into a tilt target, and move the

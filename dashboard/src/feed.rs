@@ -187,6 +187,7 @@ impl LockstepFeed {
             frame.input_dropped = status.dropped;
         }
         frame.engagement = engagement;
+        frame.washout_gains = tick.washout_gains;
         frame.real_time_factor =
             Some(tick.time_s / context.started.elapsed().as_secs_f64().max(1e-9));
         self.writer.write(*frame);

@@ -97,6 +97,8 @@ pub struct Frame {
     pub real_time_factor: Option<f64>,
     /// Playback of a log: whether paused (absent for a live run).
     pub paused: Option<bool>,
+    /// The classical washout's gains in force, where the page may change them.
+    pub washout_gains: Option<cueing::WashoutGains>,
 }
 
 /// The rig's geometry, for drawing it.

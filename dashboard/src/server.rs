@@ -4,7 +4,7 @@
 
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicU8, Ordering};
-use std::sync::{Arc, mpsc};
+use std::sync::{Arc, Mutex, mpsc};
 use std::time::Duration;
 
 use anyhow::Context;
@@ -21,6 +21,7 @@ use tokio::sync::{oneshot, watch};
 use crate::feed::{FRAME_RATE_HZ, FrameReader};
 use crate::frame::{Engagement, Frame, RunDescription};
 use crate::token::{new_token, token_matches};
+use crate::tuning::{Tuning, TuningState};
 
 /// The page, plain HTML and JavaScript.
 const PAGE: &str = include_str!("page.html");
@@ -58,6 +59,8 @@ pub struct ServerOptions {
     pub controls: Option<Controls>,
     /// Where playback requests go, for a log's playback.
     pub playback: Option<mpsc::Sender<PlaybackRequest>>,
+    /// The washout gain controls, for a live run on the classical washout.
+    pub tuning: Option<Tuning>,
 }
 
 /// A running dashboard; dropping it stops the server.
@@ -77,6 +80,7 @@ struct Shared {
     /// The newest frame's engagement, as `Engagement as u8`.
     engagement: AtomicU8,
     duration_s: Option<f64>,
+    tuning: Option<Mutex<TuningState>>,
 }
 
 impl Dashboard {
@@ -99,6 +103,9 @@ impl Dashboard {
             frames: frames_rx,
             engagement: AtomicU8::new(Engagement::Parked as u8),
             duration_s: options.description.duration_s,
+            tuning: options
+                .tuning
+                .map(|tuning| Mutex::new(TuningState::new(tuning))),
         });
         let (shutdown, shutdown_rx) = oneshot::channel();
         let runtime = tokio::runtime::Builder::new_current_thread()
@@ -118,6 +125,9 @@ impl Dashboard {
                         .route("/", get(page))
                         .route("/ws", get(stream))
                         .route("/control/{command}", post(control))
+                        .route("/control/gains", post(set_gains))
+                        .route("/control/save-gains", post(save_gains))
+                        .route("/gains", get(gains))
                         .with_state(shared);
                     tokio::select! {
                         _ = axum::serve(listener, app) => {}
@@ -365,6 +375,47 @@ fn engagement_of(code: u8) -> Engagement {
     .unwrap_or(Engagement::Fault)
 }
 
+/// Whether `headers` carry the controls' token, as `Authorization: Bearer
+/// TOKEN`; the status and message to refuse with when not.
+fn authorize(shared: &Shared, headers: &HeaderMap) -> Result<(), (StatusCode, String)> {
+    let Some(token) = &shared.token else {
+        return Err((
+            StatusCode::NOT_FOUND,
+            "dashboard: this run has no controls".into(),
+        ));
+    };
+    let given = headers
+        .get(header::AUTHORIZATION)
+        .and_then(|value| value.to_str().ok())
+        .and_then(|value| value.strip_prefix("Bearer "));
+    let Some(given) = given else {
+        return Err((
+            StatusCode::UNAUTHORIZED,
+            "dashboard: controls need the token printed on the console at start, \
+             as `Authorization: Bearer TOKEN`"
+                .into(),
+        ));
+    };
+    if !token_matches(token, given) {
+        return Err((
+            StatusCode::FORBIDDEN,
+            "dashboard: wrong token: expected the one printed on the console at start".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// A 401 says which scheme it wants.
+fn with_challenge(mut response: Response) -> Response {
+    if response.status() == StatusCode::UNAUTHORIZED {
+        response.headers_mut().insert(
+            header::WWW_AUTHENTICATE,
+            "Bearer".parse().expect("a header value"),
+        );
+    }
+    response
+}
+
 /// `POST /control/{engage, park, emergency-park}` with `Authorization: Bearer TOKEN`.
 async fn control(
     State(shared): State<Arc<Shared>>,
@@ -380,34 +431,14 @@ async fn control(
         };
         (status, Json(reply)).into_response()
     };
-    let (Some(token), Some(controls)) = (&shared.token, &shared.controls) else {
+    let Some(controls) = &shared.controls else {
         return refuse(
             StatusCode::NOT_FOUND,
             "dashboard: this run has no controls".into(),
         );
     };
-    let given = headers
-        .get(header::AUTHORIZATION)
-        .and_then(|value| value.to_str().ok())
-        .and_then(|value| value.strip_prefix("Bearer "));
-    let Some(given) = given else {
-        let mut response = refuse(
-            StatusCode::UNAUTHORIZED,
-            "dashboard: controls need the token printed on the console at start, \
-             as `Authorization: Bearer TOKEN`"
-                .into(),
-        );
-        response.headers_mut().insert(
-            header::WWW_AUTHENTICATE,
-            "Bearer".parse().expect("a header value"),
-        );
-        return response;
-    };
-    if !token_matches(token, given) {
-        return refuse(
-            StatusCode::FORBIDDEN,
-            "dashboard: wrong token: expected the one printed on the console at start".into(),
-        );
+    if let Err((status, message)) = authorize(&shared, &headers) {
+        return with_challenge(refuse(status, message));
     }
     let engagement = engagement_of(shared.engagement.load(Ordering::Relaxed));
     let signals = &controls.signals;
@@ -462,5 +493,62 @@ async fn control(
         engagement: engagement.name(),
         message,
     };
+    (status, Json(reply)).into_response()
+}
+
+/// The gain controls' state, or the reply when the run has none.
+fn tuning_of(shared: &Shared) -> Result<std::sync::MutexGuard<'_, TuningState>, Response> {
+    let Some(tuning) = &shared.tuning else {
+        let message = "dashboard: this run has no washout gains to change (a log's playback, \
+                       `serve`, or the MPC)";
+        return Err((StatusCode::NOT_FOUND, message).into_response());
+    };
+    // A handler that panicked holding the lock left the state as it was.
+    Ok(tuning
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner()))
+}
+
+/// `GET /gains`: the gains last set, and where saving writes (read-only).
+async fn gains(State(shared): State<Arc<Shared>>) -> Response {
+    match tuning_of(&shared) {
+        Ok(tuning) => Json(tuning.reply("gains", true, String::new())).into_response(),
+        Err(response) => response,
+    }
+}
+
+/// `POST /control/gains` with the token and the JSON of every gain.
+async fn set_gains(
+    State(shared): State<Arc<Shared>>,
+    headers: HeaderMap,
+    body: String,
+) -> Response {
+    let mut tuning = match tuning_of(&shared) {
+        Ok(tuning) => tuning,
+        Err(response) => return response,
+    };
+    if let Err((status, message)) = authorize(&shared, &headers) {
+        return with_challenge(
+            (status, Json(tuning.reply("gains", false, message))).into_response(),
+        );
+    }
+    let (status, reply) = tuning.apply(&body);
+    eprintln!("dashboard: gains: {}", reply.message);
+    (status, Json(reply)).into_response()
+}
+
+/// `POST /control/save-gains` with the token: the gains into the config file.
+async fn save_gains(State(shared): State<Arc<Shared>>, headers: HeaderMap) -> Response {
+    let tuning = match tuning_of(&shared) {
+        Ok(tuning) => tuning,
+        Err(response) => return response,
+    };
+    if let Err((status, message)) = authorize(&shared, &headers) {
+        return with_challenge(
+            (status, Json(tuning.reply("save-gains", false, message))).into_response(),
+        );
+    }
+    let (status, reply) = tuning.save();
+    eprintln!("dashboard: save-gains: {}", reply.message);
     (status, Json(reply)).into_response()
 }

@@ -26,6 +26,7 @@ fn start(signals: &StopSignals) -> (Dashboard, dashboard::FrameWriter) {
             signals: signals.clone(),
         }),
         playback: None,
+        tuning: None,
     })
     .expect("the server starts");
     (server, writer)

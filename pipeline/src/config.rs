@@ -237,3 +237,81 @@ fn load_text_with(
         warnings,
     ))
 }
+
+/// Writes `gains` into the config file at `path`: only the keys whose values
+/// differ from the file's own (or its defaults), in their `[washout.*]`
+/// tables, with every other line and comment kept. The edited file is loaded
+/// and checked as any config is before it replaces the old one, through a
+/// temporary file and a rename, so the file is never half written. Returns
+/// the keys written (none when nothing changed).
+pub fn save_washout_gains(
+    path: &Path,
+    gains: &cueing::WashoutGains,
+) -> anyhow::Result<Vec<String>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read config {}", path.display()))?;
+    let source = path.display().to_string();
+    let file_gains = cueing::WashoutGains::of(&load_text(&text, &source)?.washout);
+    let mut document: toml_edit::DocumentMut = text
+        .parse()
+        .with_context(|| format!("cannot parse config {source}"))?;
+    let mut written = Vec::new();
+    for ((table, key, values), (_, _, file_values)) in
+        gains.entries().into_iter().zip(file_gains.entries())
+    {
+        if values == file_values {
+            continue;
+        }
+        let washout = document
+            .entry("washout")
+            .or_insert_with(|| toml_edit::Item::Table(toml_edit::Table::new()));
+        let Some(washout) = washout.as_table_like_mut() else {
+            anyhow::bail!("config {source}: `washout` is not a table");
+        };
+        let channel = washout
+            .entry(table)
+            .or_insert(toml_edit::Item::Table(toml_edit::Table::new()));
+        let Some(channel) = channel.as_table_like_mut() else {
+            anyhow::bail!("config {source}: `washout.{table}` is not a table");
+        };
+        let mut array: toml_edit::Array = values.iter().copied().collect();
+        match channel.get_mut(key).and_then(|item| item.as_value_mut()) {
+            Some(old) => {
+                // Keep the comment after the old value, and its spacing.
+                let decor = old.decor().clone();
+                *array.decor_mut() = decor;
+                *old = toml_edit::Value::Array(array);
+            }
+            None => {
+                array.decor_mut().set_prefix(" ");
+                channel.insert(key, toml_edit::Item::Value(toml_edit::Value::Array(array)));
+            }
+        }
+        written.push(format!("washout.{table}.{key}"));
+    }
+    if written.is_empty() {
+        return Ok(written);
+    }
+    let edited = document.to_string();
+    load_text(&edited, &source).context("the config with the new gains")?;
+    let name = path
+        .file_name()
+        .with_context(|| format!("config {source} has no file name"))?;
+    let temporary = path.with_file_name(format!(
+        ".{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let write = || -> std::io::Result<()> {
+        use std::io::Write;
+        let mut file = std::fs::File::create(&temporary)?;
+        file.write_all(edited.as_bytes())?;
+        file.sync_all()?;
+        std::fs::rename(&temporary, path)
+    };
+    if let Err(error) = write() {
+        let _ = std::fs::remove_file(&temporary);
+        return Err(error).with_context(|| format!("cannot write config {source}"));
+    }
+    Ok(written)
+}

@@ -10,7 +10,8 @@
 //!   transport and run on a [`clock::Clock`] (wall clock, or manual in tests);
 //!   [`peers`] says which stages are alive.
 //! - [`input`]: the one staleness rule; [`run_log`]: run logs; [`replay`]: a
-//!   log run again, bit for bit.
+//!   log run again, bit for bit; [`retune`]: washout gain changes from outside
+//!   the loop.
 //!
 //! No JSBSim and no sockets here: UDP sources are the `sources` crate, JSBSim
 //! is the binary's.
@@ -21,6 +22,7 @@ pub mod input;
 pub mod lockstep;
 pub mod peers;
 pub mod replay;
+pub mod retune;
 pub mod run_log;
 pub mod serve;
 pub mod simulated_base;

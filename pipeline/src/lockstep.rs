@@ -39,6 +39,8 @@ pub struct Tick<'a> {
     pub command: ActuatorCommand,
     /// The reference and record when the washout stepped on this tick.
     pub stepped: Option<(&'a PlatformReference, &'a CueRecord)>,
+    /// The classical washout's gains in force (`None` for the MPC).
+    pub washout_gains: Option<cueing::WashoutGains>,
 }
 
 /// Cueing, controller and plant in one process on the controller's clock.
@@ -80,6 +82,11 @@ impl Pipeline {
     /// The cueing stage's algorithm, its fallback count included.
     pub fn cueing(&self) -> &cueing::Cueing {
         self.cueing.cueing()
+    }
+
+    /// Takes washout gain changes from `receiver` (the dashboard's).
+    pub fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver) {
+        self.cueing.take_gains_from(receiver);
     }
 
     pub fn model(&self) -> &PlatformModel {
@@ -149,7 +156,9 @@ impl Pipeline {
         }
         self.controlled.actuate(time_s)?;
         self.tick += 1;
+        let washout_gains = self.cueing.cueing().washout_gains();
         Ok(Tick {
+            washout_gains,
             time_s,
             input: *aircraft,
             feedback,

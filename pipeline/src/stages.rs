@@ -85,6 +85,8 @@ pub fn array6(values: &[f64]) -> [f64; 6] {
 pub struct CueingStage {
     washout: Cueing,
     sequence: u64,
+    /// Where gain changes come from, when anything may change them.
+    retune: Option<crate::retune::GainsReceiver>,
 }
 
 /// What the cueing stage steps on: the aircraft's state and when its sample
@@ -100,7 +102,13 @@ impl CueingStage {
         Ok(Self {
             washout: config.build_cueing()?,
             sequence: 0,
+            retune: None,
         })
+    }
+
+    /// Takes washout gain changes from `receiver`, polled at each step.
+    pub fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver) {
+        self.retune = Some(receiver);
     }
 
     /// The washout period (s).
@@ -134,6 +142,9 @@ impl Stage for CueingStage {
         reference: &mut PlatformReference,
     ) -> Result<CueOutput, StageError> {
         let engaged = !matches!(input.aircraft, AircraftInput::Lost);
+        if let Some(retune) = self.retune.as_mut().and_then(|receiver| receiver.poll()) {
+            self.washout.retune(&retune);
+        }
         let cue = self.washout.step_input(input.aircraft);
         *reference = PlatformReference {
             sequence: self.sequence,

@@ -286,6 +286,35 @@ async fn the_page_shows_the_rig_moving_and_its_controls_need_the_token() {
     let engagement = browser.run("return dashboard.frame.engagement").await;
     assert_eq!(engagement, json!("engaged"));
 
+    // A gain change through the page's controls: refused without the token,
+    // then applied, and the new value comes back in the frames.
+    let field = browser
+        .client
+        .find(Locator::Id("gain-translational-scale-0"))
+        .await
+        .expect("the surge scale field");
+    field.clear().await.expect("clear");
+    field.send_keys("0.75").await.expect("type a gain");
+    let (status, reply) = browser.press("apply-gains", "").await;
+    assert_eq!(status, 401, "{reply}");
+    let (status, reply) = browser.press("apply-gains", &token).await;
+    assert_eq!(status, 200, "{reply}");
+    assert_eq!(
+        reply["gains"]["translational"]["scale"][0],
+        json!(0.75),
+        "{reply}"
+    );
+    browser
+        .wait_for(
+            "return dashboard.frame.washout_gains.translational.scale[0] === 0.75 && \
+             document.getElementById('gain-translational-scale-now').textContent.startsWith('0.75')",
+            timeout,
+        )
+        .await;
+    // The run's config is the built-in one: saving is refused, saying why.
+    let (status, reply) = browser.press("save-gains", &token).await;
+    assert_eq!(status, 409, "{reply}");
+
     // With it: engage says it is engaged, park fades it out and the run ends.
     let (status, reply) = browser.press("engage", &token).await;
     assert_eq!(status, 200, "{reply}");

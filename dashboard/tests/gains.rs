@@ -1,0 +1,233 @@
+//! The washout gain controls over HTTP: refused without the token or out of
+//! range (naming the key), applied by a cueing stage that polls the mailbox,
+//! and saved into the config file with its comments kept.
+
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use cueing::{AircraftInput, CueInput, WashoutGains};
+use dashboard::{Controls, Dashboard, RunDescription, ServerOptions, Tuning, frame_channel};
+use pipeline::clock::StopSignals;
+use pipeline::stages::{CueingInput, CueingStage, Stage};
+
+/// A request to `path` with `authorization` and `body`; the status and the body.
+fn request(
+    server: &Dashboard,
+    method: &str,
+    path: &str,
+    authorization: Option<&str>,
+    body: &str,
+) -> (u16, String) {
+    let mut stream = TcpStream::connect(server.address()).expect("connect");
+    let header = authorization.map_or(String::new(), |value| format!("Authorization: {value}\r\n"));
+    write!(
+        stream,
+        "{method} {path} HTTP/1.1\r\nHost: {}\r\n{header}Content-Type: application/json\r\n\
+         Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        server.address(),
+        body.len()
+    )
+    .expect("send");
+    let mut response = String::new();
+    stream.read_to_string(&mut response).expect("read");
+    let status = response
+        .split_whitespace()
+        .nth(1)
+        .and_then(|code| code.parse().ok())
+        .expect("a status");
+    let body = response.split("\r\n\r\n").nth(1).unwrap_or("").to_string();
+    (status, body)
+}
+
+/// The reference hexapod's config, comments and all, with a comment after a
+/// value too.
+fn config_text() -> String {
+    platform::REFERENCE_HEXAPOD_TOML.replace(
+        "scale = [0.6, 1.0, 0.1]",
+        "scale = [0.6, 1.0, 0.1] # tuned on the corpus",
+    )
+}
+
+#[test]
+fn gains_need_the_token_are_checked_take_effect_and_save_with_the_comments_kept() {
+    let directory = tempfile::tempdir().expect("a directory");
+    let path = directory.path().join("rig.toml");
+    std::fs::write(&path, config_text()).expect("write the config");
+    let config = pipeline::config::load(Some(&path)).expect("the config");
+
+    // The control loop's side: a cueing stage that polls the mailbox each step
+    // and says which gains are in force.
+    let (mailbox, receiver) = pipeline::retune::gains_mailbox();
+    let mut stage = CueingStage::new(&config).expect("the stage");
+    stage.take_gains_from(receiver);
+    let (in_force_tx, in_force) = mpsc::channel::<WashoutGains>();
+    let (stop_tx, stop) = mpsc::channel::<()>();
+    let stage_thread = std::thread::spawn(move || {
+        let mut reference = ipc::PlatformReference::default();
+        let input = AircraftInput::Running(CueInput::AT_REST);
+        for step in 0u32.. {
+            if stop.try_recv().is_ok() {
+                return;
+            }
+            let input = CueingInput {
+                aircraft: &input,
+                origin_ns: 0,
+            };
+            stage
+                .step(f64::from(step) * 0.01, input, &mut reference)
+                .expect("a step");
+            let gains = stage
+                .cueing()
+                .washout_gains()
+                .expect("the classical washout");
+            let _ = in_force_tx.send(gains);
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    });
+
+    let (_writer, frames) = frame_channel();
+    let server = Dashboard::start(ServerOptions {
+        address: "127.0.0.1:0".parse().expect("an address"),
+        description: RunDescription::new("fly", "a test", &config, "FDORTS-DP"),
+        frames,
+        controls: Some(Controls {
+            signals: StopSignals::default(),
+        }),
+        playback: None,
+        tuning: Some(Tuning {
+            washout: config.washout,
+            config_path: Some(path.clone()),
+            mailbox,
+        }),
+    })
+    .expect("the server starts");
+    let bearer = format!("Bearer {}", server.token().expect("a token"));
+
+    let (status, body) = request(&server, "GET", "/gains", None, "");
+    assert_eq!(status, 200, "{body}");
+    let reply: serde_json::Value = serde_json::from_str(&body).expect("JSON");
+    assert_eq!(reply["gains"]["translational"]["scale"][0], 0.6);
+    let mut gains = WashoutGains::of(&config.washout);
+    gains.translational.scale[0] = 0.8;
+    gains.rotational.natural_frequency_rad_s[1] = 2.0;
+    let good = serde_json::to_string(&gains).expect("JSON");
+
+    // Without the token, or with a wrong one, nothing changes.
+    for (authorization, expected) in [(None, 401), (Some("Bearer wrong"), 403)] {
+        for path in ["/control/gains", "/control/save-gains"] {
+            let (status, body) = request(&server, "POST", path, authorization, &good);
+            assert_eq!(status, expected, "{path}: {body}");
+        }
+    }
+    // Out of range: refused, naming the key and the value.
+    let mut bad = gains;
+    bad.translational.break_frequency_rad_s[2] = 99.0;
+    let bad = serde_json::to_string(&bad).expect("JSON");
+    let (status, body) = request(&server, "POST", "/control/gains", Some(&bearer), &bad);
+    assert_eq!(status, 422, "{body}");
+    assert!(
+        body.contains("washout.translational.break_frequency_rad_s[2]") && body.contains("99"),
+        "{body}"
+    );
+    let (status, body) = request(
+        &server,
+        "POST",
+        "/control/gains",
+        Some(&bearer),
+        "{\"x\": 1}",
+    );
+    assert_eq!(status, 400, "{body}");
+    // Nothing reached the stage so far.
+    let first = in_force
+        .recv_timeout(Duration::from_secs(5))
+        .expect("a step");
+    assert_eq!(first, WashoutGains::of(&config.washout));
+
+    // A good change reaches the stage.
+    let (status, body) = request(&server, "POST", "/control/gains", Some(&bearer), &good);
+    assert_eq!(status, 200, "{body}");
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        let now = in_force
+            .recv_timeout(Duration::from_secs(5))
+            .expect("a step");
+        if now == gains {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the stage never took the gains: {now:?}"
+        );
+    }
+    let (_, body) = request(&server, "GET", "/gains", None, "");
+    assert!(body.contains("0.8"), "{body}");
+
+    // Saved: the changed keys rewritten, the rest and every comment kept.
+    let (status, body) = request(&server, "POST", "/control/save-gains", Some(&bearer), "");
+    assert_eq!(status, 200, "{body}");
+    assert!(body.contains("washout.translational.scale"), "{body}");
+    assert!(
+        body.contains("washout.rotational.natural_frequency_rad_s"),
+        "{body}"
+    );
+    let saved = std::fs::read_to_string(&path).expect("the saved config");
+    let original = config_text();
+    assert_eq!(saved.lines().count(), original.lines().count(), "{saved}");
+    let changed: Vec<(&str, &str)> = original
+        .lines()
+        .zip(saved.lines())
+        .filter(|(before, after)| before != after)
+        .collect();
+    assert_eq!(
+        changed,
+        [
+            (
+                "scale = [0.6, 1.0, 0.1] # tuned on the corpus",
+                "scale = [0.8, 1.0, 0.1] # tuned on the corpus"
+            ),
+            (
+                "natural_frequency_rad_s = [1.5, 1.5, 1.5]",
+                "natural_frequency_rad_s = [1.5, 2.0, 1.5]"
+            ),
+        ],
+        "only the changed keys, comments kept"
+    );
+    let reloaded = pipeline::config::load(Some(&path)).expect("the saved config loads");
+    assert_eq!(WashoutGains::of(&reloaded.washout), gains);
+    let leftovers: Vec<_> = std::fs::read_dir(directory.path())
+        .expect("the directory")
+        .map(|entry| entry.expect("an entry").file_name())
+        .collect();
+    assert_eq!(leftovers.len(), 1, "no temporary file left: {leftovers:?}");
+
+    stop_tx.send(()).expect("stop");
+    stage_thread.join().expect("the stage thread");
+}
+
+#[test]
+fn saving_is_refused_when_the_config_came_from_no_file() {
+    let config = pipeline::config::load(None).expect("the built-in config");
+    let (mailbox, _receiver) = pipeline::retune::gains_mailbox();
+    let (_writer, frames) = frame_channel();
+    let server = Dashboard::start(ServerOptions {
+        address: "127.0.0.1:0".parse().expect("an address"),
+        description: RunDescription::new("fly", "a test", &config, "FDORTS-DP"),
+        frames,
+        controls: Some(Controls {
+            signals: StopSignals::default(),
+        }),
+        playback: None,
+        tuning: Some(Tuning {
+            washout: config.washout,
+            config_path: None,
+            mailbox,
+        }),
+    })
+    .expect("the server starts");
+    let bearer = format!("Bearer {}", server.token().expect("a token"));
+    let (status, body) = request(&server, "POST", "/control/save-gains", Some(&bearer), "");
+    assert_eq!(status, 409, "{body}");
+    assert!(body.contains("came from no file"), "{body}");
+}
