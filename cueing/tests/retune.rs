@@ -3,19 +3,11 @@
 //! acceleration move no more from one step to the next than without a change.
 
 use cueing::{CueInput, CueOutput, Retune, Washout, WashoutConfig, WashoutGains};
-use platform::{PlatformConfig, PlatformModel};
 use proptest::prelude::*;
 
-fn reference() -> PlatformModel {
-    static MODEL: std::sync::OnceLock<PlatformModel> = std::sync::OnceLock::new();
-    MODEL
-        .get_or_init(|| {
-            PlatformConfig::reference_hexapod()
-                .validate()
-                .expect("valid")
-        })
-        .clone()
-}
+#[path = "support/reference.rs"]
+mod reference_model;
+use reference_model::reference;
 
 /// A take-off's sustained surge in a climbing right turn, with some buffeting.
 fn climbing_turn(t: f64) -> CueInput {

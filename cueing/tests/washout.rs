@@ -6,19 +6,11 @@ use std::f64::consts::PI;
 use cueing::filters::{rotational_washout, second_order_low_pass, translational_washout};
 use cueing::{AircraftInput, CueInput, CueOutput, Washout, WashoutConfig};
 use platform::ConfigError;
-use platform::{PlatformConfig, PlatformModel};
 use proptest::prelude::*;
 
-fn reference() -> PlatformModel {
-    static MODEL: std::sync::OnceLock<PlatformModel> = std::sync::OnceLock::new();
-    MODEL
-        .get_or_init(|| {
-            PlatformConfig::reference_hexapod()
-                .validate()
-                .expect("valid")
-        })
-        .clone()
-}
+#[path = "support/reference.rs"]
+mod reference_model;
+use reference_model::reference;
 
 fn surge(force_mps2: f64) -> CueInput {
     CueInput {

@@ -2,8 +2,6 @@
 //! range (naming the key), applied by a cueing stage that polls the mailbox,
 //! and saved into the config file with its comments kept.
 
-use std::io::{Read, Write};
-use std::net::TcpStream;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -12,7 +10,9 @@ use dashboard::{Controls, Dashboard, RunDescription, ServerOptions, Tuning, fram
 use pipeline::clock::StopSignals;
 use pipeline::stages::{CueingInput, CueingStage, Stage};
 
-/// A request to `path` with `authorization` and `body`; the status and the body.
+#[path = "support/http.rs"]
+mod http;
+
 fn request(
     server: &Dashboard,
     method: &str,
@@ -20,25 +20,32 @@ fn request(
     authorization: Option<&str>,
     body: &str,
 ) -> (u16, String) {
-    let mut stream = TcpStream::connect(server.address()).expect("connect");
-    let header = authorization.map_or(String::new(), |value| format!("Authorization: {value}\r\n"));
-    write!(
-        stream,
-        "{method} {path} HTTP/1.1\r\nHost: {}\r\n{header}Content-Type: application/json\r\n\
-         Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
-        server.address(),
-        body.len()
-    )
-    .expect("send");
-    let mut response = String::new();
-    stream.read_to_string(&mut response).expect("read");
-    let status = response
-        .split_whitespace()
-        .nth(1)
-        .and_then(|code| code.parse().ok())
-        .expect("a status");
-    let body = response.split("\r\n\r\n").nth(1).unwrap_or("").to_string();
-    (status, body)
+    http::request(server.address(), method, path, authorization, body)
+}
+
+/// A dashboard with the gain controls on `config`'s washout, saving to
+/// `config_path`, sending changes to `mailbox`.
+fn start(
+    config: &pipeline::LoadedConfig,
+    config_path: Option<std::path::PathBuf>,
+    mailbox: pipeline::retune::GainsSender,
+) -> Dashboard {
+    let (_writer, frames) = frame_channel();
+    Dashboard::start(ServerOptions {
+        address: "127.0.0.1:0".parse().expect("an address"),
+        description: RunDescription::new("fly", "a test", config, "FDORTS-DP"),
+        frames,
+        controls: Some(Controls {
+            signals: StopSignals::default(),
+        }),
+        playback: None,
+        tuning: Some(Tuning {
+            washout: config.washout,
+            config_path,
+            mailbox,
+        }),
+    })
+    .expect("the server starts")
 }
 
 /// The reference hexapod's config, comments and all, with a comment after a
@@ -87,22 +94,7 @@ fn gains_need_the_token_are_checked_take_effect_and_save_with_the_comments_kept(
         }
     });
 
-    let (_writer, frames) = frame_channel();
-    let server = Dashboard::start(ServerOptions {
-        address: "127.0.0.1:0".parse().expect("an address"),
-        description: RunDescription::new("fly", "a test", &config, "FDORTS-DP"),
-        frames,
-        controls: Some(Controls {
-            signals: StopSignals::default(),
-        }),
-        playback: None,
-        tuning: Some(Tuning {
-            washout: config.washout,
-            config_path: Some(path.clone()),
-            mailbox,
-        }),
-    })
-    .expect("the server starts");
+    let server = start(&config, Some(path.clone()), mailbox);
     let bearer = format!("Bearer {}", server.token().expect("a token"));
 
     let (status, body) = request(&server, "GET", "/gains", None, "");
@@ -210,22 +202,7 @@ fn gains_need_the_token_are_checked_take_effect_and_save_with_the_comments_kept(
 fn saving_is_refused_when_the_config_came_from_no_file() {
     let config = pipeline::config::load(None).expect("the built-in config");
     let (mailbox, _receiver) = pipeline::retune::gains_mailbox();
-    let (_writer, frames) = frame_channel();
-    let server = Dashboard::start(ServerOptions {
-        address: "127.0.0.1:0".parse().expect("an address"),
-        description: RunDescription::new("fly", "a test", &config, "FDORTS-DP"),
-        frames,
-        controls: Some(Controls {
-            signals: StopSignals::default(),
-        }),
-        playback: None,
-        tuning: Some(Tuning {
-            washout: config.washout,
-            config_path: None,
-            mailbox,
-        }),
-    })
-    .expect("the server starts");
+    let server = start(&config, None, mailbox);
     let bearer = format!("Bearer {}", server.token().expect("a token"));
     let (status, body) = request(&server, "POST", "/control/save-gains", Some(&bearer), "");
     assert_eq!(status, 409, "{body}");

@@ -1,8 +1,6 @@
 //! The server over loopback: the stream, the controls behind the token, and
 //! what it does with bad messages and pages that stop reading.
 
-use std::io::{Read, Write};
-use std::net::TcpStream;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
@@ -32,25 +30,12 @@ fn start(signals: &StopSignals) -> (Dashboard, dashboard::FrameWriter) {
     (server, writer)
 }
 
+#[path = "support/http.rs"]
+mod http;
+
 /// A POST to `path` with `authorization`, if any; the status and the body.
 fn post(server: &Dashboard, path: &str, authorization: Option<&str>) -> (u16, String) {
-    let mut stream = TcpStream::connect(server.address()).expect("connect");
-    let header = authorization.map_or(String::new(), |value| format!("Authorization: {value}\r\n"));
-    write!(
-        stream,
-        "POST {path} HTTP/1.1\r\nHost: {}\r\n{header}Content-Length: 0\r\nConnection: close\r\n\r\n",
-        server.address()
-    )
-    .expect("send");
-    let mut response = String::new();
-    stream.read_to_string(&mut response).expect("read");
-    let status = response
-        .split_whitespace()
-        .nth(1)
-        .and_then(|code| code.parse().ok())
-        .expect("a status");
-    let body = response.split("\r\n\r\n").nth(1).unwrap_or("").to_string();
-    (status, body)
+    http::request(server.address(), "POST", path, authorization, "")
 }
 
 #[test]
