@@ -162,11 +162,11 @@ pub struct PlotArgs {
     out: PathBuf,
 }
 
-/// PNG plots of any log: aircraft motion, poses, leg lengths and forces.
+/// PNG plots of any log: the set `fly`, `listen` and `replay` draw.
 pub fn plot(args: PlotArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let log = crate::args::read_log(&args.log)?;
     let loaded = log.header.config(&args.log)?;
-    let written = report::log::plot(&log, &loaded.model, &args.out)?;
+    let written = report::log::plot(&log, &loaded, &args.out)?;
     writeln!(
         out,
         "plotted {} to {}: {}",

@@ -14,7 +14,7 @@ use serde::Serialize;
 
 use crate::batch_channel::{BatchSender, batch_channel};
 use crate::decimate::Decimated;
-use crate::plots::{self, Panel, Series};
+use crate::run_plots::{RunSignals, Trace, draw_run_plots};
 
 /// Input datagram counts, for runs fed over UDP.
 #[derive(Debug, Clone, Serialize)]
@@ -80,7 +80,7 @@ const PLATFORM_VALUES: usize = 1 + 5 * 6;
 
 /// Points kept per plot trace: every washout step of a run up to this many
 /// steps (164 s at 100 Hz), a min/max decimation of longer ones ([`Decimated`]).
-/// The 22 traces take 5.8 MB, all of it from the start of the run.
+/// The 47 traces take 12 MB, all of it from the start of the run.
 const PLOT_POINTS: usize = 16_384;
 
 /// Writes a run's files as the run goes, in memory that does not grow with its
@@ -111,16 +111,21 @@ struct Totals {
     longest_m: f64,
 }
 
-/// The plotted traces, in this order: aircraft specific force x, y, z; achieved
-/// specific force x, y, z; roll and pitch tilt; platform roll and pitch; six leg
-/// lengths; six leg forces.
-const TRACES: usize = 3 + 3 + 2 + 2 + 6 + 6;
+/// The plotted traces, in this order: aircraft specific force x, y, z and
+/// angular velocity p, q, r; achieved specific force x, y, z; roll and pitch
+/// tilt; reference, shaped and achieved pose and the tracking error (six
+/// each); six leg lengths; six leg forces.
+const TRACES: usize = 3 + 3 + 3 + 2 + 6 * 4 + 6 + 6;
 const AIRCRAFT_FORCE: usize = 0;
-const ACHIEVED_FORCE: usize = 3;
-const TILT: usize = 6;
-const ROLL_PITCH: usize = 8;
-const LEG_LENGTH: usize = 10;
-const LEG_FORCE: usize = 16;
+const AIRCRAFT_RATE: usize = 3;
+const ACHIEVED_FORCE: usize = 6;
+const TILT: usize = 9;
+const REFERENCE_POSE: usize = 11;
+const SHAPED_POSE: usize = 17;
+const ACHIEVED_POSE: usize = 23;
+const TRACKING_ERROR: usize = 29;
+const LEG_LENGTH: usize = 35;
+const LEG_FORCE: usize = 41;
 
 impl Recorder {
     /// Creates aircraft_motion.csv and platform.csv in `dir` with their headers,
@@ -251,11 +256,16 @@ impl Recorder {
         }
 
         let mut values = [0.0; TRACES];
+        let error = record.cue.reference.pose - record.truth.pose;
         for (first, part) in [
             (AIRCRAFT_FORCE, &aircraft.specific_force_mps2[..]),
+            (AIRCRAFT_RATE, &aircraft.angular_velocity_rad_s[..]),
             (ACHIEVED_FORCE, &record.achieved.specific_force_mps2[..]),
             (TILT, &record.cue.tilt_rad[..]),
-            (ROLL_PITCH, &record.truth.pose.as_slice()[3..5]),
+            (REFERENCE_POSE, record.cue.reference.pose.as_slice()),
+            (SHAPED_POSE, record.control.desired.pose.as_slice()),
+            (ACHIEVED_POSE, record.truth.pose.as_slice()),
+            (TRACKING_ERROR, error.as_slice()),
             (LEG_LENGTH, record.truth.leg_lengths_m.as_slice()),
             (LEG_FORCE, record.control.force_command_n.as_slice()),
         ] {
@@ -408,57 +418,26 @@ const AIRCRAFT_HEADER: &str = "t,fx,fy,fz,p,q,r";
 
 const PLATFORM_HEADER: &str = "t,ref_x,ref_y,ref_z,ref_roll,ref_pitch,ref_yaw,shaped_x,shaped_y,shaped_z,shaped_roll,shaped_pitch,shaped_yaw,actual_x,actual_y,actual_z,actual_roll,actual_pitch,actual_yaw,leg_m_1,leg_m_2,leg_m_3,leg_m_4,leg_m_5,leg_m_6,force_n_1,force_n_2,force_n_3,force_n_4,force_n_5,force_n_6,saturated_mask";
 
+/// The run's plots ([`crate::run_plots`]), from the recorded traces.
 fn draw_plots(dir: &Path, traces: &[Decimated; TRACES], pipeline: &Pipeline) -> anyhow::Result<()> {
-    let series = |name: &str, trace: usize| Series {
-        name: name.to_string(),
-        points: traces[trace].points(),
-        dashed: false,
+    fn traces_from<const N: usize>(traces: &[Decimated; TRACES], first: usize) -> [Trace; N] {
+        std::array::from_fn(|index| traces[first + index].points())
+    }
+    let signals = RunSignals {
+        aircraft_force: traces_from(traces, AIRCRAFT_FORCE),
+        aircraft_rate: traces_from(traces, AIRCRAFT_RATE),
+        platform_force: traces_from(traces, ACHIEVED_FORCE),
+        platform_force_name: "platform (achieved, at the head)",
+        reference_pose: traces_from(traces, REFERENCE_POSE),
+        shaped_pose: traces_from(traces, SHAPED_POSE),
+        achieved_pose: traces_from(traces, ACHIEVED_POSE),
+        achieved_name: "achieved",
+        tracking_error: traces_from(traces, TRACKING_ERROR),
+        tilt: Some(traces_from(traces, TILT)),
+        leg_length: traces_from(traces, LEG_LENGTH),
+        leg_force: traces_from(traces, LEG_FORCE),
     };
-    let axes = ["x", "y", "z"];
-    let force_panels: Vec<Panel> = (0..3)
-        .map(|axis| Panel {
-            title: format!("specific force {}", axes[axis]),
-            y_label: "m/s^2".into(),
-            series: vec![
-                series("aircraft", AIRCRAFT_FORCE + axis),
-                series("platform (achieved, at the head)", ACHIEVED_FORCE + axis),
-            ],
-            limits: Vec::new(),
-            markers: Vec::new(),
-        })
-        .collect();
-    plots::draw(
-        &dir.join("specific_force.png"),
-        "Aircraft and platform specific force",
-        "t (s)",
-        &force_panels,
-    )?;
-    let tilt = Panel {
-        title: "tilt coordination".into(),
-        y_label: "rad".into(),
-        series: vec![
-            series("roll tilt", TILT),
-            series("pitch tilt", TILT + 1),
-            series("platform roll", ROLL_PITCH),
-            series("platform pitch", ROLL_PITCH + 1),
-        ],
-        limits: Vec::new(),
-        markers: Vec::new(),
-    };
-    plots::draw(&dir.join("tilt.png"), "Tilt", "t (s)", &[tilt])?;
     let model = pipeline.model();
-    plots::draw_legs(
-        dir,
-        (0..6)
-            .map(|leg| series(&format!("leg {}", leg + 1), LEG_LENGTH + leg))
-            .collect(),
-        model.stroke_m(),
-    )?;
-    plots::draw_leg_forces(
-        dir,
-        (0..6)
-            .map(|leg| series(&format!("leg {}", leg + 1), LEG_FORCE + leg))
-            .collect(),
-        model.force_limit_n(),
-    )
+    draw_run_plots(dir, &signals, model.stroke_m(), model.force_limit_n())?;
+    Ok(())
 }

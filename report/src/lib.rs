@@ -7,4 +7,5 @@ pub mod flight;
 pub mod log;
 pub mod paper;
 pub mod plots;
+pub mod run_plots;
 pub mod scores;

@@ -8,10 +8,9 @@ use anyhow::Context;
 use ipc::recording::Frame;
 use ipc::seconds_from_nanos;
 use pipeline::run_log::LoadedLog;
-use platform::PlatformModel;
 use serde::Serialize;
 
-use crate::plots::{self, Panel, Series};
+use crate::run_plots::{RunSignals, draw_run_plots};
 
 /// How the replay's actuator commands compare with the log's.
 #[derive(Debug, Serialize)]
@@ -168,112 +167,91 @@ fn thinned(points: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     points.into_iter().step_by(step).collect()
 }
 
-/// Leg `leg`'s value in a frame, with its time (ns), if the frame carries one.
-type LegValue = fn(&Frame, usize) -> Option<(u64, f64)>;
-
-/// PNG plots of any log in `dir`: aircraft motion, poses, leg lengths and
-/// forces, against `model`'s stroke and force limit. Returns the file names.
+/// The run's plots ([`crate::run_plots`]) from a log, against `loaded`'s
+/// stroke and force limit: the same files `fly`, `listen` and `replay` draw.
+/// The platform's specific force is the commanded one (from the references,
+/// at `loaded`'s head position): a log holds the measured legs, not the
+/// plant's true motion. Returns the file names.
 pub fn plot(
     log: &LoadedLog,
-    model: &PlatformModel,
+    loaded: &pipeline::LoadedConfig,
     dir: &Path,
 ) -> anyhow::Result<Vec<&'static str>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let series_of = |name: String, value: &dyn Fn(&Frame) -> Option<(u64, f64)>| Series {
-        name,
-        points: thinned(
-            log.frames
-                .iter()
-                .filter_map(|(_, frame)| value(frame))
-                .map(|(time_ns, y)| (seconds_from_nanos(time_ns), y))
-                .collect(),
-        ),
-        dashed: false,
+    let mut signals = RunSignals {
+        aircraft_force: Default::default(),
+        aircraft_rate: Default::default(),
+        platform_force: Default::default(),
+        platform_force_name: "platform (commanded, at the head)",
+        reference_pose: Default::default(),
+        shaped_pose: Default::default(),
+        achieved_pose: Default::default(),
+        achieved_name: "measured",
+        tracking_error: Default::default(),
+        tilt: None,
+        leg_length: Default::default(),
+        leg_force: Default::default(),
     };
-    let mut written = Vec::new();
-    let axes = ["x", "y", "z"];
-    let mut aircraft_panels: Vec<Panel> = (0..3)
-        .map(|axis| Panel {
-            title: format!("specific force {}", axes[axis]),
-            y_label: "m/s^2".into(),
-            series: vec![series_of("aircraft".into(), &|frame| match frame {
-                Frame::AircraftMotion(m) => Some((m.time_ns, m.specific_force_body_mps2[axis])),
-                _ => None,
-            })],
-            limits: Vec::new(),
-            markers: Vec::new(),
-        })
-        .collect();
-    aircraft_panels.extend((0..3).map(|axis| Panel {
-        title: format!("angular velocity {}", ["p", "q", "r"][axis]),
-        y_label: "rad/s".into(),
-        series: vec![series_of("aircraft".into(), &|frame| match frame {
-            Frame::AircraftMotion(m) => Some((m.time_ns, m.angular_velocity_body_rad_s[axis])),
-            _ => None,
-        })],
-        limits: Vec::new(),
-        markers: Vec::new(),
-    }));
-    plots::draw(
-        &dir.join("aircraft.png"),
-        "Aircraft motion",
-        "t (s)",
-        &aircraft_panels,
-    )?;
-    written.push("aircraft.png");
-
-    let pose_panels: Vec<Panel> = (0..6)
-        .map(|axis| Panel {
-            title: POSE[axis].to_string(),
-            y_label: if axis < 3 { "m" } else { "rad" }.into(),
-            series: vec![
-                series_of("reference".into(), &|frame| match frame {
-                    Frame::Telemetry(m) => Some((m.time_ns, m.reference_pose[axis])),
-                    _ => None,
-                }),
-                series_of("shaped".into(), &|frame| match frame {
-                    Frame::Telemetry(m) => Some((m.time_ns, m.shaped_pose[axis])),
-                    _ => None,
-                }),
-                series_of("measured".into(), &|frame| match frame {
-                    Frame::Telemetry(m) => Some((m.time_ns, m.measured_pose[axis])),
-                    _ => None,
-                }),
-            ],
-            limits: Vec::new(),
-            markers: Vec::new(),
-        })
-        .collect();
-    plots::draw(
-        &dir.join("pose.png"),
-        "Platform pose: reference, shaped and measured",
-        "t (s)",
-        &pose_panels,
-    )?;
-    written.push("pose.png");
-
-    let per_leg = |value: LegValue| -> Vec<Series> {
-        (0..6)
-            .map(|leg| series_of(format!("leg {}", leg + 1), &|frame| value(frame, leg)))
-            .collect()
+    let head_m = loaded.washout.head_position_m;
+    let push = |traces: &mut [Vec<(f64, f64)>], time_ns: u64, values: &[f64]| {
+        let t = seconds_from_nanos(time_ns);
+        for (trace, value) in traces.iter_mut().zip(values) {
+            trace.push((t, *value));
+        }
     };
-    plots::draw_legs(
-        dir,
-        per_leg(|frame, leg| match frame {
-            Frame::LegFeedback(m) => Some((m.time_ns, m.leg_length_m[leg])),
-            _ => None,
-        }),
-        model.stroke_m(),
-    )?;
-    written.push("legs.png");
-    plots::draw_leg_forces(
-        dir,
-        per_leg(|frame, leg| match frame {
-            Frame::ActuatorCommand(m) => Some((m.time_ns, m.leg_force_n[leg])),
-            _ => None,
-        }),
-        model.force_limit_n(),
-    )?;
-    written.push("forces.png");
-    Ok(written)
+    for (_, frame) in &log.frames {
+        match frame {
+            Frame::AircraftMotion(m) => {
+                push(
+                    &mut signals.aircraft_force,
+                    m.time_ns,
+                    &m.specific_force_body_mps2,
+                );
+                push(
+                    &mut signals.aircraft_rate,
+                    m.time_ns,
+                    &m.angular_velocity_body_rad_s,
+                );
+            }
+            Frame::PlatformReference(m) => {
+                let trajectory = platform::TaskTrajectory {
+                    pose: platform::Pose::from(m.pose),
+                    twist: platform::Twist::from(m.twist),
+                    twist_rate: platform::Twist::from(m.twist_rate),
+                };
+                let head = cueing::head_motion(&trajectory, &head_m);
+                push(
+                    &mut signals.platform_force,
+                    m.time_ns,
+                    &head.specific_force_mps2,
+                );
+            }
+            Frame::Telemetry(m) => {
+                push(&mut signals.reference_pose, m.time_ns, &m.reference_pose);
+                push(&mut signals.shaped_pose, m.time_ns, &m.shaped_pose);
+                push(&mut signals.achieved_pose, m.time_ns, &m.measured_pose);
+                let error: [f64; 6] =
+                    std::array::from_fn(|axis| m.reference_pose[axis] - m.measured_pose[axis]);
+                push(&mut signals.tracking_error, m.time_ns, &error);
+            }
+            Frame::LegFeedback(m) => push(&mut signals.leg_length, m.time_ns, &m.leg_length_m),
+            Frame::ActuatorCommand(m) => push(&mut signals.leg_force, m.time_ns, &m.leg_force_n),
+        }
+    }
+    for trace in signals
+        .aircraft_force
+        .iter_mut()
+        .chain(&mut signals.aircraft_rate)
+        .chain(&mut signals.platform_force)
+        .chain(&mut signals.reference_pose)
+        .chain(&mut signals.shaped_pose)
+        .chain(&mut signals.achieved_pose)
+        .chain(&mut signals.tracking_error)
+        .chain(&mut signals.leg_length)
+        .chain(&mut signals.leg_force)
+    {
+        *trace = thinned(std::mem::take(trace));
+    }
+    let model = &loaded.model;
+    draw_run_plots(dir, &signals, model.stroke_m(), model.force_limit_n())
 }

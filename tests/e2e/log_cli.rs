@@ -92,6 +92,37 @@ fn a_fly_log_replays_bit_for_bit_and_exports_and_plots() {
             "{png}"
         );
     }
+    // One set of plots: fly, its replay and plot of its log draw the same files.
+    let pngs = |dir: &str| -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(path.join(dir))
+            .expect("the output directory")
+            .map(|entry| {
+                entry
+                    .expect("an entry")
+                    .file_name()
+                    .to_string_lossy()
+                    .into_owned()
+            })
+            .filter(|name| name.ends_with(".png"))
+            .collect();
+        names.sort();
+        names
+    };
+    let flown = pngs("fly");
+    assert_eq!(
+        flown,
+        [
+            "aircraft.png",
+            "forces.png",
+            "legs.png",
+            "pose.png",
+            "specific_force.png",
+            "tilt.png",
+            "tracking_error.png"
+        ]
+    );
+    assert_eq!(pngs("plots"), flown, "plot draws what fly drew");
+    assert_eq!(pngs("replay"), flown, "replay draws what fly drew");
 }
 
 #[test]
