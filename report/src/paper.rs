@@ -105,14 +105,11 @@ fn divergence_markers(
         .collect()
 }
 
-/// One series per run, every other one dashed so traces that coincide stay visible.
+/// One series per run (the plots give each its own colour and dash, so
+/// traces that coincide stay visible).
 fn run_series(runs: &[ExperimentRun], value: impl Fn(&ExperimentSample) -> f64) -> Vec<Series> {
     runs.iter()
-        .enumerate()
-        .map(|(index, run)| Series {
-            dashed: index % 2 == 1,
-            ..series(run, run.name.clone(), &value)
-        })
+        .map(|run| series(run, run.name.clone(), &value))
         .collect()
 }
 
