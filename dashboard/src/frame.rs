@@ -97,7 +97,8 @@ pub struct Frame {
     pub real_time_factor: Option<f64>,
     /// Playback of a log: whether paused (absent for a live run).
     pub paused: Option<bool>,
-    /// The classical washout's gains in force, where the page may change them.
+    /// The classical washout's gains in force (`fly`, `listen`, `replay` on
+    /// the classical washout; the page's gain controls show them).
     pub washout_gains: Option<cueing::WashoutGains>,
 }
 
