@@ -19,6 +19,8 @@
 //!   integration) to angles, to which the tilt is added;
 //! - while the input is paused or lost, the hold ([`crate::hold`]) replaces the
 //!   washout's output, and a paused washout's filters stand still;
+//! - a gain change ([`Washout::retune`]) runs the old and the new filters side
+//!   by side and cross-fades their outputs over [`RETUNE_FADE_S`];
 //! - each pose axis goes through its soft limit ([`crate::workspace`]), then the
 //!   legs through their stroke, speed, acceleration and jerk limits
 //!   ([`crate::leg_limits`]).
