@@ -6,6 +6,7 @@
 //! - [`sim_base`]: a simulated base that speaks the same protocol, for tests and
 //!   `motioncue sim-base`.
 //! - [`leg_frame`]: actuator-position frames for DIY rigs (binary or ASCII).
+//! - [`servo`]: the first-order response a simulated axis follows its command with.
 //! - [`envelope`]: the pose, velocity and acceleration envelope every command
 //!   passes through.
 //! - [`Driver`]: what every base looks like to the pipeline.
@@ -19,6 +20,7 @@
 pub mod envelope;
 pub mod leg_frame;
 pub mod moog;
+pub mod servo;
 pub mod sim_base;
 
 /// Where a driven base is in its sequence.

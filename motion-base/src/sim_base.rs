@@ -6,6 +6,7 @@ use crate::moog::{
     COMMAND_SIZE, MachineState, MoogDof, MoogStatus, ProtocolError, STATE_MASK, decode_command,
     encode_status, word,
 };
+use crate::servo::FirstOrderResponse;
 
 /// The port `motioncue sim-base` listens on unless told otherwise: above 1023,
 /// so a normal user can bind it.
@@ -154,10 +155,11 @@ impl SimBase {
         {
             self.state = MachineState::Engaged;
         }
-        let blend = 1.0 - (-dt_s / self.config.time_constant_s).exp();
-        for (position, target) in self.position.iter_mut().zip(&self.target) {
-            *position += (target - *position) * blend;
-        }
+        let response = FirstOrderResponse {
+            time_constant_s: self.config.time_constant_s,
+            rate_limit: None,
+        };
+        response.step(&mut self.position, &self.target, dt_s);
         let settled = self.position.iter().all(|value| value.abs() < 1e-4);
         if self.state == MachineState::Parking && settled {
             self.state = MachineState::Idle;
