@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use pipeline::LoadedConfig;
+use pipeline::lockstep::Lockstep;
 
 /// From now on counts Ctrl-C, SIGTERM and SIGHUP, and notes SIGUSR1 (an
 /// emergency park, from `motioncue park --emergency`).

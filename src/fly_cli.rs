@@ -1,4 +1,5 @@
-//! `motioncue fly`: JSBSim, washout, controller and plant in one process.
+//! `motioncue fly`: JSBSim, washout, controller and plant in one process; on a
+//! position-driven rig, JSBSim, washout and a simulated position-driven base.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -12,10 +13,12 @@ use ipc::AircraftMotion;
 use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 
 use cueing::AircraftInput;
-use pipeline::clock::{StopRequest, TickTiming};
+use pipeline::LoadedConfig;
+use pipeline::clock::{Stop, StopRequest, TickTiming};
 use pipeline::input::cue_input;
-use pipeline::lockstep::Pipeline;
-use pipeline::run_log::RunHeader;
+use pipeline::lockstep::{Lockstep, Pipeline};
+use pipeline::position_lockstep::PositionPipeline;
+use pipeline::run_log::{RunHeader, RunLog};
 use report::batch_channel::{BatchReceiver, batch_channel};
 use report::flight::{Recorder, RunInfo, print_summary};
 
@@ -77,6 +80,30 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         args.dashboard.dashboard.is_none() || args.realtime,
         "--dashboard needs --realtime: a batch flight is over before a page could show it"
     );
+    // Force-driven rigs fly the paper's controller and the plant; any other rig
+    // a simulated position-driven base (docs/platform.md, "Which rigs use which
+    // path").
+    let force_driven = loaded.model.is_force_driven();
+    if !force_driven {
+        let refuse = |flag: &str, why: &str| {
+            anyhow::anyhow!(
+                "{flag}: {} is position-driven (no [payload] and force limit, or crank arms), so `fly` runs it on a simulated position-driven base, and {why}",
+                loaded.model.name()
+            )
+        };
+        if args.log.log.is_some() {
+            return Err(refuse(
+                "--log",
+                "run logs record the force controller's messages, which this path has none of (leave out --log; the run's CSV files and summary.json are written to --out)",
+            ));
+        }
+        if args.dashboard.dashboard.is_some() {
+            return Err(refuse(
+                "--dashboard",
+                "the dashboard shows the force controller's legs and forces, which this path has none of (leave out --dashboard)",
+            ));
+        }
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
 
@@ -90,7 +117,7 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         output_dir: out_dir,
         fdm_dt_s: 1.0 / args.fdm_rate,
     };
-    let (source, mut motion, mut samples) = start_flight(flight)?;
+    let (source, motion, samples) = start_flight(flight)?;
     let duration_s = args
         .duration
         .unwrap_or(if args.script.is_some() || args.aircraft.is_none() {
@@ -98,50 +125,232 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         } else {
             60.0
         });
+    let flight = Flight {
+        source,
+        motion,
+        samples,
+        duration_s,
+        fdm_dt_s: 1.0 / args.fdm_rate,
+        realtime: args.realtime,
+    };
+    if force_driven {
+        fly_force(&args, &loaded, flight, out)
+    } else {
+        fly_position(&args, &loaded, flight, out)
+    }
+}
 
-    let mut pipeline = Pipeline::new(&loaded, args.scheme)?;
-    let mut log = args.log.create(&RunHeader {
+/// A flight under way: JSBSim's first motion and its stream of steps.
+struct Flight {
+    source: String,
+    motion: AircraftMotion,
+    samples: BatchReceiver<FlightSample>,
+    duration_s: f64,
+    fdm_dt_s: f64,
+    realtime: bool,
+}
+
+/// What the flight loop drives: a pipeline on the control clock and what it
+/// records.
+trait FlightRun {
+    type Pipeline: Lockstep;
+    fn pipeline(&mut self) -> &mut Self::Pipeline;
+    /// Aircraft motion the pipeline takes up on the tick at `time_s`.
+    fn aircraft(&mut self, time_s: f64, motion: &AircraftMotion) -> anyhow::Result<()>;
+    /// One control tick on `motion`, the FDM at step `fdm_steps`.
+    fn tick(&mut self, motion: &AircraftMotion, fdm_steps: u64, stop: Stop) -> anyhow::Result<()>;
+}
+
+/// The paper's controller and the simulated plant, with the run log and the
+/// dashboard's feed.
+struct ForceRun {
+    pipeline: Pipeline,
+    recorder: Recorder,
+    log: Option<RunLog>,
+    feed: Option<dashboard::LockstepFeed>,
+    started: Instant,
+}
+
+impl FlightRun for ForceRun {
+    type Pipeline = Pipeline;
+    fn pipeline(&mut self) -> &mut Pipeline {
+        &mut self.pipeline
+    }
+    fn aircraft(&mut self, time_s: f64, motion: &AircraftMotion) -> anyhow::Result<()> {
+        self.recorder.aircraft(motion);
+        if let Some(log) = self.log.as_mut() {
+            log.aircraft(time_s, motion)?;
+        }
+        Ok(())
+    }
+    fn tick(&mut self, motion: &AircraftMotion, fdm_steps: u64, stop: Stop) -> anyhow::Result<()> {
+        let time_s = self.pipeline.time_s();
+        let tick = self
+            .pipeline
+            .tick(&AircraftInput::Running(cue_input(motion)))?;
+        if let Some(log) = self.log.as_mut() {
+            log.tick(time_s, &tick, [fdm_steps + 1, 0])?;
+        }
+        if let Some(feed) = self.feed.as_mut() {
+            let context = dashboard::TickContext {
+                input_status: None,
+                stop,
+                started: self.started,
+            };
+            feed.tick(&tick, context);
+        }
+        if let Some((_, record)) = tick.stepped {
+            self.recorder.platform(record);
+        }
+        Ok(())
+    }
+}
+
+/// Cueing and the simulated position-driven base.
+struct PositionRun {
+    pipeline: PositionPipeline,
+    recorder: Recorder,
+}
+
+impl FlightRun for PositionRun {
+    type Pipeline = PositionPipeline;
+    fn pipeline(&mut self) -> &mut PositionPipeline {
+        &mut self.pipeline
+    }
+    fn aircraft(&mut self, _time_s: f64, motion: &AircraftMotion) -> anyhow::Result<()> {
+        self.recorder.aircraft(motion);
+        Ok(())
+    }
+    fn tick(
+        &mut self,
+        motion: &AircraftMotion,
+        _fdm_steps: u64,
+        _stop: Stop,
+    ) -> anyhow::Result<()> {
+        let tick = self
+            .pipeline
+            .tick(&AircraftInput::Running(cue_input(motion)))?;
+        if let Some(record) = tick.stepped {
+            self.recorder.position(record);
+        }
+        Ok(())
+    }
+}
+
+/// `fly` on a force-driven rig.
+fn fly_force(
+    args: &FlyArgs,
+    loaded: &LoadedConfig,
+    flight: Flight,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
+    let mut pipeline = Pipeline::new(loaded, args.scheme)?;
+    let log = args.log.create(&RunHeader {
         command: "fly".into(),
-        source: source.clone(),
+        source: flight.source.clone(),
         scheme: args.scheme.name().into(),
         input_timeout_s: None,
         config: loaded.text.clone(),
         cueing: Some(loaded.cueing.algorithm),
     })?;
-    let fdm_dt = 1.0 / args.fdm_rate;
     // Ctrl-C or SIGTERM ends the flight early; the outputs and the log are
     // finished. In real time the platform parks first, as under `serve`, and a
     // second signal ends it at once.
     let stop = crate::args::stop_signals()?;
     let stop_request = StopRequest::new(stop.clone(), None, true);
-    let description =
-        || dashboard::RunDescription::new("fly", &source, &loaded, args.scheme.name());
+    let source = flight.source.clone();
+    let description = || dashboard::RunDescription::new("fly", &source, loaded, args.scheme.name());
     let tuning = args.dashboard.tuning(&mut pipeline, &args.config);
-    let (_dashboard, mut feed) =
+    let (_dashboard, feed) =
         args.dashboard
             .start_lockstep(description, &pipeline, Some(&stop), tuning, out)?;
+    let started = Instant::now();
+    let mut run = ForceRun {
+        pipeline,
+        recorder: Recorder::create(&args.out, loaded)?,
+        log,
+        feed,
+        started,
+    };
+    let (wall_clock_s, timing) = fly_loop(&mut run, flight, &stop_request, started)?;
+    let run_info = RunInfo {
+        source: &source,
+        scheme: Some(args.scheme),
+        simulated_s: run.pipeline.time_s(),
+        wall_clock_s,
+        fdm_rate_hz: args.fdm_rate,
+        tick_timing: args.realtime.then(|| timing.summary()),
+    };
+    let summary = run.recorder.finish(&run.pipeline, &run_info, None)?;
+    print_summary(out, &summary, &args.out)?;
+    if let Some(log) = run.log {
+        writeln!(out, "logged {}", log.finish()?.display())?;
+    }
+    Ok(())
+}
+
+/// `fly` on a position-driven rig: the simulated base follows the commands.
+fn fly_position(
+    args: &FlyArgs,
+    loaded: &LoadedConfig,
+    flight: Flight,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
+    let pipeline = PositionPipeline::new(loaded)?;
+    let stop = crate::args::stop_signals()?;
+    let stop_request = StopRequest::new(stop, None, true);
+    let source = flight.source.clone();
+    let started = Instant::now();
+    let mut run = PositionRun {
+        pipeline,
+        recorder: Recorder::create(&args.out, loaded)?,
+    };
+    let (wall_clock_s, timing) = fly_loop(&mut run, flight, &stop_request, started)?;
+    let run_info = RunInfo {
+        source: &source,
+        scheme: None,
+        simulated_s: run.pipeline.time_s(),
+        wall_clock_s,
+        fdm_rate_hz: args.fdm_rate,
+        tick_timing: args.realtime.then(|| timing.summary()),
+    };
+    let summary = run.recorder.finish(&run.pipeline, &run_info, None)?;
+    print_summary(out, &summary, &args.out)
+}
+
+/// Steps the FDM to the control clock and `run` on it until the duration, the
+/// script's end or a stop; returns the wall-clock time it took and the paced
+/// ticks' timing.
+fn fly_loop(
+    run: &mut impl FlightRun,
+    flight: Flight,
+    stop_request: &StopRequest,
+    started: Instant,
+) -> anyhow::Result<(f64, TickTiming)> {
+    let Flight {
+        mut motion,
+        mut samples,
+        duration_s,
+        fdm_dt_s: fdm_dt,
+        realtime,
+        ..
+    } = flight;
     let mut timing = TickTiming::default();
     let progress = progress_bar(duration_s);
-    let started = Instant::now();
-
-    let mut recorder = Recorder::create(&args.out, &loaded)?;
     let mut fdm_steps: u64 = 0;
     let mut script_running = true;
-    recorder.aircraft(&motion);
-    if let Some(log) = log.as_mut() {
-        log.aircraft(0.0, &motion)?;
-    }
+    run.aircraft(0.0, &motion)?;
     loop {
-        let time_s = pipeline.time_s();
+        let time_s = run.pipeline().time_s();
         if time_s >= duration_s {
             break;
         }
         let stopping = stop_request.at(time_s);
         if stopping.requested() {
-            if !args.realtime || stop_request.forced() || pipeline.parked() {
+            if !realtime || stop_request.forced() || run.pipeline().parked() {
                 break;
             }
-            pipeline.park(stopping);
+            run.pipeline().park(stopping);
         }
         // Step the FDM to the control clock.
         if time_s + 1e-12 >= (fdm_steps + 1) as f64 * fdm_dt {
@@ -154,14 +363,11 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
                 None => anyhow::bail!("the JSBSim thread stopped unexpectedly"),
             }
             fdm_steps += 1;
-            recorder.aircraft(&motion);
-            if let Some(log) = log.as_mut() {
-                log.aircraft(time_s, &motion)?;
-            }
+            run.aircraft(time_s, &motion)?;
             if fdm_steps.is_multiple_of(120) {
                 progress.set_position(time_s as u64);
             }
-            if args.realtime {
+            if realtime {
                 let target = Duration::from_secs_f64(time_s);
                 if let Some(wait) = target.checked_sub(started.elapsed()) {
                     std::thread::sleep(wait);
@@ -172,40 +378,10 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
         if !script_running {
             break;
         }
-        let tick = pipeline.tick(&AircraftInput::Running(cue_input(&motion)))?;
-        if let Some(log) = log.as_mut() {
-            log.tick(time_s, &tick, [fdm_steps + 1, 0])?;
-        }
-        if let Some(feed) = feed.as_mut() {
-            let context = dashboard::TickContext {
-                input_status: None,
-                stop: stopping,
-                started,
-            };
-            feed.tick(&tick, context);
-        }
-        if let Some((_, record)) = tick.stepped {
-            recorder.platform(record);
-        }
+        run.tick(&motion, fdm_steps, stopping)?;
     }
     progress.finish_and_clear();
-    let wall_clock_s = started.elapsed().as_secs_f64();
-    let simulated_s = pipeline.time_s();
-
-    let run = RunInfo {
-        source: &source,
-        scheme: args.scheme,
-        simulated_s,
-        wall_clock_s,
-        fdm_rate_hz: args.fdm_rate,
-        tick_timing: args.realtime.then(|| timing.summary()),
-    };
-    let summary = recorder.finish(&pipeline, &run, None)?;
-    print_summary(out, &summary, &args.out)?;
-    if let Some(log) = log {
-        writeln!(out, "logged {}", log.finish()?.display())?;
-    }
-    Ok(())
+    Ok((started.elapsed().as_secs_f64(), timing))
 }
 
 /// What to fly.

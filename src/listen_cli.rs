@@ -26,7 +26,7 @@ use crate::sources::SourceArgs;
 use ipc::nanos_from_seconds;
 use pipeline::clock::{StopRequest, TickTiming};
 use pipeline::input::{Latest, aircraft_input};
-use pipeline::lockstep::Pipeline;
+use pipeline::lockstep::{Lockstep, Pipeline};
 use pipeline::run_log::RunHeader;
 use report::flight::{InputCounts, Recorder, RunInfo, print_summary};
 use sources::{Counters, describe, start_sources};
@@ -162,7 +162,7 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     };
     let run = RunInfo {
         source: &source,
-        scheme: args.scheme,
+        scheme: Some(args.scheme),
         simulated_s: pipeline.time_s(),
         wall_clock_s: started.elapsed().as_secs_f64(),
         fdm_rate_hz: 0.0,

@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
+use pipeline::lockstep::Lockstep;
 use pipeline::replay::Replay;
 use pipeline::run_log::RunHeader;
 use report::flight::{Recorder, RunInfo, print_summary};
@@ -86,7 +87,7 @@ pub fn replay(args: ReplayArgs, out: &mut impl Write) -> anyhow::Result<()> {
     }
     let run = RunInfo {
         source: &source,
-        scheme: log.header.scheme()?,
+        scheme: Some(log.header.scheme()?),
         simulated_s: replay.pipeline().time_s(),
         wall_clock_s: started.elapsed().as_secs_f64(),
         fdm_rate_hz: 0.0,

@@ -36,7 +36,7 @@ use pipeline::serve::{
     ControllerLoop, CueingLoop, DriverLoop, LoopContext, NeutralFade, PARK_CONFIRM_TIMEOUT_S,
     Periodic, PlantLoop, drive_command, say,
 };
-use pipeline::simulated_base::SimulatedBase;
+use pipeline::simulated_base::{ServoBase, SimulatedBase};
 use sources::{Counters, describe, start_sources};
 
 use crate::args::{ConfigArg, CueingArg, DashboardArg, LogArg, stop_signals};
@@ -215,7 +215,9 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
     );
     let mut children: Vec<(StageName, Child)> = Vec::new();
     let driven = &args.options;
-    let stages: &[StageName] = if driven.drives_a_base() {
+    // A position-driven rig without a base runs the simulated position-driven
+    // base in the driver stage; only force-driven rigs run controller and plant.
+    let stages: &[StageName] = if driven.drives_a_base() || !loaded.model.is_force_driven() {
         &StageName::DRIVEN
     } else {
         &StageName::SIMULATED
@@ -457,10 +459,16 @@ fn start_driver(
             say(out, StageName::Driver, now_s, &text)?;
             Ok((Box::new(driver), DIY_PERIOD_S))
         }
-        (None, None) => {
+        (None, None) if loaded.model.is_force_driven() => {
             let text = "driving the simulated base (controller and plant)";
             say(out, StageName::Driver, now_s, text)?;
             Ok((Box::new(SimulatedBase::new(loaded, options.scheme)?), 0.01))
+        }
+        (None, None) => {
+            let text =
+                "driving the simulated position-driven base (actuators follow their commands)";
+            say(out, StageName::Driver, now_s, text)?;
+            Ok((Box::new(ServoBase::new(&loaded.model)?), 0.01))
         }
     }
 }

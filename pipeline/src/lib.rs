@@ -5,7 +5,9 @@
 //!   [`stages::Stage`], handed the time.
 //! - [`lockstep`]: the stages in one process on the controller's clock, as `fly`,
 //!   `listen` and `replay` run them; [`simulated_base`]: controller and plant
-//!   as a motion base.
+//!   as a motion base, and a position-driven base ([`simulated_base::ServoBase`]);
+//!   [`position_lockstep`]: cueing and that base in one process, as `fly` runs
+//!   position-driven rigs.
 //! - [`serve`]: each stage of `serve` as a periodic task, generic over the
 //!   transport and run on a [`clock::Clock`] (wall clock, or manual in tests);
 //!   [`peers`] says which stages are alive.
@@ -21,6 +23,7 @@ pub mod config;
 pub mod input;
 pub mod lockstep;
 pub mod peers;
+pub mod position_lockstep;
 pub mod replay;
 pub mod retune;
 pub mod run_log;

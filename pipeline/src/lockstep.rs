@@ -5,7 +5,8 @@
 //! The controller's tick (1 kHz) is the clock. Aircraft motion arrives at its own
 //! rate and is held; the washout steps at its rate on the latest motion; between
 //! washout steps the controller follows the reference extrapolated along its twist
-//! and twist rate.
+//! and twist rate. [`Lockstep`] is what `fly` and the report ask of this
+//! runner and of [`crate::position_lockstep::PositionPipeline`].
 
 use controller::{ControlOutput, Scheme};
 use cueing::perception::MotionSample;
@@ -43,65 +44,134 @@ pub struct Tick<'a> {
     pub washout_gains: Option<cueing::WashoutGains>,
 }
 
+/// What `fly` and the run's report ask of a one-process pipeline, this one
+/// or [`crate::position_lockstep::PositionPipeline`].
+pub trait Lockstep {
+    /// Time of the next control tick (s).
+    fn time_s(&self) -> f64;
+    /// Inputs the washout refused (not finite).
+    fn rejected_inputs(&self) -> u64;
+    /// The cueing stage's algorithm, its fallback count included.
+    fn cueing(&self) -> &cueing::Cueing;
+    fn model(&self) -> &PlatformModel;
+    /// Parks from the next tick on (a stop asked for in a real-time run).
+    fn park(&mut self, stop: crate::clock::Stop);
+    /// A park was asked for and the platform has come to neutral.
+    fn parked(&self) -> bool;
+    /// Actuator-space figures over the run, for a position-driven one.
+    fn actuator_totals(&self) -> Option<&crate::position_lockstep::ActuatorTotals> {
+        None
+    }
+}
+
+impl Lockstep for Pipeline {
+    fn time_s(&self) -> f64 {
+        self.tick as f64 * self.control_dt_s
+    }
+
+    fn rejected_inputs(&self) -> u64 {
+        self.cueing.stage().rejected_inputs()
+    }
+
+    fn cueing(&self) -> &cueing::Cueing {
+        self.cueing.stage().cueing()
+    }
+
+    fn model(&self) -> &PlatformModel {
+        self.controlled.plant.model()
+    }
+
+    /// Through the same controller input as the serve loops' parks.
+    fn park(&mut self, stop: crate::clock::Stop) {
+        self.controlled.park(stop);
+    }
+
+    /// The controller has faded out to neutral.
+    fn parked(&self) -> bool {
+        self.controlled.parked()
+    }
+}
+
 /// Cueing, controller and plant in one process on the controller's clock.
 pub struct Pipeline {
-    cueing: CueingStage,
+    cueing: LockstepCueing,
     controlled: ControlledPlant,
     control_dt_s: f64,
     head_position_m: [f64; 3],
     tick: u64,
-    washout_steps: u64,
-    latest_reference: Option<PlatformReference>,
     /// The last washout step's record, lent out by [`Pipeline::tick`].
     latest_record: Option<CueRecord>,
+}
+
+/// The cueing stage on the control clock: it steps at its own period on the
+/// latest aircraft motion, its samples stamped on that period.
+pub(crate) struct LockstepCueing {
+    stage: CueingStage,
+    washout_steps: u64,
+    latest_reference: Option<PlatformReference>,
+}
+
+impl LockstepCueing {
+    pub(crate) fn new(config: &LoadedConfig) -> anyhow::Result<Self> {
+        Ok(Self {
+            stage: CueingStage::new(config)?,
+            washout_steps: 0,
+            latest_reference: None,
+        })
+    }
+
+    pub(crate) fn stage(&self) -> &CueingStage {
+        &self.stage
+    }
+
+    /// The newest reference, if the washout has stepped.
+    pub(crate) fn reference(&self) -> Option<&PlatformReference> {
+        self.latest_reference.as_ref()
+    }
+
+    /// Steps the washout on `aircraft` when a step is due at `time_s`.
+    pub(crate) fn step_if_due(
+        &mut self,
+        time_s: f64,
+        aircraft: &AircraftInput,
+    ) -> Result<Option<CueOutput>, StageError> {
+        let due = match &self.latest_reference {
+            Some(reference) => {
+                time_s + 1e-12 >= seconds_from_nanos(reference.time_ns) + self.stage.dt_s()
+            }
+            None => true,
+        };
+        if !due {
+            return Ok(None);
+        }
+        let washout_s = self.washout_steps as f64 * self.stage.dt_s();
+        let mut reference = PlatformReference::default();
+        let input = CueingInput {
+            aircraft,
+            origin_ns: 0,
+        };
+        let cue = self.stage.step(washout_s, input, &mut reference)?;
+        self.washout_steps += 1;
+        self.latest_reference = Some(reference);
+        Ok(Some(cue))
+    }
 }
 
 impl Pipeline {
     pub fn new(config: &LoadedConfig, scheme: Scheme) -> anyhow::Result<Self> {
         Ok(Self {
-            cueing: CueingStage::new(config)?,
+            cueing: LockstepCueing::new(config)?,
             controlled: ControlledPlant::new(config, scheme, 1.0)?,
             control_dt_s: config.control_period_s(),
             head_position_m: config.washout.head_position_m,
             tick: 0,
-            washout_steps: 0,
-            latest_reference: None,
             latest_record: None,
         })
     }
 
-    /// Time of the next control tick (s).
-    pub fn time_s(&self) -> f64 {
-        self.tick as f64 * self.control_dt_s
-    }
-
-    pub fn rejected_inputs(&self) -> u64 {
-        self.cueing.rejected_inputs()
-    }
-
-    /// The cueing stage's algorithm, its fallback count included.
-    pub fn cueing(&self) -> &cueing::Cueing {
-        self.cueing.cueing()
-    }
-
     /// Takes washout gain changes from `receiver` (the dashboard's).
     pub fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver) {
-        self.cueing.take_gains_from(receiver);
-    }
-
-    pub fn model(&self) -> &PlatformModel {
-        self.controlled.plant.model()
-    }
-
-    /// Parks from the next tick on (a stop asked for in a real-time run),
-    /// through the same controller input as the serve loops' parks.
-    pub fn park(&mut self, stop: crate::clock::Stop) {
-        self.controlled.park(stop);
-    }
-
-    /// A park was asked for and the platform has faded out to neutral.
-    pub fn parked(&self) -> bool {
-        self.controlled.parked()
+        self.cueing.stage.take_gains_from(receiver);
     }
 
     /// One control tick with `aircraft` the latest aircraft motion. When it is
@@ -110,30 +180,10 @@ impl Pipeline {
     /// back smoothly.
     pub fn tick(&mut self, aircraft: &AircraftInput) -> Result<Tick<'_>, StageError> {
         let time_s = self.time_s();
-        let due = match &self.latest_reference {
-            Some(reference) => {
-                time_s + 1e-12 >= seconds_from_nanos(reference.time_ns) + self.cueing.dt_s()
-            }
-            None => true,
-        };
-        let cue = if due {
-            // The washout's samples are stamped on its own period.
-            let washout_s = self.washout_steps as f64 * self.cueing.dt_s();
-            let mut reference = PlatformReference::default();
-            let input = CueingInput {
-                aircraft,
-                origin_ns: 0,
-            };
-            let cue = self.cueing.step(washout_s, input, &mut reference)?;
-            self.washout_steps += 1;
-            self.latest_reference = Some(reference);
-            Some(cue)
-        } else {
-            None
-        };
-        let (feedback, command, control) = self
-            .controlled
-            .command(time_s, self.latest_reference.as_ref())?;
+        let cue = self.cueing.step_if_due(time_s, aircraft)?;
+        let due = cue.is_some();
+        let (feedback, command, control) =
+            self.controlled.command(time_s, self.cueing.reference())?;
         // The true state is only recorded with a washout step; it costs a rate evaluation.
         if let Some(cue) = cue {
             let truth = self.controlled.plant.truth();
@@ -156,7 +206,7 @@ impl Pipeline {
         }
         self.controlled.actuate(time_s)?;
         self.tick += 1;
-        let washout_gains = self.cueing.cueing().washout_gains();
+        let washout_gains = self.cueing.stage.cueing().washout_gains();
         Ok(Tick {
             washout_gains,
             time_s,
@@ -164,9 +214,7 @@ impl Pipeline {
             feedback,
             command,
             stepped: if due {
-                self.latest_reference
-                    .as_ref()
-                    .zip(self.latest_record.as_ref())
+                self.cueing.reference().zip(self.latest_record.as_ref())
             } else {
                 None
             },

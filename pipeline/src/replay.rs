@@ -9,7 +9,7 @@ use ipc::{ActuatorCommand, AircraftMotion, nanos_from_seconds, seconds_from_nano
 
 use crate::config::LoadedConfig;
 use crate::input::{Latest, aircraft_input};
-use crate::lockstep::{Pipeline, Tick};
+use crate::lockstep::{Lockstep, Pipeline, Tick};
 use crate::run_log::LoadedLog;
 
 /// The same command to the bit: time, forces, saturation and status.

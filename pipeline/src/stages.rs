@@ -72,6 +72,11 @@ pub enum StageError {
     Controller { time_s: f64, source: ControlError },
     #[error("plant at t = {time_s:.3} s: {source}")]
     Plant { time_s: f64, source: PlantError },
+    #[error("simulated base at t = {time_s:.3} s: {source}")]
+    Base {
+        time_s: f64,
+        source: motion_base::DriverError,
+    },
 }
 
 /// The first six values as an array (poses, twists and leg vectors in messages).
@@ -361,7 +366,7 @@ fn coast(target: &TaskTrajectory, dt_s: f64) -> TaskTrajectory {
 }
 
 /// The reference `dt_s` later along its twist and twist rate.
-fn extrapolate(reference: &TaskTrajectory, dt_s: f64) -> TaskTrajectory {
+pub(crate) fn extrapolate(reference: &TaskTrajectory, dt_s: f64) -> TaskTrajectory {
     if dt_s <= 0.0 {
         return *reference;
     }

@@ -185,6 +185,7 @@ pub fn plot(
         platform_force_name: "platform (commanded, at the head)",
         reference_pose: Default::default(),
         shaped_pose: Default::default(),
+        shaped_name: "shaped",
         achieved_pose: Default::default(),
         achieved_name: "measured",
         tracking_error: Default::default(),

@@ -22,8 +22,11 @@ pub struct RunSignals {
     pub platform_force_name: &'static str,
     /// The cueing's reference pose, x y z roll pitch yaw.
     pub reference_pose: [Trace; 6],
-    /// The controller's shaped target pose.
+    /// The controller's shaped target pose (or, driving by position, the
+    /// commanded pose).
     pub shaped_pose: [Trace; 6],
+    /// What `shaped_pose` is: `shaped` or `commanded`.
+    pub shaped_name: &'static str,
     /// The pose reached.
     pub achieved_pose: [Trace; 6],
     /// What `achieved_pose` is: the plant's true pose, or the measured one.
@@ -89,6 +92,20 @@ pub fn draw_run_plots(
     stroke_m: [f64; 2],
     force_limit_n: f64,
 ) -> anyhow::Result<Vec<&'static str>> {
+    draw_motion_plots(dir, signals)?;
+    let per_leg = |traces: &[Trace; 6]| -> Vec<Series> {
+        (0..6)
+            .map(|leg| series(&format!("leg {}", leg + 1), &traces[leg], 1.0))
+            .collect()
+    };
+    plots::draw_legs(dir, per_leg(&signals.leg_length), stroke_m)?;
+    plots::draw_leg_forces(dir, per_leg(&signals.leg_force), force_limit_n)?;
+    Ok(RUN_PLOTS.to_vec())
+}
+
+/// The first five of [`RUN_PLOTS`]: the aircraft, the specific force, the
+/// tilt, the pose and the tracking error (no legs or forces).
+pub fn draw_motion_plots(dir: &Path, signals: &RunSignals) -> anyhow::Result<()> {
     let deg = 1f64.to_degrees();
     let force_axes = ["x", "y", "z"];
     let mut aircraft: Vec<Panel> = (0..3)
@@ -172,7 +189,7 @@ pub fn draw_run_plots(
                 unit,
                 vec![
                     series("reference", &signals.reference_pose[axis], factor),
-                    series("shaped", &signals.shaped_pose[axis], factor),
+                    series(signals.shaped_name, &signals.shaped_pose[axis], factor),
                     series(signals.achieved_name, &signals.achieved_pose[axis], factor),
                 ],
             )
@@ -181,8 +198,8 @@ pub fn draw_run_plots(
     plots::draw(
         &dir.join(RUN_PLOTS[3]),
         &format!(
-            "Platform pose: reference, shaped and {}",
-            signals.achieved_name
+            "Platform pose: reference, {} and {}",
+            signals.shaped_name, signals.achieved_name
         ),
         "t (s)",
         &pose,
@@ -211,13 +228,5 @@ pub fn draw_run_plots(
         "t (s)",
         &errors,
     )?;
-
-    let per_leg = |traces: &[Trace; 6]| -> Vec<Series> {
-        (0..6)
-            .map(|leg| series(&format!("leg {}", leg + 1), &traces[leg], 1.0))
-            .collect()
-    };
-    plots::draw_legs(dir, per_leg(&signals.leg_length), stroke_m)?;
-    plots::draw_leg_forces(dir, per_leg(&signals.leg_force), force_limit_n)?;
-    Ok(RUN_PLOTS.to_vec())
+    Ok(())
 }

@@ -5,9 +5,13 @@ use std::process::Command;
 
 use serde_json::Value;
 
-fn fly(dir: &Path) -> String {
+/// `fly --batch` with `args`, its outputs in `dir`; its stdout, once it has
+/// succeeded.
+pub fn fly_in(dir: &Path, args: &[&std::ffi::OsStr]) -> String {
     let output = Command::new(env!("CARGO_BIN_EXE_motioncue"))
-        .args(["fly", "--duration", "30", "--batch", "--out"])
+        .arg("fly")
+        .args(args)
+        .args(["--batch", "--out"])
         .arg(dir)
         .output()
         .expect("motioncue runs");
@@ -23,8 +27,9 @@ fn fly(dir: &Path) -> String {
 fn thirty_seconds_of_flight_complete_deterministically_inside_the_limits() {
     let first = tempfile::tempdir().expect("temp dir");
     let second = tempfile::tempdir().expect("temp dir");
-    let report = fly(first.path());
-    fly(second.path());
+    let thirty = ["--duration", "30"].map(std::ffi::OsStr::new);
+    let report = fly_in(first.path(), &thirty);
+    fly_in(second.path(), &thirty);
     assert!(report.contains("real time"), "{report}");
 
     for file in ["aircraft_motion.csv", "platform.csv"] {
@@ -49,6 +54,16 @@ fn thirty_seconds_of_flight_complete_deterministically_inside_the_limits() {
         serde_json::from_slice(&std::fs::read(first.path().join("summary.json")).expect("summary"))
             .expect("JSON");
     let number = |key: &str| summary[key].as_f64().unwrap_or_else(|| panic!("{key}"));
+    // The default config is force-driven: the paper's controller and the plant.
+    assert_eq!(summary["path"], "force");
+    assert_eq!(summary["scheme"], "FDORTS-DP");
+    let platform = std::fs::read_to_string(first.path().join("platform.csv")).expect("csv");
+    let header = platform.lines().next().expect("header");
+    assert!(
+        header.ends_with(",force_n_6,saturated_mask") && header.contains(",leg_m_1,"),
+        "{header}"
+    );
+    assert!(summary.get("least_spare_arm_angle_rad").is_none());
     assert!((number("duration_s") - 30.0).abs() < 0.01, "completed 30 s");
     let stroke = &summary["stroke_m"];
     let legs = &summary["leg_length_range_m"];

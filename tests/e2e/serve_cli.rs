@@ -22,6 +22,14 @@ fn unique_instance(test: &str) -> String {
     )
 }
 
+/// The index of the first of `lines` that contains `text`.
+fn line_with(lines: &[String], text: &str) -> usize {
+    lines
+        .iter()
+        .position(|line| line.contains(text))
+        .unwrap_or_else(|| panic!("no {text:?} in {lines:#?}"))
+}
+
 /// Runs motioncue to the end; its exit status and output.
 fn motioncue(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_motioncue"))
@@ -251,12 +259,7 @@ fn serve_runs_every_stage_and_parks_on_sigterm() {
     sender.join().expect("sender");
     let (succeeded, lines) = serve.wait();
     assert!(succeeded, "{lines:#?}");
-    let position = |text: &str| {
-        lines
-            .iter()
-            .position(|line| line.contains(text))
-            .unwrap_or_else(|| panic!("no {text:?} in {lines:#?}"))
-    };
+    let position = |text: &str| line_with(&lines, text);
     assert!(position("controller FadingToNeutral") < position("controller Idle"));
     assert!(position("controller Idle") < position(" s: parked"));
     assert!(position(" s: parked") < position("controller stage exited: exit status: 0"));
@@ -412,4 +415,46 @@ fn park_from_another_terminal_normal_and_emergency() {
     assert!(!none.status.success());
     let stderr = String::from_utf8_lossy(&none.stderr);
     assert!(stderr.contains("nothing to park"), "{stderr}");
+}
+
+/// `serve` with no base on the hobby crank-arm rig: input, cueing and a driver
+/// stage with the simulated position-driven base, which engages on live input
+/// and parks on SIGTERM.
+#[test]
+fn serve_drives_the_simulated_position_driven_base_on_a_crank_arm_rig() {
+    let instance = unique_instance("servo");
+    let crank = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/crank-arm-hobby.toml");
+    let mut serve = Process::start(&[
+        "serve",
+        "--instance",
+        &instance,
+        "--native",
+        "0",
+        "--config",
+        crank,
+    ]);
+    let address = serve.address_after("listening native on ");
+    let stop = Arc::new(AtomicBool::new(false));
+    let sender = send_motion(address, stop.clone());
+    wait_for_line(
+        &serve,
+        "driving the simulated position-driven base",
+        Duration::from_secs(20),
+    );
+    wait_for_line(&serve, "base Engaged", Duration::from_secs(20));
+    std::thread::sleep(Duration::from_secs(1));
+    serve.sigterm();
+    wait_for_line(&serve, "driver stage exited", Duration::from_secs(20));
+    stop.store(true, Ordering::Relaxed);
+    sender.join().expect("sender");
+    let (succeeded, lines) = serve.wait();
+    assert!(succeeded, "{lines:#?}");
+    let position = |text: &str| line_with(&lines, text);
+    assert!(position("base Engaged") < position("base Parking"));
+    assert!(position("base Parking") < position("base Idle"));
+    assert!(position("base Idle") < position("driver stage exited: exit status: 0"));
+    assert!(
+        !lines.iter().any(|line| line.contains("controller stage")),
+        "{lines:#?}"
+    );
 }

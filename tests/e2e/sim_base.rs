@@ -752,16 +752,39 @@ fn a_position_driven_config_drives_leg_frames_without_a_payload() {
     assert!(received, "no leg frame");
     // The force path refuses the same config, naming what it lacks and who needs it.
     let output = std::process::Command::new(env!("CARGO_BIN_EXE_motioncue"))
-        .args(["fly", "--config", path, "--duration", "1", "--out"])
-        .arg(dir.path().join("fly"))
+        .args([
+            "listen",
+            "--native",
+            "0",
+            "--config",
+            path,
+            "--duration",
+            "1",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("listen"))
         .output()
         .expect("motioncue runs");
     assert!(!output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(
-        stderr.contains("no `payload`") && stderr.contains("`fly`"),
+        stderr.contains("no `payload`") && stderr.contains("`listen`"),
         "{stderr}"
     );
+    // `fly` flies it on the simulated position-driven base.
+    let out = dir.path().join("fly");
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args(["fly", "--config", path, "--duration", "1", "--out"])
+        .arg(&out)
+        .output()
+        .expect("motioncue runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary");
+    assert!(summary.contains("\"path\": \"position\""), "{summary}");
 }
 
 /// `serve --leg-frame` on the hobby crank-arm rig: every frame, parsed as the
