@@ -5,6 +5,7 @@ mod dashboard;
 mod fake_xplane;
 mod fit_cli;
 mod fly_cli;
+mod fly_position;
 mod jsbsim_udp;
 mod listen_cli;
 mod listen_memory;
