@@ -85,9 +85,14 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
     // path").
     let force_driven = loaded.model.is_force_driven();
     if !force_driven {
+        let reason = match loaded.model.missing_force_data() {
+            _ if loaded.model.crank_arms().is_some() => "it has crank arms".to_string(),
+            Some(missing) => format!("its config has no `{}`", missing.key()),
+            None => "it is not force-driven".to_string(),
+        };
         let refuse = |flag: &str, why: &str| {
             anyhow::anyhow!(
-                "{flag}: {} is position-driven (no [payload] and force limit, or crank arms), so `fly` runs it on a simulated position-driven base, and {why}",
+                "{flag}: {} is position-driven ({reason}), so `fly` runs it on a simulated position-driven base, and {why}",
                 loaded.model.name()
             )
         };
