@@ -97,7 +97,6 @@ impl ForwardKinematics {
             let (pose, legs) = self.solve_with_legs(model, positions)?;
             return Ok((pose, legs.jacobian));
         }
-        let pose = self.solve_arm_angles(model, positions)?;
-        Ok((pose, model.actuator_kinematics(&pose)?.jacobian))
+        self.solve_arm_angles_with_jacobian(model, positions)
     }
 }

@@ -307,16 +307,26 @@ impl ForwardKinematics {
         model: &PlatformModel,
         angles_rad: &LegVector,
     ) -> Result<Pose, KinematicsError> {
+        self.solve_arm_angles_with_jacobian(model, angles_rad)
+            .map(|(pose, _)| pose)
+    }
+
+    /// As [`Self::solve_arm_angles`], with the arm Jacobian at the solution,
+    /// which the last Newton step computed anyway.
+    pub(crate) fn solve_arm_angles_with_jacobian(
+        &mut self,
+        model: &PlatformModel,
+        angles_rad: &LegVector,
+    ) -> Result<(Pose, Matrix6<f64>), KinematicsError> {
         let arms = model
             .crank_arms
             .as_ref()
             .ok_or(KinematicsError::NotRotary)?;
         check_finite("arm angles", &ARM_ELEMENTS, angles_rad.as_slice())?;
         check_arm_limits(arms, angles_rad)?;
-        let (pose, _) = self.solve_actuators(angles_rad, |pose, sines| {
+        self.solve_actuators(angles_rad, |pose, sines| {
             let arms = model.arm_kinematics(arms, pose, sines).ok()?;
-            Some((arms.angles_rad, arms.jacobian, ()))
-        })?;
-        Ok(pose)
+            Some((arms.angles_rad, arms.jacobian, arms.jacobian))
+        })
     }
 }
