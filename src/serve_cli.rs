@@ -252,8 +252,13 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
         {
             Some((server, writer)) => {
                 let period_s = SUPERVISOR_PERIOD.as_secs_f64();
-                let feed =
-                    dashboard::ServeFeed::new(&owner, writer, period_s, driven.input_timeout)?;
+                let feed = dashboard::ServeFeed::new(
+                    &owner,
+                    writer,
+                    &loaded,
+                    period_s,
+                    driven.input_timeout,
+                )?;
                 (Some(server), Some(feed))
             }
             None => (None, None),

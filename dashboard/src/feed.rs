@@ -95,7 +95,8 @@ impl Perception {
         self.step(aircraft, &rest).map(|[aircraft, _]| aircraft)
     }
 
-    fn step(&mut self, aircraft: &Motion, platform: &Motion) -> Option<[Motion; 2]> {
+    /// The aircraft's and the platform's, started at the first step.
+    pub(crate) fn step(&mut self, aircraft: &Motion, platform: &Motion) -> Option<[Motion; 2]> {
         let models = match &mut self.models {
             Some(models) => models,
             None => {

@@ -1,35 +1,52 @@
 //! Frames for `motioncue serve`, from the stages' own messages: one more
-//! subscriber on the telemetry, aircraft-motion and input-status services,
-//! which never holds up a publisher (iceoryx2 overwrites the oldest sample).
+//! subscriber on the telemetry, aircraft-motion, input-status, reference and
+//! leg-feedback services, which never holds up a publisher (iceoryx2
+//! overwrites the oldest sample). With the simulated plant, a frame follows
+//! each telemetry snapshot; driving a motion base (no controller, so no
+//! telemetry), each new leg feedback from the driver stage.
 
 use std::time::Instant;
 
 use ipc::transport::{Subscribe, Transport};
-use ipc::{AircraftMotion, InputStatus, Telemetry, seconds_from_nanos};
+use ipc::{
+    AircraftMotion, InputStatus, LegFeedback, PlatformReference, Telemetry, seconds_from_nanos,
+};
+use pipeline::LoadedConfig;
 use pipeline::input::{Latest, aircraft_input, cue_input};
+use platform::{ForwardKinematics, LegVector, PlatformModel, Pose, TaskTrajectory, Twist};
 
 use crate::feed::{FrameWriter, Perception};
 use crate::frame::{Engagement, Frame, InputState, Motion};
 
-/// Reads the newest messages when polled, and writes a frame on new telemetry.
+/// Reads the newest messages when polled, and writes a frame on new telemetry
+/// or, driving a base, on new leg feedback.
 pub struct ServeFeed<T: Transport> {
     writer: FrameWriter,
     telemetry: T::Subscriber<Telemetry>,
     motions: T::Subscriber<AircraftMotion>,
     input_status: T::Subscriber<InputStatus>,
+    references: T::Subscriber<PlatformReference>,
+    feedback: T::Subscriber<LegFeedback>,
     latest_motion: Latest<AircraftMotion>,
+    latest_reference: Option<PlatformReference>,
     input_timeout_s: f64,
-    /// The aircraft's perceived motion, stepped once a frame.
+    /// The aircraft's and the commanded platform's perceived motion, stepped
+    /// once a frame.
     perception: Perception,
+    model: PlatformModel,
+    forward_kinematics: ForwardKinematics,
+    head_m: [f64; 3],
     frame: Frame,
     started: Instant,
 }
 
 impl<T: Transport> ServeFeed<T> {
-    /// Polled every `poll_period_s`; input older than `input_timeout_s` is lost.
+    /// Polled every `poll_period_s`; input older than `input_timeout_s` is
+    /// lost; `config` gives the rig and the pilot's head.
     pub fn new(
         transport: &T,
         writer: FrameWriter,
+        config: &LoadedConfig,
         poll_period_s: f64,
         input_timeout_s: f64,
     ) -> anyhow::Result<Self> {
@@ -38,9 +55,15 @@ impl<T: Transport> ServeFeed<T> {
             telemetry: transport.subscriber()?,
             motions: transport.subscriber()?,
             input_status: transport.subscriber()?,
+            references: transport.subscriber()?,
+            feedback: transport.subscriber()?,
             latest_motion: Latest::default(),
+            latest_reference: None,
             input_timeout_s,
             perception: Perception::new(poll_period_s),
+            model: config.model.clone(),
+            forward_kinematics: ForwardKinematics::new(),
+            head_m: config.washout.head_position_m,
             frame: Frame::default(),
             started: Instant::now(),
         })
@@ -54,9 +77,20 @@ impl<T: Transport> ServeFeed<T> {
             self.frame.input_accepted = status.accepted;
             self.frame.input_dropped = status.dropped;
         }
-        let Some(telemetry) = self.telemetry.latest()? else {
-            return Ok(());
-        };
+        if let Some(reference) = self.references.latest()? {
+            self.latest_reference = Some(reference);
+        }
+        let telemetry = self.telemetry.latest()?;
+        let feedback = self.feedback.latest()?;
+        match (&telemetry, &feedback) {
+            (Some(telemetry), _) => {
+                apply_telemetry(&mut self.frame, telemetry, parking);
+                self.frame.time_s = seconds_from_nanos(telemetry.time_ns);
+            }
+            // No controller: the driver stage's feedback is what the base did.
+            (None, Some(feedback)) => self.apply_driver_feedback(feedback, parking),
+            (None, None) => return Ok(()),
+        }
         let input = aircraft_input(&self.latest_motion, now_s, Some(self.input_timeout_s));
         let aircraft = self
             .latest_motion
@@ -64,14 +98,65 @@ impl<T: Transport> ServeFeed<T> {
             .map_or(Motion::from(cueing::CueInput::AT_REST), |motion| {
                 Motion::from(cue_input(motion))
             });
+        // The platform's motion at the head, as the cueing commands it.
+        let platform = self.latest_reference.as_ref().map(|reference| {
+            Motion::from(cueing::head_motion(
+                &TaskTrajectory {
+                    pose: Pose::from(reference.pose),
+                    twist: Twist::from(reference.twist),
+                    twist_rate: Twist::from(reference.twist_rate),
+                },
+                &self.head_m,
+            ))
+        });
+        let rest = Motion::from(cueing::CueInput::AT_REST);
+        let perceived = self
+            .perception
+            .step(&aircraft, platform.as_ref().unwrap_or(&rest));
         let frame = &mut self.frame;
-        apply_telemetry(frame, &telemetry, parking);
-        frame.time_s = seconds_from_nanos(telemetry.time_ns);
         frame.aircraft = aircraft;
-        frame.perceived_aircraft = self.perception.step_one(&aircraft);
+        frame.platform = platform;
+        frame.perceived_aircraft = perceived.map(|[aircraft, _]| aircraft);
+        frame.perceived_platform = perceived
+            .filter(|_| platform.is_some())
+            .map(|[_, platform]| platform);
         frame.input = InputState::of(&input);
         self.writer.write(*frame);
         Ok(())
+    }
+
+    /// A driven base's state from the driver stage's feedback: the legs (or a
+    /// crank rig's pivot-to-joint distances) it was sent or reported, the pose
+    /// they make, and whether it follows the cueing.
+    fn apply_driver_feedback(&mut self, feedback: &LegFeedback, parking: bool) {
+        let frame = &mut self.frame;
+        frame.time_s = seconds_from_nanos(feedback.time_ns);
+        frame.leg_length_m = feedback.leg_length_m;
+        frame.leg_force_n = None;
+        frame.saturated_mask = 0;
+        if let Ok(pose) = self
+            .forward_kinematics
+            .solve(&self.model, &LegVector::from(feedback.leg_length_m))
+        {
+            frame.achieved_pose = pipeline::stages::array6(pose.as_slice());
+        }
+        if let Some(reference) = &self.latest_reference {
+            frame.commanded_pose = reference.pose;
+        }
+        let at_neutral = pipeline::serve::offset_from_neutral(&frame.achieved_pose) < 1e-3;
+        let (engagement, driver) = if feedback.fault_mask != 0 {
+            (Engagement::Fault, "fault")
+        } else if feedback.following() {
+            (Engagement::Engaged, "following the cueing")
+        } else if at_neutral {
+            (Engagement::Parked, "parked")
+        } else if parking {
+            (Engagement::Parking, "parking")
+        } else {
+            (Engagement::Fading, "not following")
+        };
+        frame.engagement = engagement;
+        frame.driver = Some(driver);
     }
 }
 

@@ -1,0 +1,89 @@
+//! `serve`'s frames when it drives a motion base: no controller, so no
+//! telemetry; each frame comes from the driver stage's leg feedback and the
+//! cueing's references, with the commanded platform motion perceived.
+
+use dashboard::{Engagement, ServeFeed, frame_channel};
+use ipc::transport::{InProcess, Publish, Transport};
+use ipc::{LegFeedback, PlatformReference};
+
+#[test]
+fn a_driven_base_gets_frames_from_its_feedback_and_the_references() {
+    let config = pipeline::config::load(None).expect("the reference config");
+    let transport = InProcess::new();
+    let (writer, mut reader) = frame_channel();
+    let mut feed = ServeFeed::new(&transport, writer, &config, 0.02, 0.5).expect("feed");
+    let mut references = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    let mut feedback = transport.publisher::<LegFeedback>().expect("publisher");
+
+    // Nothing yet: no frame.
+    feed.poll(false).expect("poll");
+    assert!(reader.newest().is_none());
+
+    // Level, so that the head feels the surge alone beside the 1 g.
+    let pose = [0.05, -0.02, 0.01, 0.0, 0.0, 0.0];
+    let legs = config.model.legs(&platform::Pose::from(pose)).lengths_m;
+    for step in 0..50u64 {
+        let time_ns = step * 20_000_000;
+        references
+            .publish(&PlatformReference {
+                time_ns,
+                pose,
+                // Surging forward at 1 m/s^2.
+                twist_rate: [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                engaged: 1,
+                ..PlatformReference::default()
+            })
+            .expect("publish");
+        feedback
+            .publish(&LegFeedback {
+                sequence: step,
+                time_ns,
+                leg_length_m: ipc_legs(&legs),
+                ..LegFeedback::default()
+            })
+            .expect("publish");
+        feed.poll(false).expect("poll");
+    }
+    let frame = reader.newest().expect("a frame");
+    assert_eq!(frame.engagement, Engagement::Engaged);
+    assert_eq!(frame.driver, Some("following the cueing"));
+    assert_eq!(frame.commanded_pose, pose);
+    for (achieved, commanded) in frame.achieved_pose.iter().zip(pose) {
+        assert!(
+            (achieved - commanded).abs() < 1e-9,
+            "{:?}",
+            frame.achieved_pose
+        );
+    }
+    assert_eq!(frame.leg_force_n, None);
+    let platform = frame.platform.expect("the commanded platform motion");
+    // At the head: the surge, and 1 g up (z down).
+    assert!(
+        (platform.specific_force_mps2[0] - 1.0).abs() < 0.1,
+        "{platform:?}"
+    );
+    assert!(platform.specific_force_mps2[2] < -9.0, "{platform:?}");
+    let perceived = frame.perceived_platform.expect("perceived");
+    assert!(perceived.specific_force_mps2[0] > 0.0, "{perceived:?}");
+
+    // A fault in the feedback is a fault on the page.
+    feedback
+        .publish(&LegFeedback {
+            sequence: 50,
+            time_ns: 50 * 20_000_000,
+            leg_length_m: ipc_legs(&legs),
+            fault_mask: 1,
+            flags: LegFeedback::NOT_FOLLOWING,
+        })
+        .expect("publish");
+    feed.poll(false).expect("poll");
+    let frame = reader.newest().expect("a frame");
+    assert_eq!(frame.engagement, Engagement::Fault);
+    assert_eq!(frame.driver, Some("fault"));
+}
+
+fn ipc_legs(legs: &platform::LegVector) -> [f64; 6] {
+    pipeline::stages::array6(legs.as_slice())
+}
