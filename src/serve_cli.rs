@@ -245,10 +245,25 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let source = format!("serve instance {}", args.options.instance);
     let scheme = args.options.scheme.name();
     let description = || dashboard::RunDescription::new("serve", &source, &loaded, scheme);
+    // The page's washout gains go to the cueing stage as a message: it checks
+    // them and cross-fades to them as a one-process run does.
+    let (tuning, mut gains_from_page) = match (&args.dashboard.dashboard, loaded.cueing.algorithm) {
+        (Some(_), cueing::Algorithm::Classical) => {
+            let (mailbox, receiver) = pipeline::retune::gains_mailbox();
+            let tuning = dashboard::Tuning {
+                washout: loaded.washout,
+                config_path: args.options.config.config.clone(),
+                mailbox,
+            };
+            let publisher = owner.publisher::<ipc::WashoutGainsChange>()?;
+            (Some(tuning), Some((receiver, publisher, 0u64)))
+        }
+        _ => (None, None),
+    };
     let (_dashboard, mut feed) =
         match args
             .dashboard
-            .start(description, Some(controls), None, out)?
+            .start(description, Some(controls), tuning, out)?
         {
             Some((server, writer)) => {
                 let period_s = SUPERVISOR_PERIOD.as_secs_f64();
@@ -333,6 +348,12 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
             } else {
                 index += 1;
             }
+        }
+        if let Some((receiver, publisher, sequence)) = gains_from_page.as_mut()
+            && let Some(retune) = receiver.poll()
+        {
+            *sequence += 1;
+            publisher.publish(&pipeline::retune::gains_change(&retune.gains(), *sequence))?;
         }
         if let Some(running) = feed.as_mut()
             && let Err(error) = running.poll(signals.any())

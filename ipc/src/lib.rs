@@ -175,6 +175,21 @@ impl LegFeedback {
     }
 }
 
+/// A change of the classical washout's gains, for the cueing stage (`serve`'s
+/// dashboard sends it). `gains` holds, each x y z (roll pitch yaw):
+/// `washout.translational.scale`, `.natural_frequency_rad_s` and
+/// `.break_frequency_rad_s`, then `washout.rotational.scale` and
+/// `.natural_frequency_rad_s`. The cueing stage checks it as the config
+/// loader would and refuses what that refuses.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("motioncue::WashoutGainsChange")]
+#[repr(C)]
+pub struct WashoutGainsChange {
+    /// Counts changes from 1; the stage takes each once.
+    pub sequence: u64,
+    pub gains: [[f64; 3]; 5],
+}
+
 /// What the input stage has taken in: datagrams accepted and dropped, by reason
 /// (indexed by `wire::DropReason as usize`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]

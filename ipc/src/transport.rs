@@ -22,6 +22,7 @@ use iceoryx2::prelude::ZeroCopySend;
 
 use crate::{
     ActuatorCommand, AircraftMotion, InputStatus, LegFeedback, PlatformReference, Telemetry,
+    WashoutGainsChange,
 };
 
 /// Samples a subscriber keeps before the oldest are overwritten.
@@ -76,6 +77,9 @@ impl Message for Telemetry {
 }
 impl Message for InputStatus {
     const TOPIC: &'static str = "InputStatus";
+}
+impl Message for WashoutGainsChange {
+    const TOPIC: &'static str = "WashoutGains";
 }
 
 pub trait Publish<M: Message> {

@@ -25,7 +25,7 @@ use ipc::recording::Frame;
 use ipc::transport::{Publish, Subscribe, Transport};
 use ipc::{
     ActuatorCommand, AircraftMotion, ControllerStatus, InputStatus, LegFeedback, PlatformReference,
-    Telemetry, nanos_from_seconds,
+    Telemetry, WashoutGainsChange, nanos_from_seconds,
 };
 use motion_base::envelope::EnvelopeLimiter;
 use motion_base::{DriveCommand, DriveState, Driver};
@@ -231,6 +231,12 @@ fn publish_step<S: Stage, P: Publish<S::Output>>(
 pub struct CueingLoop<T: Transport> {
     motions: T::Subscriber<AircraftMotion>,
     references: T::Publisher<PlatformReference>,
+    /// Washout gain changes from `serve`'s dashboard, checked here and handed
+    /// to the stage through its mailbox.
+    gain_changes: T::Subscriber<WashoutGainsChange>,
+    gains_mailbox: crate::retune::GainsSender,
+    last_gain_change: u64,
+    washout_config: cueing::WashoutConfig,
     cueing: CueingStage,
     peers: Arc<PeerStates>,
     input_timeout_s: f64,
@@ -241,15 +247,47 @@ pub struct CueingLoop<T: Transport> {
 
 impl<T: Transport> CueingLoop<T> {
     pub fn new(context: &LoopContext<'_, T>) -> anyhow::Result<Self> {
+        let mut cueing = CueingStage::new(context.config)?;
+        let (gains_mailbox, receiver) = crate::retune::gains_mailbox();
+        cueing.take_gains_from(receiver);
         Ok(Self {
             motions: context.transport.subscriber()?,
             references: context.transport.publisher()?,
-            cueing: CueingStage::new(context.config)?,
+            gain_changes: context.transport.subscriber()?,
+            gains_mailbox,
+            last_gain_change: 0,
+            washout_config: context.config.washout,
+            cueing,
             peers: context.peers.clone(),
             input_timeout_s: context.input_timeout_s,
             latest: Latest::default(),
             was: AircraftInput::Lost,
         })
+    }
+}
+
+impl<T: Transport> CueingLoop<T> {
+    /// The washout's gains in force (`None` for the MPC).
+    pub fn washout_gains(&self) -> Option<cueing::WashoutGains> {
+        self.cueing.cueing().washout_gains()
+    }
+
+    /// Checks `change` as the config loader would and hands it to the stage;
+    /// what to say of it.
+    fn take_gain_change(&mut self, change: &WashoutGainsChange) -> String {
+        if self.washout_gains().is_none() {
+            return "washout gains refused: the MPC cueing has no washout gains".into();
+        }
+        match cueing::Retune::new(&self.washout_config, &crate::retune::gains_of(change)) {
+            Ok(retune) => {
+                self.gains_mailbox.send(retune);
+                format!(
+                    "washout gains changed: cross-fading to them over {} s",
+                    cueing::RETUNE_FADE_S
+                )
+            }
+            Err(error) => format!("washout gains refused: {error}"),
+        }
     }
 }
 
@@ -292,6 +330,13 @@ impl<T: Transport> Periodic for CueingLoop<T> {
             say(out, StageName::Cueing, now_s, text)?;
         }
         self.was = input;
+        if let Some(change) = self.gain_changes.latest()?
+            && change.sequence != self.last_gain_change
+        {
+            self.last_gain_change = change.sequence;
+            let text = self.take_gain_change(&change);
+            say(out, StageName::Cueing, now_s, &text)?;
+        }
         let input = CueingInput {
             aircraft: &input,
             origin_ns,

@@ -976,3 +976,56 @@ fn recovers_from_injected_forces_into_both_end_stops_every_scheme() {
         recovers_from_injected_forces(scheme, true);
     }
 }
+
+/// `serve`'s dashboard sends washout gains as a message: the cueing stage
+/// takes a good change and says so, refuses a bad one naming the key, and takes
+/// each change once.
+#[test]
+fn the_cueing_stage_takes_washout_gains_from_the_dashboard() {
+    let transport = InProcess::new();
+    let config = config();
+    let peers = PeerStates::new();
+    let context = context(&transport, &config, &peers);
+    let mut cueing = CueingLoop::new(&context).expect("cueing");
+    let mut changes = transport
+        .publisher::<ipc::WashoutGainsChange>()
+        .expect("publisher");
+    let before = cueing.washout_gains().expect("classical");
+    let mut wanted = before;
+    wanted.translational.scale = [0.3, 0.5, 0.05];
+    changes
+        .publish(&pipeline::retune::gains_change(&wanted, 1))
+        .expect("publish");
+    let mut lockstep = Lockstep::new(vec![&mut cueing]);
+    lockstep.run(2.0, |_| {});
+    let said = lockstep.said();
+    drop(lockstep);
+    assert!(said.contains("washout gains changed"), "{said}");
+    assert_eq!(
+        said.matches("washout gains").count(),
+        1,
+        "taken once: {said}"
+    );
+    assert_eq!(cueing.washout_gains(), Some(wanted));
+
+    let mut bad = wanted;
+    bad.rotational.natural_frequency_rad_s[1] = -1.0;
+    changes
+        .publish(&pipeline::retune::gains_change(&bad, 2))
+        .expect("publish");
+    let mut lockstep = Lockstep::new(vec![&mut cueing]);
+    lockstep.clock.advance_to(2.0);
+    lockstep.run(3.0, |_| {});
+    let said = lockstep.said();
+    drop(lockstep);
+    assert!(
+        said.contains("washout gains refused")
+            && said.contains("washout.rotational.natural_frequency_rad_s"),
+        "{said}"
+    );
+    assert_eq!(
+        cueing.washout_gains(),
+        Some(wanted),
+        "the good change stays"
+    );
+}
