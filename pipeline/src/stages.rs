@@ -28,15 +28,18 @@ pub const FADE_S: f64 = 2.0;
 /// A reference is extrapolated for at most this long (s); older, or none, the
 /// target coasts to rest instead.
 pub const EXTRAPOLATE_S: f64 = 0.05;
-/// The engagement level's natural frequency in a normal fade (rad/s).
-const FADE_RATE_RAD_S: f64 = 6.0 / FADE_S;
+/// The engagement level's natural frequency in a normal fade (rad/s): its
+/// triple pole comes within 1% of the target in about 8.4 / w.
+const FADE_RATE_RAD_S: f64 = 8.0 / FADE_S;
 /// The fastest an emergency fade may be (rad/s).
 const EMERGENCY_RATE_LIMIT_RAD_S: f64 = 30.0;
 
 /// The natural frequency of an emergency fade from `pose` (its offset from
 /// neutral): the fastest at which a critically damped fade from rest keeps every
-/// axis within the envelope's velocity limit (the fade's peak rate is `w/e`) and
-/// acceleration limit (its peak is `w^2`). Never slower than a normal fade.
+/// axis within the envelope's velocity limit and acceleration limit, taking the
+/// fade's peak rate as `w/e` and its peak acceleration as `w^2` (a second-order
+/// fade's; the third-order one peaks at `0.27 w` and `0.23 w^2`, below them).
+/// Never slower than a normal fade.
 fn emergency_rate_rad_s(envelope: &Envelope, pose: &Pose) -> f64 {
     let mut rate = EMERGENCY_RATE_LIMIT_RAD_S;
     for axis in 0..6 {
@@ -167,8 +170,12 @@ impl Stage for CueingStage {
 }
 
 /// How engaged the platform is: 1 follows the washout, 0 holds neutral. It moves
-/// between them as a critically damped second-order system, so the blended
-/// reference keeps a continuous velocity whenever input is lost or returns.
+/// between them as a critically damped third-order system (a triple pole), so
+/// the blended reference keeps a continuous velocity and acceleration whenever
+/// input is lost or returns, even when it turns back mid-fade. (A second-order
+/// one made the acceleration jump by `w^2` times the reference's pose there,
+/// the likely cause of a 0.137 m/s change of a leg's speed in 10 ms that two
+/// chaos runs saw.)
 #[derive(Debug, Clone, Copy)]
 struct Engagement {
     level: f64,
@@ -180,7 +187,10 @@ impl Engagement {
     fn advance(&mut self, engaged: bool, natural_rad_s: f64, dt_s: f64) {
         let target = if engaged { 1.0 } else { 0.0 };
         let w = natural_rad_s;
-        self.acceleration = w * w * (target - self.level) - 2.0 * w * self.rate;
+        let jerk = w * w * w * (target - self.level)
+            - 3.0 * w * w * self.rate
+            - 3.0 * w * self.acceleration;
+        self.acceleration += jerk * dt_s;
         self.rate += self.acceleration * dt_s;
         self.level += self.rate * dt_s;
     }
@@ -201,7 +211,7 @@ impl Engagement {
 
     /// Faded out and at rest: the platform is held at neutral.
     fn parked(&self) -> bool {
-        self.level < 1e-3 && self.rate.abs() < 1e-3
+        self.level < 1e-3 && self.rate.abs() < 1e-3 && self.acceleration.abs() < 1e-2
     }
 
     fn status(&self, engaged: bool) -> ControllerStatus {
@@ -539,5 +549,41 @@ pub fn telemetry(
         input_rejected: input[1],
         saturated_mask: command.saturated_mask,
         status: command.status,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Input lost mid-engage: the level turns back with its acceleration
+    /// changing by at most twice `w^3 dt` a step (0.067 per 1 ms measured; a
+    /// second-order level's jumped by `w^2`, 16, at once).
+    #[test]
+    fn turning_back_mid_fade_keeps_the_acceleration_continuous() {
+        let mut engagement = Engagement {
+            level: 0.0,
+            rate: 0.0,
+            acceleration: 0.0,
+        };
+        let (w, dt) = (FADE_RATE_RAD_S, 1e-3);
+        let mut largest_change = 0.0f64;
+        let mut turned_at = None;
+        for step in 0..6000 {
+            let before = engagement.acceleration;
+            let engaged = step < 700;
+            engagement.advance(engaged, w, dt);
+            largest_change = largest_change.max((engagement.acceleration - before).abs());
+            if !engaged && turned_at.is_none() {
+                turned_at = Some(engagement.level);
+            }
+        }
+        let level_at_turn = turned_at.expect("turned back");
+        assert!(
+            level_at_turn > 0.2 && level_at_turn < 0.9,
+            "{level_at_turn}"
+        );
+        assert!(largest_change <= 2.0 * w * w * w * dt, "{largest_change}");
+        assert!(engagement.parked(), "{engagement:?}");
     }
 }
