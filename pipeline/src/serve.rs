@@ -236,7 +236,6 @@ pub struct CueingLoop<T: Transport> {
     gain_changes: T::Subscriber<WashoutGainsChange>,
     gains_mailbox: crate::retune::GainsSender,
     last_gain_change: u64,
-    washout_config: cueing::WashoutConfig,
     cueing: CueingStage,
     peers: Arc<PeerStates>,
     input_timeout_s: f64,
@@ -256,7 +255,6 @@ impl<T: Transport> CueingLoop<T> {
             gain_changes: context.transport.subscriber()?,
             gains_mailbox,
             last_gain_change: 0,
-            washout_config: context.config.washout,
             cueing,
             peers: context.peers.clone(),
             input_timeout_s: context.input_timeout_s,
@@ -275,10 +273,10 @@ impl<T: Transport> CueingLoop<T> {
     /// Checks `change` as the config loader would and hands it to the stage;
     /// what to say of it.
     fn take_gain_change(&mut self, change: &WashoutGainsChange) -> String {
-        if self.washout_gains().is_none() {
+        let cueing::Cueing::Classical(washout) = self.cueing.cueing() else {
             return "washout gains refused: the MPC cueing has no washout gains".into();
-        }
-        match cueing::Retune::new(&self.washout_config, &crate::retune::gains_of(change)) {
+        };
+        match cueing::Retune::new(washout.config(), &crate::retune::gains_of(change)) {
             Ok(retune) => {
                 self.gains_mailbox.send(retune);
                 format!(

@@ -3,38 +3,12 @@
 //! nothing: a counting global allocator watches two seconds of ticks on the
 //! hobby crank-arm rig, washout steps included.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use cueing::{AircraftInput, CueInput};
 use pipeline::position_lockstep::PositionPipeline;
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-std::thread_local! {
-    /// Counting is on for this thread only.
-    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.try_with(std::cell::Cell::get).unwrap_or(false) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, pointer: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(pointer, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "../../controller/tests/support/counting_allocator.rs"]
+mod counting_allocator;
+use counting_allocator::allocations_during;
 
 #[test]
 fn position_driven_ticks_do_not_allocate() {
@@ -54,14 +28,13 @@ fn position_driven_ticks_do_not_allocate() {
     for tick in 0..500 {
         pipeline.tick(&input(tick)).expect("tick");
     }
-    COUNTING.with(|counting| counting.set(true));
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    let mut steps = 0;
-    for tick in 500..2500 {
-        steps += usize::from(pipeline.tick(&input(tick)).expect("tick").stepped.is_some());
-    }
-    let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
-    COUNTING.with(|counting| counting.set(false));
+    let (steps, allocations) = allocations_during(|| {
+        let mut steps = 0;
+        for tick in 500..2500 {
+            steps += usize::from(pipeline.tick(&input(tick)).expect("tick").stepped.is_some());
+        }
+        steps
+    });
     assert!(steps >= 190, "{steps} washout steps");
     assert_eq!(allocations, 0, "{allocations} allocations in 2000 ticks");
 }

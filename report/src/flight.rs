@@ -153,10 +153,7 @@ impl ActuatorSummary {
                 tracking,
             });
         }
-        let limits = model.actuator_limits().iter().fold(
-            [f64::NEG_INFINITY, f64::INFINITY],
-            |tightest, [min, max]| [tightest[0].max(*min), tightest[1].min(*max)],
-        );
+        let limits = tightest_actuator_limits(model);
         let degrees = |range: [f64; 2]| range.map(f64::to_degrees);
         Self::Arms(ArmSummary {
             arm_angle_limits_deg: degrees(limits),
@@ -255,6 +252,25 @@ const ACHIEVED_POSE: usize = 23;
 const TRACKING_ERROR: usize = 29;
 const LEG_LENGTH: usize = 35;
 const LEG_FORCE: usize = 41;
+
+/// A platform.csv row before its saturation mask: the time, then five groups
+/// of six (poses, or per-actuator values).
+fn platform_row(time_s: f64, groups: [&LegVector; 5]) -> [f64; PLATFORM_VALUES] {
+    let mut values = [0.0; PLATFORM_VALUES];
+    values[0] = time_s;
+    for (index, group) in groups.into_iter().enumerate() {
+        values[1 + 6 * index..7 + 6 * index].copy_from_slice(group.as_slice());
+    }
+    values
+}
+
+/// The tightest actuator limits `[largest min, smallest max]` of `model`.
+fn tightest_actuator_limits(model: &PlatformModel) -> [f64; 2] {
+    model.actuator_limits().iter().fold(
+        [f64::NEG_INFINITY, f64::INFINITY],
+        |tightest, [min, max]| [tightest[0].max(*min), tightest[1].min(*max)],
+    )
+}
 
 /// One washout step's platform signals for the plot traces: the tilt, the
 /// reference, shaped (or commanded) and achieved pose, and per actuator the
@@ -368,20 +384,16 @@ impl Recorder {
 
     /// One washout step's platform row.
     pub fn platform(&mut self, record: &CueRecord) {
-        let mut values = [0.0; PLATFORM_VALUES];
-        values[0] = record.time_s;
-        for (index, vector) in [
-            record.cue.reference.pose.as_slice(),
-            record.control.desired.pose.as_slice(),
-            record.truth.pose.as_slice(),
-            record.truth.leg_lengths_m.as_slice(),
-            record.control.force_command_n.as_slice(),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            values[1 + 6 * index..7 + 6 * index].copy_from_slice(vector);
-        }
+        let values = platform_row(
+            record.time_s,
+            [
+                &record.cue.reference.pose,
+                &record.control.desired.pose,
+                &record.truth.pose,
+                &record.truth.leg_lengths_m,
+                &record.control.force_command_n,
+            ],
+        );
         self.send(Row::Platform(values, Some(record.control.saturated_mask)));
 
         let totals = &mut self.totals;
@@ -412,20 +424,16 @@ impl Recorder {
     /// reference, the commanded pose, the achieved pose, and the achieved and
     /// commanded actuator positions.
     pub fn position(&mut self, record: &PositionRecord) {
-        let mut values = [0.0; PLATFORM_VALUES];
-        values[0] = record.time_s;
-        for (index, vector) in [
-            record.cue.reference.pose.as_slice(),
-            record.commanded_pose.as_slice(),
-            record.trajectory.pose.as_slice(),
-            record.positions.as_slice(),
-            record.commanded_positions.as_slice(),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            values[1 + 6 * index..7 + 6 * index].copy_from_slice(vector);
-        }
+        let values = platform_row(
+            record.time_s,
+            [
+                &record.cue.reference.pose,
+                &record.commanded_pose,
+                &record.trajectory.pose,
+                &record.positions,
+                &record.commanded_positions,
+            ],
+        );
         self.send(Row::Platform(values, None));
         self.totals.steps += 1;
         self.perceive_and_trace(
@@ -780,10 +788,7 @@ fn draw_actuator_positions(
     if !arms {
         return plots::draw_legs(dir, series(LEG_LENGTH), model.stroke_m());
     }
-    let [low, high] = model.actuator_limits().iter().fold(
-        [f64::NEG_INFINITY, f64::INFINITY],
-        |tightest, [min, max]| [tightest[0].max(*min), tightest[1].min(*max)],
-    );
+    let [low, high] = tightest_actuator_limits(model);
     let margin = margin_rad.to_degrees();
     let (low, high) = (low.to_degrees(), high.to_degrees());
     let limits = vec![
