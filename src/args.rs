@@ -173,29 +173,46 @@ impl DashboardArg {
 }
 
 impl DashboardArg {
+    /// With a dashboard asked for, a live run's controls: its emergency park
+    /// acts on `signals`, its park and engage on an operator's hold that
+    /// `pipeline` takes.
+    pub fn controls(
+        &self,
+        pipeline: &mut pipeline::lockstep::Pipeline,
+        signals: &pipeline::clock::StopSignals,
+    ) -> Option<dashboard::Controls> {
+        self.dashboard?;
+        let hold = pipeline::clock::OperatorHold::default();
+        pipeline.take_hold_from(hold.clone());
+        Some(dashboard::Controls {
+            signals: signals.clone(),
+            hold,
+        })
+    }
+
     /// For a one-process run (`fly`, `listen`, `replay`): the dashboard asked
-    /// for, and the feed its loop writes. `controls` act on `signals` when
-    /// given, the gain controls on `tuning` ([`DashboardArg::tuning`]).
+    /// for, and the feed its loop writes; `controls` from
+    /// [`DashboardArg::controls`], the gain controls on `tuning`
+    /// ([`DashboardArg::tuning`]).
     pub fn start_lockstep(
         &self,
         description: impl FnOnce() -> dashboard::RunDescription,
         pipeline: &pipeline::lockstep::Pipeline,
-        signals: Option<&pipeline::clock::StopSignals>,
+        controls: Option<dashboard::Controls>,
         tuning: Option<dashboard::Tuning>,
         out: &mut impl std::io::Write,
     ) -> anyhow::Result<(
         Option<dashboard::Dashboard>,
         Option<dashboard::LockstepFeed>,
     )> {
-        let controls = signals.map(|signals| dashboard::Controls {
-            signals: signals.clone(),
-        });
+        let hold = controls.as_ref().map(|controls| controls.hold.clone());
         Ok(match self.start(description, controls, tuning, out)? {
             Some((server, writer)) => (
                 Some(server),
                 Some(dashboard::LockstepFeed::new(
                     writer,
                     pipeline.cueing().dt_s(),
+                    hold,
                 )),
             ),
             None => (None, None),

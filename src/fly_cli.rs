@@ -266,9 +266,10 @@ fn fly_force(
     let source = flight.source.clone();
     let description = || dashboard::RunDescription::new("fly", &source, loaded, args.scheme.name());
     let tuning = args.dashboard.tuning(&mut pipeline, &args.config);
+    let controls = args.dashboard.controls(&mut pipeline, &stop);
     let (_dashboard, feed) =
         args.dashboard
-            .start_lockstep(description, &pipeline, Some(&stop), tuning, out)?;
+            .start_lockstep(description, &pipeline, controls, tuning, out)?;
     let started = Instant::now();
     let mut run = ForceRun {
         pipeline,

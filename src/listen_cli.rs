@@ -86,9 +86,10 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let description =
         || dashboard::RunDescription::new("listen", &source, &loaded, args.scheme.name());
     let tuning = args.dashboard.tuning(&mut pipeline, &args.config);
+    let controls = args.dashboard.controls(&mut pipeline, &stop);
     let (_dashboard, mut feed) =
         args.dashboard
-            .start_lockstep(description, &pipeline, Some(&stop), tuning, out)?;
+            .start_lockstep(description, &pipeline, controls, tuning, out)?;
     // Ctrl-C or SIGTERM parks the platform, then ends the run; a second one
     // ends it at once.
     let stop_request = StopRequest::new(stop.clone(), None, true);

@@ -239,8 +239,10 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
     } else {
         None
     };
+    let hold = pipeline::clock::OperatorHold::default();
     let controls = dashboard::Controls {
         signals: signals.clone(),
+        hold: hold.clone(),
     };
     let source = format!("serve instance {}", args.options.instance);
     let scheme = args.options.scheme.name();
@@ -274,7 +276,11 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
                     period_s,
                     driven.input_timeout,
                 )?;
-                (Some(server), Some(feed))
+                // The page's park and engage reach the cueing stage as the
+                // operator's hold, sent every period so a restarted stage
+                // learns it within one.
+                let holds = owner.publisher::<ipc::OperatorHoldState>()?;
+                (Some(server), Some((feed, holds, 0u64)))
             }
             None => (None, None),
         };
@@ -355,11 +361,20 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
             *sequence += 1;
             publisher.publish(&pipeline::retune::gains_change(&retune.gains(), *sequence))?;
         }
-        if let Some(running) = feed.as_mut()
-            && let Err(error) = running.poll(signals.any())
-        {
-            writeln!(out, "dashboard: {error:#}; no more frames")?;
-            feed = None;
+        if let Some((running, holds, sequence)) = feed.as_mut() {
+            *sequence += 1;
+            let state = ipc::OperatorHoldState {
+                sequence: *sequence,
+                held: u32::from(hold.held()),
+                reserved: 0,
+            };
+            let sent = holds
+                .publish(&state)
+                .context("sending the operator's hold to the cueing stage");
+            if let Err(error) = sent.and_then(|()| running.poll(signals.any(), hold.held())) {
+                writeln!(out, "dashboard: {error:#}; no more frames or controls")?;
+                feed = None;
+            }
         }
         std::thread::sleep(SUPERVISOR_PERIOD);
     }

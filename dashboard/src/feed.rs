@@ -6,7 +6,7 @@
 use cueing::AircraftInput;
 use cueing::perception::{MotionSample, VestibularModel};
 use ipc::InputStatus;
-use pipeline::clock::Stop;
+use pipeline::clock::{OperatorHold, Stop};
 use pipeline::lockstep::Tick;
 
 use crate::frame::{Engagement, Frame, InputState, Motion};
@@ -140,24 +140,30 @@ pub struct LockstepFeed {
     next_frame_s: f64,
     /// The frame being built; its engagement is the one last written.
     frame: Frame,
+    /// The operator's hold, for a run with controls.
+    hold: Option<OperatorHold>,
 }
 
 impl LockstepFeed {
-    /// `washout_dt_s` is the cueing stage's period.
-    pub fn new(writer: FrameWriter, washout_dt_s: f64) -> Self {
+    /// `washout_dt_s` is the cueing stage's period; `hold` the operator's,
+    /// for a run with controls.
+    pub fn new(writer: FrameWriter, washout_dt_s: f64, hold: Option<OperatorHold>) -> Self {
         Self {
             writer,
             perception: Perception::new(washout_dt_s),
             next_frame_s: 0.0,
             frame: Frame::default(),
+            hold,
         }
     }
 
     /// Takes one tick in; writes a frame when one is due, and at once when
     /// the engagement changes (a park can end on any control tick).
     pub fn tick(&mut self, tick: &Tick<'_>, context: TickContext<'_>) {
-        let engagement = Engagement::from_status(tick.command.status, context.stop.requested());
-        let changed = engagement != self.frame.engagement;
+        let held = self.hold.as_ref().is_some_and(OperatorHold::held);
+        let parking = context.stop.requested() || held;
+        let engagement = Engagement::from_status(tick.command.status, parking);
+        let changed = engagement != self.frame.engagement || held != self.frame.held;
         if let Some((reference, record)) = tick.stepped {
             let aircraft = Motion::from(record.aircraft);
             let platform = Motion::from(record.achieved);
@@ -188,6 +194,7 @@ impl LockstepFeed {
             frame.input_dropped = status.dropped;
         }
         frame.engagement = engagement;
+        frame.held = held;
         frame.washout_gains = tick.washout_gains;
         frame.real_time_factor =
             Some(tick.time_s / context.started.elapsed().as_secs_f64().max(1e-9));

@@ -91,6 +91,9 @@ pub struct Frame {
     /// Datagrams dropped, by reason (the run description names them).
     pub input_dropped: [u64; DropReason::COUNT],
     pub engagement: Engagement,
+    /// The operator parked the platform from the page and it holds at
+    /// neutral, the run going on, until engage is pressed.
+    pub held: bool,
     /// The motion base's state, where a base is driven.
     pub driver: Option<&'static str>,
     /// Run time over wall-clock time since the start, where it is known.

@@ -69,8 +69,11 @@ impl<T: Transport> ServeFeed<T> {
         })
     }
 
-    /// Takes in what arrived; `parking` when a stop was asked for.
-    pub fn poll(&mut self, parking: bool) -> anyhow::Result<()> {
+    /// Takes in what arrived; `stopping` when a stop was asked for, `held`
+    /// while the operator holds the platform at neutral (either parks it).
+    pub fn poll(&mut self, stopping: bool, held: bool) -> anyhow::Result<()> {
+        let parking = stopping || held;
+        self.frame.held = held;
         let now_s = self.started.elapsed().as_secs_f64();
         self.latest_motion.update(self.motions.latest()?, now_s);
         if let Some(status) = self.input_status.latest()? {

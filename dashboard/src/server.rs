@@ -14,7 +14,7 @@ use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
-use pipeline::clock::StopSignals;
+use pipeline::clock::{OperatorHold, StopSignals};
 use serde::{Deserialize, Serialize};
 use tokio::sync::{oneshot, watch};
 
@@ -30,12 +30,15 @@ pub const MAX_CLIENT_MESSAGE_BYTES: usize = 1024;
 /// A page that takes longer than this to take one frame is dropped (s).
 const SEND_TIMEOUT_S: u64 = 5;
 
-/// What the controls act on: the run's stop signals, as Ctrl-C, SIGTERM and
-/// `motioncue park --emergency` set them, so a park from the page goes the
-/// one way every park goes.
+/// What the controls act on: the operator's hold, which the page's park sets
+/// and its engage releases (the platform fades to neutral and holds there, the
+/// run going on), and the run's stop signals, as Ctrl-C, SIGTERM and
+/// `motioncue park --emergency` set them, so an emergency park from the page
+/// goes the one way every emergency park goes.
 #[derive(Debug, Clone)]
 pub struct Controls {
     pub signals: StopSignals,
+    pub hold: OperatorHold,
 }
 
 /// A request to a log's playback (`motioncue dashboard LOG`).
@@ -81,6 +84,9 @@ struct Shared {
     engagement: AtomicU8,
     duration_s: Option<f64>,
     tuning: Option<Mutex<TuningState>>,
+    /// The port of a server bound to a loopback address, whose requests must
+    /// name a loopback host; `None` when bound to another address.
+    loopback_port: Option<u16>,
 }
 
 impl Dashboard {
@@ -106,6 +112,7 @@ impl Dashboard {
             tuning: options
                 .tuning
                 .map(|tuning| Mutex::new(TuningState::new(tuning))),
+            loopback_port: address.ip().is_loopback().then_some(address.port()),
         });
         let (shutdown, shutdown_rx) = oneshot::channel();
         let runtime = tokio::runtime::Builder::new_current_thread()
@@ -128,6 +135,10 @@ impl Dashboard {
                         .route("/control/gains", post(set_gains))
                         .route("/control/save-gains", post(save_gains))
                         .route("/gains", get(gains))
+                        .layer(axum::middleware::from_fn_with_state(
+                            shared.clone(),
+                            loopback_host,
+                        ))
                         .with_state(shared);
                     tokio::select! {
                         _ = axum::serve(listener, app) => {}
@@ -214,6 +225,50 @@ async fn pump_frames(
             frames.send_replace(text.into());
         }
     }
+}
+
+/// Whether `host` (a Host header) names this loopback server: `localhost`, an
+/// address in 127.0.0.0/8 or `[::1]`, with its port.
+fn names_loopback(host: &str, port: u16) -> bool {
+    let Some((name, named_port)) = host.rsplit_once(':') else {
+        return false;
+    };
+    if named_port.parse() != Ok(port) {
+        return false;
+    }
+    name.eq_ignore_ascii_case("localhost")
+        || name
+            .trim_start_matches('[')
+            .trim_end_matches(']')
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
+/// On a loopback server, refuses a request whose Host names anything else: a
+/// page from another site that had its name resolve to 127.0.0.1 (DNS
+/// rebinding) would otherwise pass as same-origin and read the stream.
+async fn loopback_host(
+    State(shared): State<Arc<Shared>>,
+    request: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> Response {
+    if let Some(port) = shared.loopback_port {
+        let host = request
+            .headers()
+            .get(header::HOST)
+            .and_then(|host| host.to_str().ok());
+        if !host.is_some_and(|host| names_loopback(host, port)) {
+            return (
+                StatusCode::MISDIRECTED_REQUEST,
+                format!(
+                    "dashboard: Host {host:?} refused: expected localhost:{port} or \
+                     127.0.0.1:{port}, as this server listens on loopback only"
+                ),
+            )
+                .into_response();
+        }
+    }
+    next.run(request).await
 }
 
 async fn page() -> impl IntoResponse {
@@ -442,30 +497,51 @@ async fn control(
     }
     let engagement = engagement_of(shared.engagement.load(Ordering::Relaxed));
     let signals = &controls.signals;
+    let hold = &controls.hold;
     let (status, message) = match command.as_str() {
         "engage" => match engagement {
-            Engagement::Engaged | Engagement::Engaging => (
-                StatusCode::OK,
-                "engaged: the platform follows the cueing whenever input is live".to_string(),
-            ),
-            _ if signals.any() => (
-                StatusCode::CONFLICT,
-                "not engaging: a park was asked for; the run ends once parked".to_string(),
-            ),
             Engagement::Fault => (
                 StatusCode::CONFLICT,
                 "not engaging: the base faulted; restart the server".to_string(),
+            ),
+            _ if signals.any() => (
+                StatusCode::CONFLICT,
+                "not engaging: a stop was asked for; the run ends once parked".to_string(),
+            ),
+            _ if hold.held() => {
+                hold.release();
+                (
+                    StatusCode::ACCEPTED,
+                    "engaging: the platform blends in to the cueing while input is live"
+                        .to_string(),
+                )
+            }
+            Engagement::Engaged | Engagement::Engaging => (
+                StatusCode::OK,
+                "engaged: the platform follows the cueing whenever input is live".to_string(),
             ),
             _ => (
                 StatusCode::CONFLICT,
                 "not engaging yet: the platform engages by itself once input is live".to_string(),
             ),
         },
+        "park" if signals.any() => (
+            StatusCode::CONFLICT,
+            "a stop was asked for already: the platform parks and the run ends".to_string(),
+        ),
+        "park" if hold.held() => (
+            StatusCode::OK,
+            "held: the platform is parked at neutral or on its way there; engage to follow \
+             the cueing again"
+                .to_string(),
+        ),
         "park" => {
-            signals.count.fetch_add(1, Ordering::SeqCst);
+            hold.hold();
             (
                 StatusCode::ACCEPTED,
-                "park asked for: the platform fades to neutral, then the run ends".to_string(),
+                "park asked for: the platform fades to neutral and holds there, the run going \
+                 on; engage to follow the cueing again"
+                    .to_string(),
             )
         }
         "emergency-park" => {

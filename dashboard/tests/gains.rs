@@ -37,6 +37,7 @@ fn start(
         frames,
         controls: Some(Controls {
             signals: StopSignals::default(),
+            hold: Default::default(),
         }),
         playback: None,
         tuning: Some(Tuning {
@@ -81,6 +82,7 @@ fn gains_need_the_token_are_checked_take_effect_and_save_with_the_comments_kept(
             let input = CueingInput {
                 aircraft: &input,
                 origin_ns: 0,
+                held: false,
             };
             stage
                 .step(f64::from(step) * 0.01, input, &mut reference)

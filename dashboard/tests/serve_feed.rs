@@ -18,7 +18,7 @@ fn a_driven_base_gets_frames_from_its_feedback_and_the_references() {
     let mut feedback = transport.publisher::<LegFeedback>().expect("publisher");
 
     // Nothing yet: no frame.
-    feed.poll(false).expect("poll");
+    feed.poll(false, false).expect("poll");
     assert!(reader.newest().is_none());
 
     // Level, so that the head feels the surge alone beside the 1 g.
@@ -44,7 +44,7 @@ fn a_driven_base_gets_frames_from_its_feedback_and_the_references() {
                 ..LegFeedback::default()
             })
             .expect("publish");
-        feed.poll(false).expect("poll");
+        feed.poll(false, false).expect("poll");
     }
     let frame = reader.newest().expect("a frame");
     assert_eq!(frame.engagement, Engagement::Engaged);
@@ -78,7 +78,7 @@ fn a_driven_base_gets_frames_from_its_feedback_and_the_references() {
             flags: LegFeedback::NOT_FOLLOWING,
         })
         .expect("publish");
-    feed.poll(false).expect("poll");
+    feed.poll(false, false).expect("poll");
     let frame = reader.newest().expect("a frame");
     assert_eq!(frame.engagement, Engagement::Fault);
     assert_eq!(frame.driver, Some("fault"));

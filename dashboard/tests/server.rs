@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use dashboard::{Controls, Dashboard, Frame, RunDescription, ServerOptions, frame_channel};
 use futures_util::{SinkExt, StreamExt};
-use pipeline::clock::StopSignals;
+use pipeline::clock::{OperatorHold, StopSignals};
 use tokio_tungstenite::tungstenite::Message;
 
 fn description() -> RunDescription {
@@ -15,6 +15,10 @@ fn description() -> RunDescription {
 }
 
 fn start(signals: &StopSignals) -> (Dashboard, dashboard::FrameWriter) {
+    start_with(signals, &OperatorHold::default())
+}
+
+fn start_with(signals: &StopSignals, hold: &OperatorHold) -> (Dashboard, dashboard::FrameWriter) {
     let (writer, frames) = frame_channel();
     let server = Dashboard::start(ServerOptions {
         address: "127.0.0.1:0".parse().expect("an address"),
@@ -22,6 +26,7 @@ fn start(signals: &StopSignals) -> (Dashboard, dashboard::FrameWriter) {
         frames,
         controls: Some(Controls {
             signals: signals.clone(),
+            hold: hold.clone(),
         }),
         playback: None,
         tuning: None,
@@ -39,9 +44,10 @@ fn post(server: &Dashboard, path: &str, authorization: Option<&str>) -> (u16, St
 }
 
 #[test]
-fn controls_need_the_right_token_and_then_park_as_a_signal_would() {
+fn controls_need_the_right_token_then_park_holds_engage_releases_and_emergency_stops() {
     let signals = StopSignals::default();
-    let (server, _writer) = start(&signals);
+    let hold = OperatorHold::default();
+    let (server, mut writer) = start_with(&signals, &hold);
     let token = server.token().expect("a token").to_string();
     assert!(server.announcement().contains(&token));
     for (authorization, expected) in [
@@ -61,7 +67,10 @@ fn controls_need_the_right_token_and_then_park_as_a_signal_would() {
             assert_eq!(status, expected, "{path} with {authorization:?}: {body}");
         }
     }
-    assert!(!signals.any(), "a refused request changed nothing");
+    assert!(
+        !signals.any() && !hold.held(),
+        "a refused request changed nothing"
+    );
     let bearer = format!("Bearer {token}");
     let (status, body) = post(&server, "/control/launch", Some(&bearer));
     assert_eq!(status, 404);
@@ -69,14 +78,37 @@ fn controls_need_the_right_token_and_then_park_as_a_signal_would() {
         body.contains("expected engage, park or emergency-park"),
         "{body}"
     );
-    let (status, _) = post(&server, "/control/park", Some(&bearer));
-    assert_eq!(status, 202);
-    assert_eq!(signals.count.load(Ordering::SeqCst), 1);
+    // Engaged, as the newest frame says.
+    writer.write(Frame {
+        engagement: dashboard::Engagement::Engaged,
+        ..Frame::default()
+    });
+    let engaged = Instant::now();
+    while !post(&server, "/control/engage", Some(&bearer))
+        .1
+        .contains("\"engaged\"")
+    {
+        assert!(engaged.elapsed() < Duration::from_secs(10), "no frame seen");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // Park holds the platform and stops nothing; a second park says it holds.
+    let (status, body) = post(&server, "/control/park", Some(&bearer));
+    assert_eq!(status, 202, "{body}");
+    assert!(hold.held() && !signals.any(), "{body}");
+    let (status, body) = post(&server, "/control/park", Some(&bearer));
+    assert_eq!(status, 200, "{body}");
+    // Engage releases the hold.
     let (status, body) = post(&server, "/control/engage", Some(&bearer));
-    assert_eq!(status, 409, "a park is under way: {body}");
+    assert_eq!(status, 202, "{body}");
+    assert!(!hold.held(), "{body}");
+    // An emergency park is a stop: the run ends, and nothing engages after it.
     let (status, _) = post(&server, "/control/emergency-park", Some(&bearer));
     assert_eq!(status, 202);
     assert!(signals.emergency.load(Ordering::SeqCst));
+    let (status, body) = post(&server, "/control/engage", Some(&bearer));
+    assert_eq!(status, 409, "a stop is under way: {body}");
+    let (status, body) = post(&server, "/control/park", Some(&bearer));
+    assert_eq!(status, 409, "a stop is under way: {body}");
 }
 
 #[tokio::test]
@@ -195,5 +227,50 @@ async fn a_page_that_stops_reading_does_not_hold_up_the_writer() {
         if message["type"] == "frame" && message["sequence"] == 20_000 {
             break;
         }
+    }
+}
+
+/// A GET of the page with `host` as the Host header; the status.
+fn page_status_with_host(server: &Dashboard, host: &str) -> u16 {
+    use std::io::{Read, Write};
+    let mut stream = std::net::TcpStream::connect(server.address()).expect("connect");
+    write!(
+        stream,
+        "GET / HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
+    )
+    .expect("send");
+    let mut reply = String::new();
+    stream.read_to_string(&mut reply).expect("read");
+    reply
+        .split_whitespace()
+        .nth(1)
+        .and_then(|code| code.parse().ok())
+        .expect("a status")
+}
+
+/// A page from another site whose name was made to resolve to 127.0.0.1 (DNS
+/// rebinding) names its own host: refused, as is a wrong port.
+#[test]
+fn a_loopback_server_answers_only_requests_naming_a_loopback_host() {
+    let signals = StopSignals::default();
+    let (server, _writer) = start(&signals);
+    let port = server.address().port();
+    for host in [
+        format!("127.0.0.1:{port}"),
+        format!("localhost:{port}"),
+        format!("LOCALHOST:{port}"),
+        format!("127.1.2.3:{port}"),
+        format!("[::1]:{port}"),
+    ] {
+        assert_eq!(page_status_with_host(&server, &host), 200, "{host}");
+    }
+    for host in [
+        format!("evil.example:{port}"),
+        format!("127.0.0.1.evil.example:{port}"),
+        format!("127.0.0.1:{}", port.wrapping_add(1)),
+        "127.0.0.1".to_string(),
+        String::new(),
+    ] {
+        assert_eq!(page_status_with_host(&server, &host), 421, "{host:?}");
     }
 }

@@ -190,6 +190,21 @@ pub struct WashoutGainsChange {
     pub gains: [[f64; 3]; 5],
 }
 
+/// The operator's hold, for the cueing stage (`serve` sends it every
+/// supervisor period while it has a dashboard): while `held` is 1 the stage
+/// marks its references not engaged, so the platform fades to neutral and
+/// holds there; at 0 it engages again on live input.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("motioncue::OperatorHold")]
+#[repr(C)]
+pub struct OperatorHoldState {
+    pub sequence: u64,
+    /// 1 holds the platform at neutral, 0 lets it follow the cueing.
+    pub held: u32,
+    /// Reserved, zero; keeps the size a multiple of 8 bytes.
+    pub reserved: u32,
+}
+
 /// What the input stage has taken in: datagrams accepted and dropped, by reason
 /// (indexed by `wire::DropReason as usize`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
@@ -334,6 +349,7 @@ mod tests {
         assert_eq!(size_of::<ActuatorCommand>(), 16 + 48 + 8 + 8);
         assert_eq!(size_of::<LegFeedback>(), 16 + 48 + 8);
         assert_eq!(size_of::<Telemetry>(), 16 + 6 * 48 + 16 + 8);
+        assert_eq!(size_of::<OperatorHoldState>(), 16);
         assert_eq!(
             size_of::<InputStatus>(),
             16 + 8 + 8 * wire::DropReason::ALL.len()
@@ -347,6 +363,10 @@ mod tests {
             (size_of::<ActuatorCommand>(), align_of::<ActuatorCommand>()),
             (size_of::<LegFeedback>(), align_of::<LegFeedback>()),
             (size_of::<Telemetry>(), align_of::<Telemetry>()),
+            (
+                size_of::<OperatorHoldState>(),
+                align_of::<OperatorHoldState>(),
+            ),
         ] {
             assert_eq!(size % 8, 0);
             assert_eq!(align, 8);

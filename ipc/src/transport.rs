@@ -21,8 +21,8 @@ use std::sync::{Arc, Mutex};
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::{
-    ActuatorCommand, AircraftMotion, InputStatus, LegFeedback, PlatformReference, Telemetry,
-    WashoutGainsChange,
+    ActuatorCommand, AircraftMotion, InputStatus, LegFeedback, OperatorHoldState,
+    PlatformReference, Telemetry, WashoutGainsChange,
 };
 
 /// Samples a subscriber keeps before the oldest are overwritten.
@@ -80,6 +80,9 @@ impl Message for InputStatus {
 }
 impl Message for WashoutGainsChange {
     const TOPIC: &'static str = "WashoutGains";
+}
+impl Message for OperatorHoldState {
+    const TOPIC: &'static str = "OperatorHold";
 }
 
 pub trait Publish<M: Message> {

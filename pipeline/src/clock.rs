@@ -123,6 +123,26 @@ impl StopSignals {
     }
 }
 
+/// The operator's hold: while set, the cueing marks its references not
+/// engaged, so the platform fades to neutral and stays there with the run
+/// going on; released, it engages again (the dashboard's park and engage).
+#[derive(Debug, Clone, Default)]
+pub struct OperatorHold(Arc<AtomicBool>);
+
+impl OperatorHold {
+    pub fn hold(&self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+
+    pub fn release(&self) {
+        self.0.store(false, Ordering::SeqCst);
+    }
+
+    pub fn held(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
 /// Whether a serve loop is asked to stop, and how.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stop {

@@ -107,6 +107,8 @@ pub struct Pipeline {
 /// latest aircraft motion, its samples stamped on that period.
 pub(crate) struct LockstepCueing {
     stage: CueingStage,
+    /// The operator's hold, when anything may set it (the dashboard).
+    operator_hold: Option<crate::clock::OperatorHold>,
     washout_steps: u64,
     latest_reference: Option<PlatformReference>,
 }
@@ -115,6 +117,7 @@ impl LockstepCueing {
     pub(crate) fn new(config: &LoadedConfig) -> anyhow::Result<Self> {
         Ok(Self {
             stage: CueingStage::new(config)?,
+            operator_hold: None,
             washout_steps: 0,
             latest_reference: None,
         })
@@ -149,6 +152,10 @@ impl LockstepCueing {
         let input = CueingInput {
             aircraft,
             origin_ns: 0,
+            held: self
+                .operator_hold
+                .as_ref()
+                .is_some_and(crate::clock::OperatorHold::held),
         };
         let cue = self.stage.step(washout_s, input, &mut reference)?;
         self.washout_steps += 1;
@@ -172,6 +179,11 @@ impl Pipeline {
     /// Takes washout gain changes from `receiver` (the dashboard's).
     pub fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver) {
         self.cueing.stage.take_gains_from(receiver);
+    }
+
+    /// Holds the platform at neutral while `hold` is set (the dashboard's park).
+    pub fn take_hold_from(&mut self, hold: crate::clock::OperatorHold) {
+        self.cueing.operator_hold = Some(hold);
     }
 
     /// One control tick with `aircraft` the latest aircraft motion. When it is

@@ -24,8 +24,8 @@ use cueing::workspace::Motion1;
 use ipc::recording::Frame;
 use ipc::transport::{Publish, Subscribe, Transport};
 use ipc::{
-    ActuatorCommand, AircraftMotion, ControllerStatus, InputStatus, LegFeedback, PlatformReference,
-    Telemetry, WashoutGainsChange, nanos_from_seconds,
+    ActuatorCommand, AircraftMotion, ControllerStatus, InputStatus, LegFeedback, OperatorHoldState,
+    PlatformReference, Telemetry, WashoutGainsChange, nanos_from_seconds,
 };
 use motion_base::envelope::EnvelopeLimiter;
 use motion_base::{DriveCommand, DriveState, Driver};
@@ -236,6 +236,10 @@ pub struct CueingLoop<T: Transport> {
     gain_changes: T::Subscriber<WashoutGainsChange>,
     gains_mailbox: crate::retune::GainsSender,
     last_gain_change: u64,
+    /// The operator's hold from `serve`'s dashboard, and the newest one heard
+    /// (none heard: not held).
+    holds: T::Subscriber<OperatorHoldState>,
+    held: bool,
     cueing: CueingStage,
     peers: Arc<PeerStates>,
     input_timeout_s: f64,
@@ -255,6 +259,8 @@ impl<T: Transport> CueingLoop<T> {
             gain_changes: context.transport.subscriber()?,
             gains_mailbox,
             last_gain_change: 0,
+            holds: context.transport.subscriber()?,
+            held: false,
             cueing,
             peers: context.peers.clone(),
             input_timeout_s: context.input_timeout_s,
@@ -335,9 +341,22 @@ impl<T: Transport> Periodic for CueingLoop<T> {
             let text = self.take_gain_change(&change);
             say(out, StageName::Cueing, now_s, &text)?;
         }
+        if let Some(hold) = self.holds.latest()? {
+            let held = hold.held != 0;
+            if held != self.held {
+                let text = if held {
+                    "operator's park: fading to neutral and holding there"
+                } else {
+                    "operator's engage: following the cueing again"
+                };
+                say(out, StageName::Cueing, now_s, text)?;
+            }
+            self.held = held;
+        }
         let input = CueingInput {
             aircraft: &input,
             origin_ns,
+            held: self.held,
         };
         publish_step(&mut self.cueing, now_s, input, &mut self.references)?;
         Ok(Flow::Continue)

@@ -97,12 +97,14 @@ pub struct CueingStage {
     retune: Option<crate::retune::GainsReceiver>,
 }
 
-/// What the cueing stage steps on: the aircraft's state and when its sample
-/// arrived (`origin_ns`, 0 when unknown).
+/// What the cueing stage steps on: the aircraft's state, when its sample
+/// arrived (`origin_ns`, 0 when unknown), and whether the operator holds the
+/// platform at neutral ([`crate::clock::OperatorHold`]).
 #[derive(Debug, Clone, Copy)]
 pub struct CueingInput<'a> {
     pub aircraft: &'a AircraftInput,
     pub origin_ns: u64,
+    pub held: bool,
 }
 
 impl CueingStage {
@@ -140,16 +142,16 @@ impl Stage for CueingStage {
     type Output = PlatformReference;
     type Detail = CueOutput;
 
-    /// One washout step. A lost input's reference asks the controller to fade to
-    /// neutral; a paused one stays engaged while the washout holds the platform
-    /// and takes it to neutral itself.
+    /// One washout step. A lost input's reference, or one the operator holds,
+    /// asks the controller to fade to neutral; a paused one stays engaged while
+    /// the washout holds the platform and takes it to neutral itself.
     fn step(
         &mut self,
         now_s: f64,
         input: CueingInput<'_>,
         reference: &mut PlatformReference,
     ) -> Result<CueOutput, StageError> {
-        let engaged = !matches!(input.aircraft, AircraftInput::Lost);
+        let engaged = !input.held && !matches!(input.aircraft, AircraftInput::Lost);
         if let Some(retune) = self.retune.as_mut().and_then(|receiver| receiver.poll()) {
             self.washout.retune(&retune);
         }

@@ -1029,3 +1029,105 @@ fn the_cueing_stage_takes_washout_gains_from_the_dashboard() {
         "the good change stays"
     );
 }
+
+/// `serve`'s dashboard parks and engages through the operator's hold: with
+/// the surge held on, the platform fades to neutral and stays there while the
+/// stages go on, then engages again when the hold is released, smoothly both
+/// ways. Nothing stops.
+fn the_operators_hold_parks_and_engage_follows_again<T: Transport>(transport: T) {
+    let config = config();
+    let peers = PeerStates::new();
+    let context = context(&transport, &config, &peers);
+    let mut motions = transport.publisher::<AircraftMotion>().expect("publisher");
+    let mut holds = transport
+        .publisher::<ipc::OperatorHoldState>()
+        .expect("publisher");
+    let mut commands_seen = transport
+        .subscriber::<ActuatorCommand>()
+        .expect("subscriber");
+    let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
+    let (mut cueing, mut controller, mut plant) = simulated_stages(&context, &peers);
+    let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller, &mut cueing]);
+    let (mut commands, mut legs) = (Vec::new(), LegMotion::default());
+    let (mut offset_held, mut offset_engaged_again) = (0.0_f64, 0.0_f64);
+    let mut feed = MotionFeed::default();
+    let mut sequence = 0;
+    lockstep.run(14.0, |now_s| {
+        feed.feed(now_s, &mut motions, surge_from_1_s);
+        // Sent every 20 ms, as `serve` does: held from 4 s to 9 s.
+        if ((now_s * 1000.0).round() as u64).is_multiple_of(20) {
+            sequence += 1;
+            let held = (4.0..9.0).contains(&now_s);
+            holds
+                .publish(&ipc::OperatorHoldState {
+                    sequence,
+                    held: u32::from(held),
+                    reserved: 0,
+                })
+                .expect("publish");
+        }
+        while let Some(command) = commands_seen.receive().expect("receive") {
+            commands.push(command);
+        }
+        while let Some(feedback) = feedback_seen.receive().expect("receive") {
+            legs.see(&feedback, now_s);
+            let offset = offset_from_neutral(&config, &feedback);
+            if (8.0..9.0).contains(&now_s) {
+                offset_held = offset_held.max(offset);
+            }
+            if now_s >= 13.0 {
+                offset_engaged_again = offset_engaged_again.max(offset);
+            }
+        }
+    });
+    let said = lockstep.said();
+    drop(lockstep);
+    assert!(
+        said.contains("operator's park: fading to neutral and holding there"),
+        "{said}"
+    );
+    assert!(
+        said.contains("operator's engage: following the cueing again"),
+        "{said}"
+    );
+    assert_eq!(
+        said.matches("operator's").count(),
+        2,
+        "each said once: {said}"
+    );
+    assert_eq!(
+        statuses_seen(&commands),
+        [
+            ControllerStatus::Idle,
+            ControllerStatus::Engaging,
+            ControllerStatus::Active,
+            ControllerStatus::FadingToNeutral,
+            ControllerStatus::Idle,
+            ControllerStatus::Engaging,
+            ControllerStatus::Active,
+        ],
+        "{said}"
+    );
+    println!(
+        "held: at most {:.3} mm off neutral; engaged again: {:.1} mm off",
+        offset_held * 1e3,
+        offset_engaged_again * 1e3
+    );
+    assert!(offset_held < 1e-3, "parked while held: {offset_held} m");
+    assert!(
+        offset_engaged_again > 5e-3,
+        "the sustained surge's tilt is cued again: {offset_engaged_again} m"
+    );
+    legs.assert_smooth();
+    assert!(!plant.parked(), "the plant never took over");
+}
+
+#[test]
+fn the_operators_hold_in_process() {
+    the_operators_hold_parks_and_engage_follows_again(InProcess::new());
+}
+
+#[test]
+fn the_operators_hold_over_iceoryx2() {
+    the_operators_hold_parks_and_engage_follows_again(iceoryx());
+}

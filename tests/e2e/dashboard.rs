@@ -315,7 +315,9 @@ async fn the_page_shows_the_rig_moving_and_its_controls_need_the_token() {
     let (status, reply) = browser.press("save-gains", &token).await;
     assert_eq!(status, 409, "{reply}");
 
-    // With it: engage says it is engaged, park fades it out and the run ends.
+    // With it: engage says it is engaged; park fades it out and holds it at
+    // neutral while the run goes on; engage brings it back; an emergency park
+    // ends the run.
     let (status, reply) = browser.press("engage", &token).await;
     assert_eq!(status, 200, "{reply}");
     assert_eq!(reply["engagement"], json!("engaged"), "{reply}");
@@ -324,6 +326,38 @@ async fn the_page_shows_the_rig_moving_and_its_controls_need_the_token() {
     browser
         .wait_for("return dashboard.frame.engagement === 'parking'", timeout)
         .await;
+    browser
+        .wait_for("return dashboard.frame.engagement === 'parked'", timeout)
+        .await;
+    let parked_at = browser.run("return dashboard.frame.time_s").await;
+    let parked_at = parked_at.as_f64().expect("a time");
+    browser
+        .wait_for(
+            &format!("return dashboard.frame.time_s > {parked_at} + 1"),
+            timeout,
+        )
+        .await;
+    let held = browser
+        .run("return [dashboard.frame.engagement, dashboard.frame.held, document.getElementById('held').hidden]")
+        .await;
+    assert_eq!(
+        held,
+        json!(["parked", true, false]),
+        "the run goes on, held"
+    );
+    let (status, reply) = browser.press("park", &token).await;
+    assert_eq!(status, 200, "{reply}");
+    let (status, reply) = browser.press("engage", &token).await;
+    assert_eq!(status, 202, "{reply}");
+    assert_eq!(reply["engagement"], json!("parked"), "{reply}");
+    browser
+        .wait_for(
+            "return dashboard.frame.engagement === 'engaged' && !dashboard.frame.held",
+            timeout,
+        )
+        .await;
+    let (status, reply) = browser.press("emergency", &token).await;
+    assert_eq!(status, 202, "{reply}");
     browser
         .wait_for("return dashboard.frame.engagement === 'parked'", timeout)
         .await;

@@ -458,3 +458,113 @@ fn serve_drives_the_simulated_position_driven_base_on_a_crank_arm_rig() {
         "{lines:#?}"
     );
 }
+
+/// `POST path` to the dashboard at `address` (`http://host:port/`) with the
+/// token; the reply's status line and body.
+fn post_control(address: &str, path: &str, token: &str) -> String {
+    use std::io::{Read, Write};
+    let host = address
+        .trim_start_matches("http://")
+        .trim_end_matches('/')
+        .to_string();
+    let mut stream = std::net::TcpStream::connect(&host).expect("connect to the dashboard");
+    write!(
+        stream,
+        "POST {path} HTTP/1.1\r\nHost: {host}\r\nAuthorization: Bearer {token}\r\n\
+         Content-Length: 0\r\nConnection: close\r\n\r\n"
+    )
+    .expect("send");
+    let mut reply = String::new();
+    stream.read_to_string(&mut reply).expect("read");
+    reply
+}
+
+/// Waits until `count` lines contain `text`.
+fn wait_for_lines(process: &Process, text: &str, count: usize, timeout: Duration) {
+    let deadline = Instant::now() + timeout;
+    while process
+        .lines()
+        .iter()
+        .filter(|line| line.contains(text))
+        .count()
+        < count
+    {
+        assert!(
+            Instant::now() < deadline,
+            "fewer than {count} {text:?} within {timeout:?}: {:#?}",
+            process.lines()
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// `serve --dashboard`: the page's park reaches the cueing stage as the
+/// operator's hold; the platform fades out and parks with every stage still
+/// running, and engage brings it back.
+#[test]
+fn serve_parks_and_engages_again_from_the_dashboard() {
+    let instance = unique_instance("hold");
+    let mut serve = Process::start(&[
+        "serve",
+        "--instance",
+        &instance,
+        "--native",
+        "0",
+        "--dashboard",
+        "127.0.0.1:0",
+    ]);
+    let page = serve
+        .address_after("dashboard: ")
+        .split_whitespace()
+        .next()
+        .expect("the page's address")
+        .to_string();
+    let token = serve.address_after("dashboard token: ");
+    let address = serve.address_after("listening native on ");
+    let stop = Arc::new(AtomicBool::new(false));
+    let sender = send_motion(address, stop.clone());
+    let timeout = Duration::from_secs(20);
+    wait_for_line(&serve, "controller Active", timeout);
+    let reply = post_control(&page, "/control/park", &token);
+    assert!(reply.starts_with("HTTP/1.1 202"), "{reply}");
+    wait_for_line(&serve, "operator's park: fading to neutral", timeout);
+    wait_for_line(&serve, "controller FadingToNeutral", timeout);
+    wait_for_line(&serve, "controller Idle", timeout);
+    // Held: the stages go on, and nothing engages while input keeps coming.
+    std::thread::sleep(Duration::from_secs(1));
+    assert_eq!(
+        serve
+            .lines()
+            .iter()
+            .filter(|line| line.contains("controller Engaging"))
+            .count(),
+        1,
+        "{:#?}",
+        serve.lines()
+    );
+    let reply = post_control(&page, "/control/engage", &token);
+    assert!(reply.starts_with("HTTP/1.1 202"), "{reply}");
+    wait_for_line(
+        &serve,
+        "operator's engage: following the cueing again",
+        timeout,
+    );
+    wait_for_lines(&serve, "controller Active", 2, timeout);
+    stop.store(true, Ordering::Relaxed);
+    sender.join().expect("sender");
+    // No stage ended before it was told to.
+    assert!(
+        !serve
+            .lines()
+            .iter()
+            .any(|line| line.contains("stage exited")),
+        "{:#?}",
+        serve.lines()
+    );
+    let (succeeded, lines) = serve.terminate();
+    assert!(succeeded, "{lines:#?}");
+    assert!(
+        !lines.iter().any(|line| line.contains("stage failed")),
+        "{lines:#?}"
+    );
+}
