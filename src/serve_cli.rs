@@ -269,7 +269,7 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
         {
             Some((server, writer)) => {
                 let period_s = SUPERVISOR_PERIOD.as_secs_f64();
-                let feed = dashboard::ServeFeed::new(
+                let mut feed = dashboard::ServeFeed::new(
                     &owner,
                     writer,
                     &loaded,
@@ -280,6 +280,9 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
                 // operator's hold, sent every period so a restarted stage
                 // learns it within one.
                 let holds = owner.publisher::<ipc::OperatorHoldState>()?;
+                if gains_from_page.is_some() {
+                    feed.set_washout_gains(cueing::WashoutGains::of(&loaded.washout));
+                }
                 (Some(server), Some((feed, holds, 0u64)))
             }
             None => (None, None),
@@ -360,6 +363,9 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
         {
             *sequence += 1;
             publisher.publish(&pipeline::retune::gains_change(&retune.gains(), *sequence))?;
+            if let Some((running, _, _)) = feed.as_mut() {
+                running.set_washout_gains(retune.gains());
+            }
         }
         if let Some((running, holds, sequence)) = feed.as_mut() {
             *sequence += 1;

@@ -69,6 +69,12 @@ impl<T: Transport> ServeFeed<T> {
         })
     }
 
+    /// The classical washout's gains `serve` started with or last sent to the
+    /// cueing stage (which checks each change as the page did), for the page.
+    pub fn set_washout_gains(&mut self, gains: cueing::WashoutGains) {
+        self.frame.washout_gains = Some(gains);
+    }
+
     /// Takes in what arrived; `stopping` when a stop was asked for, `held`
     /// while the operator holds the platform at neutral (either parks it).
     pub fn poll(&mut self, stopping: bool, held: bool) -> anyhow::Result<()> {

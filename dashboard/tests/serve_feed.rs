@@ -87,3 +87,35 @@ fn a_driven_base_gets_frames_from_its_feedback_and_the_references() {
 fn ipc_legs(legs: &platform::LegVector) -> [f64; 6] {
     pipeline::stages::array6(legs.as_slice())
 }
+
+/// Under the operator's hold a base on its way to neutral is parking, the
+/// frame says it is held, and it carries the gains `serve` last sent.
+#[test]
+fn a_held_base_is_parking_and_the_frame_carries_the_gains_sent() {
+    let config = pipeline::config::load(None).expect("the reference config");
+    let transport = InProcess::new();
+    let (writer, mut reader) = frame_channel();
+    let mut feed = ServeFeed::new(&transport, writer, &config, 0.02, 0.5).expect("feed");
+    let mut feedback = transport.publisher::<LegFeedback>().expect("publisher");
+    let mut gains = cueing::WashoutGains::of(&config.washout);
+    gains.translational.scale[0] *= 0.5;
+    feed.set_washout_gains(gains);
+    let legs = config
+        .model
+        .legs(&platform::Pose::from([0.05, 0.0, 0.0, 0.0, 0.0, 0.0]))
+        .lengths_m;
+    feedback
+        .publish(&LegFeedback {
+            sequence: 1,
+            time_ns: 20_000_000,
+            leg_length_m: ipc_legs(&legs),
+            flags: LegFeedback::NOT_FOLLOWING,
+            ..LegFeedback::default()
+        })
+        .expect("publish");
+    feed.poll(false, true).expect("poll");
+    let frame = reader.newest().expect("a frame");
+    assert_eq!(frame.engagement, Engagement::Parking);
+    assert!(frame.held);
+    assert_eq!(frame.washout_gains, Some(gains));
+}
