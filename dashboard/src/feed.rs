@@ -4,7 +4,7 @@
 //! frames it had no time for are simply overwritten.
 
 use cueing::AircraftInput;
-use cueing::perception::{MotionSample, VestibularModel};
+use cueing::perception::{FidelityStream, MotionSample};
 use ipc::InputStatus;
 use pipeline::clock::{OperatorHold, Stop};
 use pipeline::lockstep::Tick;
@@ -77,47 +77,45 @@ impl From<cueing::CueInput> for Motion {
     }
 }
 
-/// Perceived motion of the aircraft and of the platform, one step at a time
-/// (the models of `cueing::perception`, started at the first step).
+/// Perceived motion of the aircraft and of the platform, one step at a time,
+/// as the summaries score it (`cueing::scoring`): the vestibular models at
+/// unit static gain with the 1 g removed, so both read 0 at rest, in m/s^2 and
+/// rad/s. Started at the first step.
 pub(crate) struct Perception {
-    dt_s: f64,
-    models: Option<[VestibularModel; 2]>,
+    /// `None` if the models could not be built for this period.
+    stream: Option<FidelityStream>,
 }
 
 impl Perception {
     pub(crate) fn new(dt_s: f64) -> Self {
-        Self { dt_s, models: None }
+        Self {
+            stream: FidelityStream::new(dt_s).ok(),
+        }
     }
 
-    /// The aircraft's alone (the second model is left at rest).
+    /// The aircraft's alone (the platform's is taken at rest).
     pub(crate) fn step_one(&mut self, aircraft: &Motion) -> Option<Motion> {
         let rest = Motion::from(cueing::CueInput::AT_REST);
         self.step(aircraft, &rest).map(|[aircraft, _]| aircraft)
     }
 
-    /// The aircraft's and the platform's, started at the first step.
+    /// The aircraft's and the platform's; `None` for a pair the models refuse
+    /// (not finite).
     pub(crate) fn step(&mut self, aircraft: &Motion, platform: &Motion) -> Option<[Motion; 2]> {
-        let models = match &mut self.models {
-            Some(models) => models,
-            None => {
-                let model = |motion: &Motion| {
-                    VestibularModel::new(self.dt_s, &motion.specific_force_mps2).ok()
-                };
-                self.models.insert([model(aircraft)?, model(platform)?])
-            }
+        let sample = |motion: &Motion| MotionSample {
+            specific_force_mps2: motion.specific_force_mps2,
+            angular_velocity_rad_s: motion.angular_velocity_rad_s,
         };
-        let perceive = |model: &mut VestibularModel, motion: &Motion| {
-            let perceived = model.step(&motion.specific_force_mps2, &motion.angular_velocity_rad_s);
-            Motion {
-                specific_force_mps2: perceived.specific_force_mps2,
-                angular_velocity_rad_s: perceived.angular_velocity_rad_s,
-            }
+        let scored = self
+            .stream
+            .as_mut()?
+            .push(&sample(aircraft), &sample(platform))
+            .ok()?;
+        let motion = |channels: [f64; 6]| Motion {
+            specific_force_mps2: [channels[0], channels[1], channels[2]],
+            angular_velocity_rad_s: [channels[3], channels[4], channels[5]],
         };
-        let [aircraft_model, platform_model] = models;
-        Some([
-            perceive(aircraft_model, aircraft),
-            perceive(platform_model, platform),
-        ])
+        Some([motion(scored.aircraft), motion(scored.platform)])
     }
 }
 

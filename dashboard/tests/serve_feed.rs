@@ -67,6 +67,12 @@ fn a_driven_base_gets_frames_from_its_feedback_and_the_references() {
     assert!(platform.specific_force_mps2[2] < -9.0, "{platform:?}");
     let perceived = frame.perceived_platform.expect("perceived");
     assert!(perceived.specific_force_mps2[0] > 0.0, "{perceived:?}");
+    // As the scores take it: unit static gain with the 1 g removed, so a
+    // level platform perceives no heave.
+    assert!(
+        perceived.specific_force_mps2[2].abs() < 0.05,
+        "{perceived:?}"
+    );
 
     // A fault in the feedback is a fault on the page.
     feedback
