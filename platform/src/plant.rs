@@ -391,11 +391,16 @@ impl PlantSimulator {
             twist: Twist::zeros(),
         };
         let legs = legs_at(&model, &state);
+        // At rest on its actuators until the first command: the truth at time 0
+        // is held still, not falling (no command has acted yet).
+        let holding_forces_n = model
+            .static_leg_forces(&model.legs(initial_pose))
+            .unwrap_or_else(|_| LegVector::zeros());
         Ok(Self {
             model,
             state,
             steps: 0,
-            actuator_forces_n: LegVector::zeros(),
+            actuator_forces_n: holding_forces_n,
             saturated_mask: 0,
             brake_lengths_m: None,
             braked_substeps: config.substeps,

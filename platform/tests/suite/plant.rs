@@ -90,6 +90,27 @@ fn locked_legs_hold_the_pose_under_gravity_with_the_static_forces() {
     assert!(expected.max() - expected.min() > 5.0);
 }
 
+/// Before any command a new plant is at rest on its actuators: its truth is
+/// not falling. (It used to read a free fall at time 0, which the perception
+/// models took as their starting state: a 9.8 m/s^2 heave cue decaying over
+/// seconds in every `fly` summary's scores.)
+#[test]
+fn a_new_plant_is_at_rest_before_its_first_command() {
+    let model = reference();
+    let start = Pose::new(0.1, -0.05, 0.02, 0.03, -0.02, 0.05);
+    let plant = PlantSimulator::new(model.clone(), PlantConfig::default(), &start).expect("plant");
+    let truth = plant.truth();
+    assert!(
+        truth.twist_rate.amax() < 1e-9,
+        "at rest at time 0: {:?}",
+        truth.twist_rate
+    );
+    let holding = model
+        .static_leg_forces(&model.legs(&start))
+        .expect("regular");
+    assert!((truth.actuator_forces_n - holding).amax() < 1e-9);
+}
+
 #[test]
 fn static_forces_hold_the_platform_still_until_a_disturbance_pushes_it() {
     let model = reference();
