@@ -154,7 +154,7 @@ impl DashboardArg {
     /// `pipeline` taking their changes; saving writes to `config`'s file.
     pub fn tuning(
         &self,
-        pipeline: &mut pipeline::lockstep::Pipeline,
+        pipeline: &mut impl Lockstep,
         config: &ConfigArg,
     ) -> Option<dashboard::Tuning> {
         self.dashboard?;
@@ -178,7 +178,7 @@ impl DashboardArg {
     /// `pipeline` takes.
     pub fn controls(
         &self,
-        pipeline: &mut pipeline::lockstep::Pipeline,
+        pipeline: &mut impl Lockstep,
         signals: &pipeline::clock::StopSignals,
     ) -> Option<dashboard::Controls> {
         self.dashboard?;
@@ -197,7 +197,7 @@ impl DashboardArg {
     pub fn start_lockstep(
         &self,
         description: impl FnOnce() -> dashboard::RunDescription,
-        pipeline: &pipeline::lockstep::Pipeline,
+        pipeline: &impl Lockstep,
         controls: Option<dashboard::Controls>,
         tuning: Option<dashboard::Tuning>,
         out: &mut impl std::io::Write,

@@ -102,12 +102,6 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
                 "run logs record the force controller's messages, which this path has none of (leave out --log; the run's CSV files and summary.json are written to --out)",
             ));
         }
-        if args.dashboard.dashboard.is_some() {
-            return Err(refuse(
-                "--dashboard",
-                "the dashboard shows the force controller's legs and forces, which this path has none of (leave out --dashboard)",
-            ));
-        }
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
@@ -215,6 +209,10 @@ impl FlightRun for ForceRun {
 struct PositionRun {
     pipeline: PositionPipeline,
     recorder: Recorder,
+    feed: Option<dashboard::LockstepFeed>,
+    started: Instant,
+    /// The rig, for the page's drawing of it.
+    model: platform::PlatformModel,
 }
 
 impl FlightRun for PositionRun {
@@ -226,17 +224,19 @@ impl FlightRun for PositionRun {
         self.recorder.aircraft(motion);
         Ok(())
     }
-    fn tick(
-        &mut self,
-        motion: &AircraftMotion,
-        _fdm_steps: u64,
-        _stop: Stop,
-    ) -> anyhow::Result<()> {
-        let tick = self
-            .pipeline
-            .tick(&AircraftInput::Running(cue_input(motion)))?;
+    fn tick(&mut self, motion: &AircraftMotion, _fdm_steps: u64, stop: Stop) -> anyhow::Result<()> {
+        let input = AircraftInput::Running(cue_input(motion));
+        let tick = self.pipeline.tick(&input)?;
         if let Some(record) = tick.stepped {
             self.recorder.position(record);
+        }
+        if let Some(feed) = self.feed.as_mut() {
+            let context = dashboard::TickContext {
+                input_status: None,
+                stop,
+                started: self.started,
+            };
+            feed.position_tick(&tick, &input, &self.model, context);
         }
         Ok(())
     }
@@ -302,14 +302,23 @@ fn fly_position(
     flight: Flight,
     out: &mut impl Write,
 ) -> anyhow::Result<()> {
-    let pipeline = PositionPipeline::new(loaded)?;
+    let mut pipeline = PositionPipeline::new(loaded)?;
     let stop = crate::args::stop_signals()?;
-    let stop_request = StopRequest::new(stop, None, true);
+    let stop_request = StopRequest::new(stop.clone(), None, true);
     let source = flight.source.clone();
+    let description = || dashboard::RunDescription::new("fly", &source, loaded, "none");
+    let tuning = args.dashboard.tuning(&mut pipeline, &args.config);
+    let controls = args.dashboard.controls(&mut pipeline, &stop);
+    let (_dashboard, feed) =
+        args.dashboard
+            .start_lockstep(description, &pipeline, controls, tuning, out)?;
     let started = Instant::now();
     let mut run = PositionRun {
         pipeline,
         recorder: Recorder::create(&args.out, loaded)?,
+        feed,
+        started,
+        model: loaded.model.clone(),
     };
     let (wall_clock_s, timing) = fly_loop(&mut run, flight, &stop_request, started)?;
     let run_info = RunInfo {

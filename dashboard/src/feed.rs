@@ -6,8 +6,11 @@
 use cueing::AircraftInput;
 use cueing::perception::{FidelityStream, MotionSample};
 use ipc::InputStatus;
+use motion_base::DriveState;
 use pipeline::clock::{OperatorHold, Stop};
 use pipeline::lockstep::Tick;
+use pipeline::position_lockstep::PositionTick;
+use platform::PlatformModel;
 
 use crate::frame::{Engagement, Frame, InputState, Motion};
 
@@ -119,6 +122,20 @@ impl Perception {
     }
 }
 
+/// How a position-driven run's engagement reads from its simulated base, and
+/// whether a stop or the operator's hold is taking it to neutral.
+fn position_engagement(base: DriveState, parking: bool, achieved_pose: &[f64; 6]) -> Engagement {
+    let at_neutral = pipeline::serve::offset_from_neutral(achieved_pose) < 1e-3;
+    match base {
+        DriveState::Faulted => Engagement::Fault,
+        DriveState::Idle => Engagement::Parked,
+        _ if parking && at_neutral => Engagement::Parked,
+        _ if parking => Engagement::Parking,
+        DriveState::Engaged => Engagement::Engaged,
+        _ => Engagement::Fading,
+    }
+}
+
 /// What one tick of a one-process run (`fly`, `listen`, `replay`) shows,
 /// besides the tick itself.
 #[derive(Debug, Clone, Copy)]
@@ -193,6 +210,76 @@ impl LockstepFeed {
         }
         frame.engagement = engagement;
         frame.held = held;
+        frame.washout_gains = tick.washout_gains;
+        frame.real_time_factor =
+            Some(tick.time_s / context.started.elapsed().as_secs_f64().max(1e-9));
+        self.writer.write(*frame);
+    }
+
+    /// Takes one tick of a position-driven run (`fly` on a crank-arm rig or a
+    /// linear rig without a payload) in, on `input`: the legs or arms where the
+    /// simulated base has them, and its state.
+    pub fn position_tick(
+        &mut self,
+        tick: &PositionTick<'_>,
+        input: &AircraftInput,
+        model: &PlatformModel,
+        context: TickContext<'_>,
+    ) {
+        let held = self.hold.as_ref().is_some_and(OperatorHold::held);
+        let parking = context.stop.requested() || held;
+        let engagement = position_engagement(tick.base_state, parking, &self.frame.achieved_pose);
+        let changed = engagement != self.frame.engagement || held != self.frame.held;
+        if let Some(record) = tick.stepped {
+            let aircraft = Motion::from(record.aircraft);
+            let platform = Motion::from(record.achieved);
+            let perceived = self.perception.step(&aircraft, &platform);
+            let frame = &mut self.frame;
+            frame.commanded_pose = pipeline::stages::array6(record.cue.reference.pose.as_slice());
+            frame.achieved_pose = pipeline::stages::array6(record.trajectory.pose.as_slice());
+            frame.aircraft = aircraft;
+            frame.platform = Some(platform);
+            frame.perceived_aircraft = perceived.map(|[aircraft, _]| aircraft);
+            frame.perceived_platform = perceived.map(|[_, platform]| platform);
+            let positions = pipeline::stages::array6(record.positions.as_slice());
+            match model.crank_arms() {
+                Some(arms) => {
+                    frame.arm_angle_rad = Some(positions);
+                    frame.arm_tips_m = Some(std::array::from_fn(|index| {
+                        let tip = arms.arms()[index].tip_m(positions[index]);
+                        [tip.x, tip.y, tip.z]
+                    }));
+                    frame.leg_length_m = pipeline::stages::array6(
+                        model.legs(&record.trajectory.pose).lengths_m.as_slice(),
+                    );
+                }
+                None => frame.leg_length_m = positions,
+            }
+        }
+        let due = tick.stepped.is_some() && tick.time_s + 1e-9 >= self.next_frame_s;
+        if !(due || changed) {
+            return;
+        }
+        if due {
+            self.next_frame_s = tick.time_s + 1.0 / FRAME_RATE_HZ;
+        }
+        let frame = &mut self.frame;
+        frame.time_s = tick.time_s;
+        frame.leg_force_n = None;
+        frame.saturated_mask = 0;
+        frame.input = InputState::of(input);
+        if let Some(status) = context.input_status {
+            frame.input_accepted = status.accepted;
+            frame.input_dropped = status.dropped;
+        }
+        frame.engagement = engagement;
+        frame.held = held;
+        frame.driver = Some(match engagement {
+            Engagement::Fault => "simulated base: fault",
+            Engagement::Parked => "simulated base: at neutral",
+            Engagement::Parking => "simulated base: parking",
+            _ => "simulated base: following the commands",
+        });
         frame.washout_gains = tick.washout_gains;
         frame.real_time_factor =
             Some(tick.time_s / context.started.elapsed().as_secs_f64().max(1e-9));

@@ -79,6 +79,11 @@ pub struct Frame {
     pub leg_force_n: Option<[f64; 6]>,
     /// Bit i set when leg i+1's force was clipped.
     pub saturated_mask: u32,
+    /// A crank-arm rig's arm angles from each arm's zero (rad).
+    pub arm_angle_rad: Option<[f64; 6]>,
+    /// Its arms' tips in the base frame (m): the page draws each arm from its
+    /// motor to the tip and the rod from there to the top frame.
+    pub arm_tips_m: Option<[[f64; 3]; 6]>,
     /// The aircraft's motion at the pilot's head.
     pub aircraft: Motion,
     /// The platform's motion at the pilot's head, where it is known.
@@ -117,6 +122,10 @@ pub struct Geometry {
     /// Shortest and longest leg (m).
     pub stroke_m: [f64; 2],
     pub force_limit_n: f64,
+    /// A crank-arm rig's motor pivots in the base frame (m).
+    pub motors_m: Option<[[f64; 3]; 6]>,
+    /// Each arm's angle limits from its zero (rad).
+    pub arm_limits_rad: Option<[[f64; 2]; 6]>,
 }
 
 impl Geometry {
@@ -129,6 +138,12 @@ impl Geometry {
             neutral_position_m: point(&neutral),
             stroke_m: model.stroke_m(),
             force_limit_n: model.force_limit_n(),
+            motors_m: model
+                .crank_arms()
+                .map(|arms| arms.arms().each_ref().map(|arm| point(&arm.motor_m()))),
+            arm_limits_rad: model
+                .crank_arms()
+                .map(|arms| arms.arms().each_ref().map(|arm| arm.limits_rad())),
         }
     }
 }

@@ -62,6 +62,10 @@ pub trait Lockstep {
     fn actuator_totals(&self) -> Option<&crate::position_lockstep::ActuatorTotals> {
         None
     }
+    /// Takes washout gain changes from `receiver` (the dashboard's).
+    fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver);
+    /// Holds the platform at neutral while `hold` is set (the dashboard's park).
+    fn take_hold_from(&mut self, hold: crate::clock::OperatorHold);
 }
 
 impl Lockstep for Pipeline {
@@ -89,6 +93,14 @@ impl Lockstep for Pipeline {
     /// The controller has faded out to neutral.
     fn parked(&self) -> bool {
         self.controlled.parked()
+    }
+
+    fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver) {
+        self.cueing.stage_mut().take_gains_from(receiver);
+    }
+
+    fn take_hold_from(&mut self, hold: crate::clock::OperatorHold) {
+        self.cueing.hold_with(hold);
     }
 }
 
@@ -125,6 +137,15 @@ impl LockstepCueing {
 
     pub(crate) fn stage(&self) -> &CueingStage {
         &self.stage
+    }
+
+    pub(crate) fn stage_mut(&mut self) -> &mut CueingStage {
+        &mut self.stage
+    }
+
+    /// Holds the platform at neutral while `hold` is set.
+    pub(crate) fn hold_with(&mut self, hold: crate::clock::OperatorHold) {
+        self.operator_hold = Some(hold);
     }
 
     /// The newest reference, if the washout has stepped.
@@ -174,16 +195,6 @@ impl Pipeline {
             tick: 0,
             latest_record: None,
         })
-    }
-
-    /// Takes washout gain changes from `receiver` (the dashboard's).
-    pub fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver) {
-        self.cueing.stage.take_gains_from(receiver);
-    }
-
-    /// Holds the platform at neutral while `hold` is set (the dashboard's park).
-    pub fn take_hold_from(&mut self, hold: crate::clock::OperatorHold) {
-        self.cueing.operator_hold = Some(hold);
     }
 
     /// One control tick with `aircraft` the latest aircraft motion. When it is

@@ -46,6 +46,10 @@ pub struct PositionTick<'a> {
     pub time_s: f64,
     /// The record when the washout stepped on this tick.
     pub stepped: Option<&'a PositionRecord>,
+    /// Where the simulated base stands after the tick.
+    pub base_state: DriveState,
+    /// The classical washout's gains in force (`None` for the MPC).
+    pub washout_gains: Option<cueing::WashoutGains>,
 }
 
 /// Figures over every tick of a run, in actuator units (m or rad).
@@ -128,6 +132,14 @@ impl Lockstep for PositionPipeline {
 
     fn actuator_totals(&self) -> Option<&ActuatorTotals> {
         Some(&self.totals)
+    }
+
+    fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver) {
+        self.cueing.stage_mut().take_gains_from(receiver);
+    }
+
+    fn take_hold_from(&mut self, hold: crate::clock::OperatorHold) {
+        self.cueing.hold_with(hold);
     }
 }
 
@@ -254,6 +266,8 @@ impl PositionPipeline {
         }
         self.tick += 1;
         Ok(PositionTick {
+            base_state: self.base.state(),
+            washout_gains: self.cueing.stage().cueing().washout_gains(),
             time_s,
             stepped: if due {
                 self.latest_record.as_ref()

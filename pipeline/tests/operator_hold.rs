@@ -5,7 +5,7 @@
 use cueing::{AircraftInput, CueInput};
 use ipc::ControllerStatus;
 use pipeline::clock::OperatorHold;
-use pipeline::lockstep::Pipeline;
+use pipeline::lockstep::{Lockstep, Pipeline};
 
 #[test]
 fn a_held_run_parks_and_engages_again_when_released() {

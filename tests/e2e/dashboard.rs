@@ -182,7 +182,16 @@ impl Drop for Browser {
 /// A real-time flight with the dashboard on a free port: the process, the
 /// page's address and the token.
 fn fly_with_dashboard(duration_s: &str, out: &Path) -> (Process, String, String) {
-    let fly = Process::start(&[
+    fly_with_dashboard_on(duration_s, out, &[])
+}
+
+/// As [`fly_with_dashboard`], with `extra` arguments (a config).
+fn fly_with_dashboard_on(
+    duration_s: &str,
+    out: &Path,
+    extra: &[&str],
+) -> (Process, String, String) {
+    let mut args = vec![
         "fly",
         "--realtime",
         "--duration",
@@ -191,7 +200,9 @@ fn fly_with_dashboard(duration_s: &str, out: &Path) -> (Process, String, String)
         out.to_str().expect("utf-8 path"),
         "--dashboard",
         "127.0.0.1:0",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let fly = Process::start(&args);
     let address = fly
         .address_after("dashboard: ")
         .split_whitespace()
@@ -482,4 +493,126 @@ async fn a_log_plays_back_in_the_page_with_pause_and_seek() {
     browser.close().await;
     let (succeeded, lines) = playback.terminate();
     assert!(succeeded, "{lines:#?}");
+}
+
+/// A crank-arm rig flies on its simulated position-driven base with the page
+/// open: the arms are drawn from the frames' arm angles and tips, the plot
+/// shows arm angles, and park, engage and an emergency park work as on a
+/// force-driven rig.
+#[tokio::test]
+async fn a_crank_arm_rig_shows_its_arms_and_parks_from_the_page() {
+    let Some(tools) = browser_tools() else {
+        return;
+    };
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out");
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/crank-arm-hobby.toml");
+    let (mut fly, address, token) = fly_with_dashboard_on("300", &out, &["--config", config]);
+    let browser = Browser::open(&tools).await;
+    browser.client.goto(&address).await.expect("the page opens");
+    let timeout = Duration::from_secs(90);
+    browser
+        .wait_for(
+            "return dashboard.frame !== null && dashboard.frame.time_s > 8 && dashboard.frame.arm_tips_m !== null",
+            timeout,
+        )
+        .await;
+    let seen = browser
+        .run(
+            "return [dashboard.run.geometry.motors_m, dashboard.run.geometry.arm_limits_rad, \
+             dashboard.frame.arm_angle_rad, dashboard.frame.arm_tips_m, dashboard.frame.leg_force_n, \
+             dashboard.plots.map(p => p.section.querySelector('h2').textContent)]",
+        )
+        .await;
+    let numbers = |value: &Value| -> Vec<f64> {
+        value
+            .as_array()
+            .expect("an array")
+            .iter()
+            .flat_map(|item| match item.as_array() {
+                Some(inner) => inner
+                    .iter()
+                    .map(|v| v.as_f64().expect("a number"))
+                    .collect(),
+                None => vec![item.as_f64().expect("a number")],
+            })
+            .collect()
+    };
+    let (motors, limits, angles, tips) = (
+        numbers(&seen[0]),
+        numbers(&seen[1]),
+        numbers(&seen[2]),
+        numbers(&seen[3]),
+    );
+    // The hobby rig's arms are 0.1 m long and limited to +-70 deg
+    // (configs/crank-arm-hobby.toml): every tip is an arm's length from its
+    // motor, and every angle inside its limits.
+    for arm in 0..6 {
+        let reach: f64 = (0..3)
+            .map(|axis| (tips[3 * arm + axis] - motors[3 * arm + axis]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!((reach - 0.1).abs() < 1e-9, "arm {}: {reach} m", arm + 1);
+        assert!(
+            (limits[2 * arm] + 70f64.to_radians()).abs() < 1e-9,
+            "{limits:?}"
+        );
+        assert!(
+            (limits[2 * arm + 1] - 70f64.to_radians()).abs() < 1e-9,
+            "{limits:?}"
+        );
+        assert!(angles[arm].abs() < 70f64.to_radians(), "{angles:?}");
+    }
+    assert!(
+        angles.iter().any(|angle| angle.abs() > 1e-3),
+        "the arms moved: {angles:?}"
+    );
+    assert_eq!(
+        seen[4],
+        Value::Null,
+        "no leg forces on a position-driven base"
+    );
+    assert!(
+        seen[5]
+            .as_array()
+            .expect("titles")
+            .iter()
+            .any(|title| title == "Arm angles (deg)"),
+        "{}",
+        seen[5]
+    );
+    if let Some(keep) = std::env::var_os("MOTIONCUE_DASHBOARD_SCREENSHOTS") {
+        let shot = browser.client.screenshot().await.expect("a screenshot");
+        std::fs::write(PathBuf::from(keep).join("dashboard-crank-arm.png"), shot)
+            .expect("keep the screenshot");
+    }
+    let points = browser
+        .run("return dashboard.plots.find(p => p.section.querySelector('h2').textContent === 'Arm angles (deg)').data.reduce((n, d) => n + d.length, 0)")
+        .await;
+    assert!(points.as_u64().expect("a count") > 600, "{points}");
+
+    let (status, reply) = browser.press("park", &token).await;
+    assert_eq!(status, 202, "{reply}");
+    browser
+        .wait_for(
+            "return dashboard.frame.engagement === 'parked' && dashboard.frame.held",
+            timeout,
+        )
+        .await;
+    let (status, reply) = browser.press("engage", &token).await;
+    assert_eq!(status, 202, "{reply}");
+    browser
+        .wait_for(
+            "return dashboard.frame.engagement === 'engaged' && !dashboard.frame.held",
+            timeout,
+        )
+        .await;
+    let (status, reply) = browser.press("emergency", &token).await;
+    assert_eq!(status, 202, "{reply}");
+    let (succeeded, lines) = fly.wait();
+    assert!(succeeded, "{lines:#?}");
+    browser.close().await;
+    let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+    let summary: Value = serde_json::from_str(&summary).expect("JSON");
+    assert_eq!(summary["path"], "position", "{summary}");
 }
