@@ -148,6 +148,11 @@ impl<T: Transport> ServeFeed<T> {
             .solve(&self.model, &LegVector::from(feedback.leg_length_m))
         {
             frame.achieved_pose = pipeline::stages::array6(pose.as_slice());
+            // A crank rig's arms at that pose, for the page to draw.
+            if let Ok(arms) = self.model.arm_angles(&pose) {
+                frame.arm_angle_rad = Some(pipeline::stages::array6(arms.angles_rad.as_slice()));
+                frame.arm_tips_m = Some(arms.tips_m.map(|tip| [tip.x, tip.y, tip.z]));
+            }
         }
         if let Some(reference) = &self.latest_reference {
             frame.commanded_pose = reference.pose;

@@ -125,3 +125,44 @@ fn a_held_base_is_parking_and_the_frame_carries_the_gains_sent() {
     assert!(frame.held);
     assert_eq!(frame.washout_gains, Some(gains));
 }
+
+/// `serve` driving a crank-arm rig: the frames carry the arms at the pose the
+/// driver's feedback gives, each tip the config's 0.1 m arm from its motor and
+/// the 0.3 m rod from its top-frame joint (configs/crank-arm-hobby.toml).
+#[test]
+fn a_driven_crank_rig_gets_its_arms_in_the_frames() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../configs/crank-arm-hobby.toml"
+    );
+    let config =
+        pipeline::config::load(Some(std::path::Path::new(path))).expect("the hobby config");
+    let transport = InProcess::new();
+    let (writer, mut reader) = frame_channel();
+    let mut feed = ServeFeed::new(&transport, writer, &config, 0.02, 0.5).expect("feed");
+    let mut feedback = transport.publisher::<LegFeedback>().expect("publisher");
+    let pose = platform::Pose::from([0.01, -0.005, 0.004, 0.02, -0.01, 0.03]);
+    let legs = config.model.legs(&pose).lengths_m;
+    feedback
+        .publish(&LegFeedback {
+            sequence: 1,
+            time_ns: 20_000_000,
+            leg_length_m: ipc_legs(&legs),
+            ..LegFeedback::default()
+        })
+        .expect("publish");
+    feed.poll(false, false).expect("poll");
+    let frame = reader.newest().expect("a frame");
+    let tips = frame.arm_tips_m.expect("arm tips");
+    let angles = frame.arm_angle_rad.expect("arm angles");
+    let arms = config.model.crank_arms().expect("a crank rig");
+    let joints = config.model.legs(&pose);
+    for (index, arm) in arms.arms().iter().enumerate() {
+        let tip = nalgebra::Vector3::from(tips[index]);
+        let motor = arm.motor_m();
+        let joint = joints.position_m + joints.arms_m[index];
+        assert!(((tip - motor).norm() - 0.1).abs() < 1e-6, "arm {index}");
+        assert!(((joint - tip).norm() - 0.3).abs() < 1e-6, "rod {index}");
+        assert!(angles[index].abs() < 70f64.to_radians());
+    }
+}
