@@ -19,7 +19,10 @@
 //!    reference whose rods a crank rig cannot close, or would close using more
 //!    than [`ROD_REACH_LIMIT`] of their reach, is drawn back towards neutral
 //!    to the nearest one they can, and the arms track that until the
-//!    reference is within reach again.
+//!    reference is within reach again. Braking arms keep the rods within
+//!    [`BRAKING_REACH_LIMIT`] where they stand and along their stop: when
+//!    their own jerks would not, all six take the same share of the way to
+//!    their stopping jerks.
 //! 4. Forward kinematics gives the pose back, `t = J^-1 qdot` and
 //!    `tdot = J^-1 (qddot - Jdot t)`.
 //!
@@ -45,6 +48,10 @@ const BISECTIONS: usize = 24;
 /// A reference whose rods use more of their reach than this is drawn back
 /// towards neutral.
 pub use platform::ROD_REACH_LIMIT;
+/// The largest share of its reach a rod may use while the arms brake off their
+/// references, where they stand and where their stops end: room between
+/// [`ROD_REACH_LIMIT`] and 1, where a rod would stand in line with its arm.
+pub const BRAKING_REACH_LIMIT: f64 = 0.85;
 
 /// One actuator's limits, in m (legs) or rad (arms) and their time derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,6 +83,14 @@ impl ActuatorState {
             speed: v + a * dt_s + jerk * dt_s * dt_s / 2.0,
             acceleration: a + jerk * dt_s,
         }
+    }
+
+    /// The safe jerk after which the acceleration is `-k v` at the step's end,
+    /// `k` = [`STOP_RATE`]: the speed then decays to rest without reversing.
+    fn stopping_jerk(&self, bounds: &ActuatorBounds, dt: f64) -> f64 {
+        let (v, a) = (self.speed, self.acceleration);
+        let wanted = (-STOP_RATE * (v + a * dt) - a) / (dt + STOP_RATE * dt * dt / 2.0);
+        bounds.safe_jerk(self, wanted, dt)
     }
 
     fn mirrored(&self) -> Self {
@@ -176,8 +191,34 @@ struct LegGovernor {
 /// Gains of the way back to the reference (1/s^2, 1/s): a double pole at 4 rad/s.
 const TRACK_KP: f64 = 16.0;
 const TRACK_KV: f64 = 8.0;
+/// The rate (1/s) at which a coherent stop's speed decays.
+const STOP_RATE: f64 = 20.0;
+/// A coherent stop is predicted this many steps ahead, each at least this
+/// long (s): 0.32 s, in which the fastest arm comes to rest.
+const STOP_PREDICTION_STEPS: usize = 16;
+const STOP_PREDICTION_STEP_S: f64 = 0.02;
+/// Bisection steps for the share of the coherent stop: `2^-10` of the way
+/// between tracking and stopping.
+const STOP_BISECTIONS: usize = 10;
 
 impl LegGovernor {
+    /// The safe jerk after which the state meets `a = a_r + k_v (v_r - v) + k_p (p_r - p)`
+    /// at the step's end, where the reference is: exact for a reference of
+    /// constant jerk, so a braked actuator catches a moving reference up
+    /// rather than lag it by the step.
+    fn tracking_jerk(&self, reference: &ActuatorState, bounds: &ActuatorBounds, dt: f64) -> f64 {
+        let ActuatorState {
+            position: p,
+            speed: v,
+            acceleration: a,
+        } = self.state;
+        let wanted = (reference.acceleration - a
+            + TRACK_KV * (reference.speed - v - a * dt)
+            + TRACK_KP * (reference.position - p - v * dt - a * dt * dt / 2.0))
+            / (dt + TRACK_KV * dt * dt / 2.0 + TRACK_KP * dt * dt * dt / 6.0);
+        bounds.safe_jerk(&self.state, wanted, dt)
+    }
+
     /// The actuator's next state given its reference's.
     fn step(
         &mut self,
@@ -190,17 +231,9 @@ impl LegGovernor {
             return self.state;
         }
         self.following = false;
-        let state = self.state;
-        // The jerk after which the state meets `a = a_r + k_v (v_r - v) + k_p (p_r - p)`
-        // at the step's end, where the reference is: exact for a reference of
-        // constant jerk, so a braked actuator catches a moving reference up
-        // rather than lag it by the step.
-        let (p, v, a, dt) = (state.position, state.speed, state.acceleration, dt_s);
-        let wanted = (reference.acceleration - a
-            + TRACK_KV * (reference.speed - v - a * dt)
-            + TRACK_KP * (reference.position - p - v * dt - a * dt * dt / 2.0))
-            / (dt + TRACK_KV * dt * dt / 2.0 + TRACK_KP * dt * dt * dt / 6.0);
-        self.state = state.advanced(bounds.safe_jerk(&state, wanted, dt_s), dt_s);
+        self.state = self
+            .state
+            .advanced(self.tracking_jerk(reference, bounds, dt_s), dt_s);
         let near = (self.state.position - reference.position).abs() < REJOIN_LENGTH_M
             && (self.state.speed - reference.speed).abs() < REJOIN_SPEED_MPS
             && (self.state.acceleration - reference.acceleration).abs() < REJOIN_ACCELERATION_MPS2;
@@ -278,6 +311,9 @@ pub struct ActuatorSpaceLimiter {
     kinematics_failures: u64,
     /// Steps whose reference a crank rig's rods could not reach.
     unreachable_references: u64,
+    /// [`Self::braking_reach`] of the governors' states after the last
+    /// governed step; `None` after a step that followed the reference.
+    braking_reach_before: Option<f64>,
     last_output: TaskTrajectory,
 }
 
@@ -346,6 +382,7 @@ impl ActuatorSpaceLimiter {
             governed_steps: 0,
             kinematics_failures: 0,
             unreachable_references: 0,
+            braking_reach_before: None,
             last_output: TaskTrajectory {
                 pose: Pose::zeros(),
                 twist: Twist::zeros(),
@@ -459,26 +496,38 @@ impl ActuatorSpaceLimiter {
             self.unreachable_references += 1;
             self.drawn_back(reference)
         });
-        let mut positions = LegVector::zeros();
-        let mut speeds = LegVector::zeros();
-        let mut accelerations = LegVector::zeros();
+        let before = self.actuators;
+        let mut next = [ActuatorState::default(); 6];
         for (index, governor) in self.actuators.iter_mut().enumerate() {
             if !reachable {
                 governor.following = false;
             }
-            let state = governor.step(&wanted[index], &self.bounds[index], self.dt_s);
+            next[index] = governor.step(&wanted[index], &self.bounds[index], self.dt_s);
             // The stop is no reference to rejoin: the next reachable one is.
             governor.following &= reachable;
-            positions[index] = state.position;
-            speeds[index] = state.speed;
-            accelerations[index] = state.acceleration;
         }
         if self.following() {
+            self.braking_reach_before = None;
             self.forward_kinematics.warm_start(reference.pose);
             self.last_output = *reference;
             return *reference;
         }
         self.governed_steps += 1;
+        // The rods may use no more of their reach, on the way to a stop, than
+        // the limit or than they would have from the last step's state.
+        let allowed = BRAKING_REACH_LIMIT.max(
+            self.braking_reach_before
+                .unwrap_or_else(|| self.braking_reach(&before.map(|governor| governor.state))),
+        );
+        let mut reach = self.braking_reach(&next);
+        if reach > allowed {
+            self.actuators = before;
+            (next, reach) = self.coherent_step(&wanted, allowed);
+        }
+        self.braking_reach_before = Some(reach);
+        let positions = LegVector::from_fn(|index, _| next[index].position);
+        let speeds = LegVector::from_fn(|index, _| next[index].speed);
+        let accelerations = LegVector::from_fn(|index, _| next[index].acceleration);
         self.last_output = match self.pose_of_actuators(&positions, &speeds, &accelerations) {
             Some(output) => output,
             None => {
@@ -486,6 +535,7 @@ impl ActuatorSpaceLimiter {
                 // the output holds, and the governors go back to what it is, so
                 // they brake on from there and the output never jumps to them.
                 self.kinematics_failures += 1;
+                self.braking_reach_before = None;
                 if let Ok(held) = self.actuator_motion(&self.last_output) {
                     for (governor, state) in self.actuators.iter_mut().zip(held) {
                         governor.state = state;
@@ -495,6 +545,80 @@ impl ActuatorSpaceLimiter {
             }
         };
         self.last_output
+    }
+
+    /// The next states when the governors' own would take a rod past
+    /// [`BRAKING_REACH_LIMIT`]: every actuator's jerk the same share of the way
+    /// from the one that tracks its reference to the one that stops it, the
+    /// least share that keeps the rods within reach (all the way when none
+    /// does). Both jerks are safe, so every share between is: the arms keep
+    /// their limits, and no actuator follows its reference until it rejoins.
+    fn coherent_step(
+        &mut self,
+        wanted: &[ActuatorState; 6],
+        allowed: f64,
+    ) -> ([ActuatorState; 6], f64) {
+        let dt = self.dt_s;
+        let tracking: [f64; 6] = std::array::from_fn(|index| {
+            self.actuators[index].tracking_jerk(&wanted[index], &self.bounds[index], dt)
+        });
+        let stopping: [f64; 6] = std::array::from_fn(|index| {
+            self.actuators[index]
+                .state
+                .stopping_jerk(&self.bounds[index], dt)
+        });
+        let states = self.actuators.map(|governor| governor.state);
+        let blended = |stop_share: f64| -> [ActuatorState; 6] {
+            std::array::from_fn(|index| {
+                let jerk = tracking[index] + stop_share * (stopping[index] - tracking[index]);
+                states[index].advanced(jerk, dt)
+            })
+        };
+        // The largest share of tracking, 1 - stop share, that stays within reach.
+        let tracking_share =
+            platform::largest_inside(0.0, 1.0, STOP_BISECTIONS, |tracking_share| {
+                self.braking_reach(&blended(1.0 - tracking_share)) <= allowed
+            });
+        let next = blended(1.0 - tracking_share);
+        for (governor, state) in self.actuators.iter_mut().zip(next) {
+            governor.state = state;
+            governor.following = false;
+        }
+        (next, self.braking_reach(&next))
+    }
+
+    /// The largest share of its reach any rod uses in the poses that set the
+    /// actuators at `states` and along their coherent stop from there,
+    /// predicted in steps of at least [`STOP_PREDICTION_STEP_S`]; infinite
+    /// where no such pose is found, 0 for linear legs.
+    fn braking_reach(&self, states: &[ActuatorState; 6]) -> f64 {
+        if self.model.actuator_kind() == ActuatorKind::Linear {
+            return 0.0;
+        }
+        let mut solver = self.forward_kinematics.clone();
+        let step_s = self.dt_s.max(STOP_PREDICTION_STEP_S);
+        let mut states = *states;
+        let mut most = 0.0f64;
+        for _ in 0..=STOP_PREDICTION_STEPS {
+            let positions = LegVector::from_fn(|index, _| states[index].position);
+            let reach = solver
+                .solve_actuator_positions(&self.model, &positions)
+                .ok()
+                .and_then(|(pose, _)| self.model.actuator_kinematics(&pose).ok())
+                .map_or(f64::INFINITY, |actuators| actuators.reach_used);
+            most = most.max(reach);
+            let at_rest = states.iter().all(|state| {
+                state.speed.abs() < REJOIN_SPEED_MPS
+                    && state.acceleration.abs() < REJOIN_ACCELERATION_MPS2
+            });
+            if !most.is_finite() || at_rest {
+                break;
+            }
+            for (state, bounds) in states.iter_mut().zip(&self.bounds) {
+                *state = state.advanced(state.stopping_jerk(bounds, step_s), step_s);
+            }
+        }
+        most
     }
 
     /// Pose, twist and twist rate of actuators with these positions, speeds and

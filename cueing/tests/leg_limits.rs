@@ -246,16 +246,47 @@ fn arm_motion(
     platform::LegVector,
     platform::LegVector,
 )> {
-    let arms = model.arm_angles(&trajectory.pose).ok()?;
-    let rates = arms.jacobian * trajectory.twist;
+    arm_motion_by(trajectory, |pose| {
+        model
+            .arm_angles(pose)
+            .ok()
+            .map(|arms| (arms.angles_rad, arms.jacobian))
+    })
+}
+
+/// [`arm_motion`] without the arm limits: where the rods close.
+fn unlimited_arm_motion(
+    model: &PlatformModel,
+    trajectory: &TaskTrajectory,
+) -> Option<(
+    platform::LegVector,
+    platform::LegVector,
+    platform::LegVector,
+)> {
+    arm_motion_by(trajectory, |pose| {
+        model
+            .actuator_kinematics(pose)
+            .ok()
+            .map(|arms| (arms.positions, arms.jacobian))
+    })
+}
+
+/// Angles and Jacobian by `kinematics`, their rates and accelerations.
+fn arm_motion_by(
+    trajectory: &TaskTrajectory,
+    kinematics: impl Fn(&Pose) -> Option<(platform::LegVector, nalgebra::Matrix6<f64>)>,
+) -> Option<(
+    platform::LegVector,
+    platform::LegVector,
+    platform::LegVector,
+)> {
+    let (angles, jacobian) = kinematics(&trajectory.pose)?;
+    let rates = jacobian * trajectory.twist;
     let h = 1e-6;
     let rate_at = |s: f64| {
         let pose = platform::advance_pose(&trajectory.pose, &trajectory.twist, s);
         let twist = trajectory.twist + trajectory.twist_rate * s;
-        model
-            .arm_angles(&pose)
-            .ok()
-            .map(|arms| arms.jacobian * twist)
+        kinematics(&pose).map(|(_, jacobian)| jacobian * twist)
     };
     let accelerations = match (rate_at(h), rate_at(-h)) {
         (Some(after), Some(before)) => (after - before) / (2.0 * h),
@@ -264,7 +295,7 @@ fn arm_motion(
         (None, Some(before)) => (rates - before) / h,
         (None, None) => return None,
     };
-    Some((arms.angles_rad, rates, accelerations))
+    Some((angles, rates, accelerations))
 }
 
 /// [`sweep`] with each axis passed through the washout's soft limit at
@@ -296,72 +327,135 @@ fn soft_limited_sweep(
 /// `platform fit` finds, so the arm limits bind on combinations of axes.
 const CRANK_AXIS_LIMITS: [f64; 6] = [0.05, 0.05, 0.05, 0.12, 0.12, 0.15];
 
+/// On the crank rig, with the references of [`soft_limited_sweep`] at
+/// `axis_limits`: every output pose has its arm angles, by the model's own
+/// checked inverse kinematics, inside the limits less the margin, arm rates
+/// under the limit, and arm speed and acceleration changing by at most what the
+/// acceleration and jerk limits allow; forward kinematics never fails. The
+/// largest share of its reach any rod used.
+fn check_crank_arms(
+    amplitude: [f64; 6],
+    frequency: [f64; 6],
+    axis_limits: [f64; 6],
+) -> Result<f64, TestCaseError> {
+    let model = crank_arm_rig();
+    let config = WorkspaceConfig::default();
+    let dt = 0.01;
+    let mut limiter = ActuatorSpaceLimiter::new(&model, &config, dt).expect("limiter");
+    let margin = config.arm_angle_margin_rad;
+    let (speed, acceleration, jerk) = (
+        config.arm_speed_limit_rad_s,
+        config.arm_acceleration_limit_rad_s2,
+        config.arm_jerk_limit_rad_s3,
+    );
+    let limits = model
+        .crank_arms()
+        .expect("crank arms")
+        .arms()
+        .map(|arm| arm.limits_rad());
+    let mut previous: Option<(
+        platform::LegVector,
+        platform::LegVector,
+        platform::LegVector,
+    )> = None;
+    let mut previous_wanted: Option<platform::LegVector> = None;
+    let mut most_reach = 0.0f64;
+    for step in 0..600 {
+        let t = f64::from(step) * dt;
+        let wanted = soft_limited_sweep(t, amplitude, frequency, axis_limits);
+        let output = limiter.apply(&wanted);
+        let (angles, rates, accelerations) = arm_motion(&model, &output).ok_or_else(|| {
+            TestCaseError::fail(format!("t {t}: output pose {:?} out of reach", output.pose))
+        })?;
+        most_reach = most_reach.max(
+            model
+                .arm_angles(&output.pose)
+                .map_or(1.0, |arms| arms.reach_used.max()),
+        );
+        // The reference's own arm accelerations, where its rods close.
+        let wanted_accelerations = unlimited_arm_motion(&model, &wanted).map(|(_, _, a)| a);
+        for arm in 0..6 {
+            let [low, high] = limits[arm];
+            let spare = (angles[arm] - low).min(high - angles[arm]);
+            prop_assert!(
+                spare >= margin - 1e-9,
+                "t {t}: arm {} at {} rad, {spare} rad from a limit",
+                arm + 1,
+                angles[arm]
+            );
+            prop_assert!(
+                rates[arm].abs() <= speed + 1e-6,
+                "t {t}: arm {} rate {}",
+                arm + 1,
+                rates[arm]
+            );
+        }
+        if let Some((before_angles, before_rates, before_accelerations)) = previous {
+            for arm in 0..6 {
+                let moved = (angles[arm] - before_angles[arm]).abs();
+                prop_assert!(
+                    moved <= speed * dt + acceleration * dt * dt,
+                    "t {t}: arm {} moved {moved}",
+                    arm + 1
+                );
+                let sped = (rates[arm] - before_rates[arm]).abs();
+                prop_assert!(
+                    sped <= acceleration * dt + jerk * dt * dt + 1e-6,
+                    "t {t}: arm {} rate changed {sped}",
+                    arm + 1
+                );
+                let reference_jerked = match (wanted_accelerations, previous_wanted) {
+                    (Some(now), Some(before)) => (now[arm] - before[arm]).abs(),
+                    _ => 0.0,
+                };
+                // 2% for the finite differences near the rods' reach,
+                // where the Jacobian grows.
+                let jerked = (accelerations[arm] - before_accelerations[arm]).abs();
+                prop_assert!(
+                    jerked <= (jerk * dt).max(reference_jerked) * 1.02 + 0.05,
+                    "t {t}: arm {} acceleration changed {jerked} (reference {reference_jerked})",
+                    arm + 1
+                );
+            }
+        }
+        previous = Some((angles, rates, accelerations));
+        previous_wanted = wanted_accelerations;
+    }
+    prop_assert_eq!(limiter.kinematics_failures(), 0);
+    Ok(most_reach)
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
 
-    /// On a crank-arm rig, whatever the reference asks (bent by the washout's
-    /// axis limits, past the arm limits on combinations of axes), every output
-    /// pose has its arm angles, by the model's own checked inverse kinematics,
-    /// inside the limits less the margin, arm rates under the limit, and arm
-    /// speed and acceleration changing by at most what the acceleration and
-    /// jerk limits allow.
+    /// References bent by the washout's axis limits, up to twice them: past
+    /// the arm limits on combinations of axes.
     #[test]
     fn crank_arms_stay_inside_and_brake_smoothly(
         amplitude in prop::array::uniform6(0.0..2.0f64),
         frequency in prop::array::uniform6(0.3..6.0f64),
     ) {
-        let model = crank_arm_rig();
-        let config = WorkspaceConfig::default();
-        let dt = 0.01;
-        let mut limiter = ActuatorSpaceLimiter::new(&model, &config, dt).expect("limiter");
-        let margin = config.arm_angle_margin_rad;
-        let (speed, acceleration, jerk) = (
-            config.arm_speed_limit_rad_s,
-            config.arm_acceleration_limit_rad_s2,
-            config.arm_jerk_limit_rad_s3,
-        );
-        let limits = model.crank_arms().expect("crank arms").arms().map(|arm| arm.limits_rad());
-        // Up to twice each axis limit.
         let amplitude = std::array::from_fn(|axis| amplitude[axis] * CRANK_AXIS_LIMITS[axis]);
-        let mut previous: Option<(platform::LegVector, platform::LegVector, platform::LegVector)> = None;
-        let mut previous_wanted: Option<platform::LegVector> = None;
-        for step in 0..600 {
-            let t = f64::from(step) * dt;
-            let wanted = soft_limited_sweep(t, amplitude, frequency, CRANK_AXIS_LIMITS);
-            let output = limiter.apply(&wanted);
-            let (angles, rates, accelerations) = arm_motion(&model, &output)
-                .ok_or_else(|| TestCaseError::fail(format!("t {t}: output pose {:?} out of reach", output.pose)))?;
-            // The reference's own arm accelerations, where it has them.
-            let wanted_accelerations = arm_motion(&model, &wanted).map(|(_, _, a)| a);
-            for arm in 0..6 {
-                let [low, high] = limits[arm];
-                let spare = (angles[arm] - low).min(high - angles[arm]);
-                prop_assert!(spare >= margin - 1e-9, "t {t}: arm {} at {} rad, {spare} rad from a limit", arm + 1, angles[arm]);
-                prop_assert!(rates[arm].abs() <= speed + 1e-6, "t {t}: arm {} rate {}", arm + 1, rates[arm]);
-            }
-            if let Some((before_angles, before_rates, before_accelerations)) = previous {
-                for arm in 0..6 {
-                    let moved = (angles[arm] - before_angles[arm]).abs();
-                    prop_assert!(moved <= speed * dt + acceleration * dt * dt,
-                        "t {t}: arm {} moved {moved}", arm + 1);
-                    let sped = (rates[arm] - before_rates[arm]).abs();
-                    prop_assert!(sped <= acceleration * dt + jerk * dt * dt + 1e-6,
-                        "t {t}: arm {} rate changed {sped}", arm + 1);
-                    let reference_jerked = match (wanted_accelerations, previous_wanted) {
-                        (Some(now), Some(before)) => (now[arm] - before[arm]).abs(),
-                        _ => 0.0,
-                    };
-                    // 2% for the finite differences near the rods' reach,
-                    // where the Jacobian grows.
-                    let jerked = (accelerations[arm] - before_accelerations[arm]).abs();
-                    prop_assert!(jerked <= (jerk * dt).max(reference_jerked) * 1.02 + 0.05,
-                        "t {t}: arm {} acceleration changed {jerked} (reference {reference_jerked})", arm + 1);
-                }
-            }
-            previous = Some((angles, rates, accelerations));
-            previous_wanted = wanted_accelerations;
-        }
-        prop_assert_eq!(limiter.kinematics_failures(), 0);
+        check_crank_arms(amplitude, frequency, CRANK_AXIS_LIMITS)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    /// Axis limits three times the rig's, references up to twice those: the
+    /// rods far past their reach on most steps, so the arms brake off
+    /// references they cannot follow. They brake together, keeping every rod
+    /// short of standing in line with its arm.
+    #[test]
+    fn crank_arms_braking_far_out_keep_the_rods_within_reach(
+        amplitude in prop::array::uniform6(0.0..2.0f64),
+        frequency in prop::array::uniform6(0.3..6.0f64),
+    ) {
+        let axis_limits = CRANK_AXIS_LIMITS.map(|limit| 3.0 * limit);
+        let amplitude = std::array::from_fn(|axis| amplitude[axis] * axis_limits[axis]);
+        let most_reach = check_crank_arms(amplitude, frequency, axis_limits)?;
+        prop_assert!(most_reach < 1.0, "a rod used {most_reach} of its reach");
     }
 }
 
