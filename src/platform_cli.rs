@@ -528,8 +528,15 @@ fn fit(
     Ok(())
 }
 
+/// A crank rig's washout axis limits are at most this many times the largest
+/// box: each axis alone reaches much further, but the rods' reach binds on
+/// combinations (a held tilt with a translation), so limits at the single-axis
+/// reach leave the references out of reach on most steps of a flight.
+const CRANK_AXIS_LIMIT_BOXES: f64 = 2.0;
+
 /// `text` with the fitted neutral height, `[envelope] pose` (the box) and the
-/// washout's axis limits (the single-axis reach, each axis's smaller side),
+/// washout's axis limits (the single-axis reach, each axis's smaller side; on a
+/// crank rig at most [`CRANK_AXIS_LIMIT_BOXES`] times the box),
 /// stroke or arm-angle margin, leg or arm speed and tilt limits made to fit.
 /// Comments are not kept.
 fn fitted_config(text: &str, source: &str, fitted: &platform::RigFit) -> anyhow::Result<String> {
@@ -538,10 +545,16 @@ fn fitted_config(text: &str, source: &str, fitted: &platform::RigFit) -> anyhow:
     let washout = cueing::WashoutConfig::from_toml(text)
         .with_context(|| format!("invalid config {source}"))?;
     let workspace = &fitted.workspace;
-    let reach: [f64; 6] = std::array::from_fn(|axis| {
-        workspace.single_axis[axis][0].min(workspace.single_axis[axis][1])
-    });
     let model = &fitted.model;
+    let crank = model.crank_arms().is_some();
+    let reach: [f64; 6] = std::array::from_fn(|axis| {
+        let alone = workspace.single_axis[axis][0].min(workspace.single_axis[axis][1]);
+        if crank {
+            alone.min(CRANK_AXIS_LIMIT_BOXES * workspace.box_half_widths[axis])
+        } else {
+            alone
+        }
+    });
     let array = |values: &[f64]| {
         toml::Value::Array(
             values
@@ -623,8 +636,9 @@ fn fitted_config(text: &str, source: &str, fitted: &platform::RigFit) -> anyhow:
     Ok(format!(
         "# Written by `motioncue platform fit --margin {}` from {source}: the neutral\n\
          # height centres the actuators; [envelope] pose is the largest box the rig\n\
-         # reaches and [washout.workspace] the reach along each axis, both keeping the\n\
-         # margin (a fraction of each actuator's travel) free at both ends.\n\n{body}",
+         # reaches and [washout.workspace] the reach along each axis (on a crank rig\n\
+         # at most twice the box), both keeping the margin (a fraction of each\n\
+         # actuator's travel) free at both ends.\n\n{body}",
         workspace.margin
     ))
 }

@@ -73,6 +73,15 @@ impl Cueing {
         }
     }
 
+    /// Steps whose reference a crank rig's rods could not reach, drawn back
+    /// towards neutral.
+    pub fn unreachable_references(&self) -> u64 {
+        match self {
+            Cueing::Classical(washout) => washout.unreachable_references(),
+            Cueing::Mpc(mpc) => mpc.unreachable_references(),
+        }
+    }
+
     /// See [`Washout::settled_at_neutral`].
     pub fn settled_at_neutral(&self, tolerance: f64) -> bool {
         match self {

@@ -416,6 +416,12 @@ impl Washout {
         self.leg_limits.governed_steps()
     }
 
+    /// Steps whose reference a crank rig's rods could not reach within
+    /// [`crate::leg_limits::ROD_REACH_LIMIT`], drawn back towards neutral.
+    pub fn unreachable_references(&self) -> u64 {
+        self.leg_limits.unreachable_references()
+    }
+
     /// The last good input, held through rejected and paused steps.
     pub(crate) fn last_input(&self) -> CueInput {
         self.last_input

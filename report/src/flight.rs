@@ -68,6 +68,9 @@ pub struct FlySummary {
     /// Cueing steps on which the leg-space limits braked a leg off the
     /// algorithm's reference.
     cueing_leg_limited_steps: u64,
+    /// Cueing steps whose reference a crank rig's rods could not reach within
+    /// the reach limit, drawn back towards neutral (0 for linear legs).
+    cueing_unreachable_references: u64,
     fidelity: cueing::perception::FidelityReport,
     #[serde(skip_serializing_if = "Option::is_none")]
     input: Option<InputCounts>,
@@ -556,6 +559,7 @@ impl Recorder {
             cueing: pipeline.cueing().algorithm().name().to_string(),
             cueing_fallback_steps: pipeline.cueing().fallback_steps(),
             cueing_leg_limited_steps: pipeline.cueing().leg_limited_steps(),
+            cueing_unreachable_references: pipeline.cueing().unreachable_references(),
             fidelity: self.fidelity.finish()?,
             input: None,
             tick_timing: run.tick_timing,
@@ -626,8 +630,11 @@ pub fn print_summary(out: &mut impl Write, summary: &FlySummary, dir: &Path) -> 
     }
     writeln!(
         out,
-        "cueing {}: {} steps fell back to the classical washout, legs braked on {} steps",
-        summary.cueing, summary.cueing_fallback_steps, summary.cueing_leg_limited_steps
+        "cueing {}: {} steps fell back to the classical washout, legs braked on {} steps, {} references out of the rods' reach",
+        summary.cueing,
+        summary.cueing_fallback_steps,
+        summary.cueing_leg_limited_steps,
+        summary.cueing_unreachable_references
     )?;
     let f = &summary.fidelity;
     writeln!(

@@ -156,8 +156,22 @@ fn fit_writes_crank_arm_washout_limits_within_the_rods_reach() {
     let heave = workspace["translation_limit_m"][2]
         .as_float()
         .expect("heave");
-    // Up, a rod uses 0.7 of its reach within about 40 mm, long before the arms' limits.
-    assert!(heave > 0.03 && heave < 0.05, "{heave}");
+    let box_heave = written["envelope"]["pose"][2].as_float().expect("box");
+    // Up, a rod uses 0.7 of its reach within about 40 mm, long before the arms'
+    // limits; with the other axes too, within the 8.6 mm box. The washout's
+    // limit is twice the box.
+    assert!(
+        (heave - 2.0 * box_heave).abs() < 1e-12,
+        "{heave} {box_heave}"
+    );
+    assert!(heave > 0.015 && heave < 0.02, "{heave}");
+    let pitch = workspace["rotation_limit_rad"][1]
+        .as_float()
+        .expect("pitch");
+    let tilt = written["washout"]["tilt"]["angle_limit_rad"]
+        .as_float()
+        .expect("tilt");
+    assert!(tilt < pitch && pitch < 0.1, "tilt {tilt}, pitch {pitch}");
     let input = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/flights/takeoff.csv");
     let output = dir.path().join("references.csv");
     succeeded(&motioncue(&[

@@ -655,6 +655,11 @@ impl MpcCueing {
         self.leg_guard.governed_steps()
     }
 
+    /// Steps whose output the leg guard found out of a crank rig's reach.
+    pub fn unreachable_references(&self) -> u64 {
+        self.leg_guard.unreachable_references()
+    }
+
     /// Constraints dropped from the QP's active set over all solves.
     pub fn solver_drops(&self) -> u64 {
         self.solver.drops()
