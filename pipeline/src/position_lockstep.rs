@@ -3,7 +3,8 @@
 //! legs without a payload or force limit): what `fly` runs on them.
 //!
 //! Each tick the newest reference, extrapolated along its twist, goes through
-//! the `[envelope]` as it does under `serve --leg-frame`; the model's inverse
+//! the `[envelope]` and the actuator-space limits ([`DriveLimits`]) as it does
+//! under `serve --leg-frame`; the model's inverse
 //! kinematics turns the pose into leg lengths or arm angles, which
 //! [`ServoBase`] takes only inside the actuators' limits; forward kinematics
 //! of where its actuators are gives the achieved pose. On a lost input or a
@@ -12,14 +13,13 @@
 use cueing::perception::MotionSample;
 use cueing::{AircraftInput, CueInput, CueOutput, head_motion};
 use ipc::seconds_from_nanos;
-use motion_base::envelope::EnvelopeLimiter;
 use motion_base::{DriveState, Driver, DriverError};
 use platform::{LegVector, PlatformModel, Pose, TaskTrajectory, Twist};
 
 use crate::clock::Stop;
 use crate::config::LoadedConfig;
 use crate::lockstep::{Lockstep, LockstepCueing};
-use crate::serve::{PARK_POSE_AT_NEUTRAL, PARK_VELOCITY_AT_REST, at_neutral, drive_command};
+use crate::serve::{DriveLimits, drive_command};
 use crate::simulated_base::ServoBase;
 use crate::stages::{EXTRAPOLATE_S, StageError, extrapolate};
 
@@ -29,7 +29,8 @@ pub struct PositionRecord {
     /// The aircraft's motion (at rest while paused or lost).
     pub aircraft: CueInput,
     pub cue: CueOutput,
-    /// The pose sent to the base: the reference through the envelope.
+    /// The pose sent to the base: the reference through the envelope and the
+    /// actuator-space limits.
     pub commanded_pose: Pose,
     /// Its leg lengths (m) or arm angles (rad), by the model's inverse kinematics.
     pub commanded_positions: LegVector,
@@ -68,6 +69,9 @@ pub struct ActuatorTotals {
     /// The largest gap between the commanded and the achieved pose: translation
     /// (m) and rotation (rad), largest axis.
     pub largest_tracking_error: [f64; 2],
+    /// Ticks on which the actuator-space limits braked a leg or arm off the
+    /// envelope's command.
+    pub braked_ticks: u64,
 }
 
 impl Default for ActuatorTotals {
@@ -79,6 +83,7 @@ impl Default for ActuatorTotals {
             least_spare_achieved: f64::INFINITY,
             fastest: 0.0,
             largest_tracking_error: [0.0; 2],
+            braked_ticks: 0,
         }
     }
 }
@@ -146,7 +151,7 @@ impl Lockstep for PositionPipeline {
 /// Cueing and the simulated position-driven base on the control clock.
 pub struct PositionPipeline {
     cueing: LockstepCueing,
-    limiter: EnvelopeLimiter,
+    drive_limits: DriveLimits,
     base: ServoBase,
     model: PlatformModel,
     limits: [[f64; 2]; 6],
@@ -166,7 +171,7 @@ impl PositionPipeline {
         base.engage();
         Ok(Self {
             cueing: LockstepCueing::new(config)?,
-            limiter: EnvelopeLimiter::new(config.envelope)?,
+            drive_limits: DriveLimits::new(config, config.control_period_s())?,
             base,
             model: config.model.clone(),
             limits: config.model.actuator_limits(),
@@ -209,10 +214,9 @@ impl PositionPipeline {
             _ => Pose::zeros(),
         };
         let pose = self
-            .limiter
+            .drive_limits
             .step(&crate::stages::array6(target.as_slice()), self.control_dt_s);
-        let at_rest = at_neutral(&pose, PARK_POSE_AT_NEUTRAL)
-            && at_neutral(self.limiter.velocity(), PARK_VELOCITY_AT_REST);
+        let at_rest = self.drive_limits.at_rest(&pose);
         if self.stop.requested() && at_rest {
             self.base.park();
         }
@@ -224,6 +228,7 @@ impl PositionPipeline {
         }
         let motion = self.base.motion();
         let totals = &mut self.totals;
+        totals.braked_ticks = self.drive_limits.governed_steps();
         widen(&mut totals.commanded_range, &command.actuator_positions);
         widen(&mut totals.achieved_range, &motion.positions);
         totals.least_spare_commanded = totals

@@ -107,6 +107,50 @@ fn driver_actuator_limits(
     Ok(ActuatorSpaceLimiter::new(model, &workspace, period_s)?)
 }
 
+/// What a driven base is commanded: the `[envelope]`, aimed only at poses the
+/// actuators reach, then the actuator-space limits ([`driver_actuator_limits`]),
+/// which brake each leg or arm before its travel less the margin whatever the
+/// envelope allows. One for the driver stage of `serve` and for `fly`'s
+/// simulated position-driven base.
+pub struct DriveLimits {
+    envelope: EnvelopeLimiter,
+    actuators: ActuatorSpaceLimiter,
+}
+
+impl DriveLimits {
+    /// At rest at neutral, stepped every `period_s`.
+    pub fn new(config: &LoadedConfig, period_s: f64) -> anyhow::Result<Self> {
+        Ok(Self {
+            envelope: EnvelopeLimiter::new(config.envelope)?,
+            actuators: driver_actuator_limits(config, period_s)?,
+        })
+    }
+
+    /// The pose to command this period on the way to `target`.
+    pub fn step(&mut self, target: &[f64; 6], period_s: f64) -> [f64; 6] {
+        // Aim only at poses the actuators reach; the envelope's way there may
+        // still leave that set, and the actuator limits brake it.
+        let reachable = self.actuators.reachable_pose(&Pose::from(*target));
+        self.envelope.step(&array6(reachable.as_slice()), period_s);
+        let limited = self.actuators.apply(&enveloped_trajectory(&self.envelope));
+        array6(limited.pose.as_slice())
+    }
+
+    /// Whether `pose`, the last command, is at rest at neutral: within
+    /// [`PARK_POSE_AT_NEUTRAL`], the envelope slower than
+    /// [`PARK_VELOCITY_AT_REST`] and every actuator on it.
+    pub fn at_rest(&self, pose: &[f64; 6]) -> bool {
+        at_neutral(pose, PARK_POSE_AT_NEUTRAL)
+            && at_neutral(self.envelope.velocity(), PARK_VELOCITY_AT_REST)
+            && self.actuators.following()
+    }
+
+    /// Steps on which the actuator limits braked a leg or arm off the envelope.
+    pub fn governed_steps(&self) -> u64 {
+        self.actuators.governed_steps()
+    }
+}
+
 /// The envelope's output as a trajectory: its per-axis rates are Euler rates.
 fn enveloped_trajectory(limiter: &EnvelopeLimiter) -> platform::TaskTrajectory {
     cueing::to_trajectory(&std::array::from_fn(|axis| Motion1 {
@@ -781,8 +825,7 @@ pub struct DriverLoop<T: Transport> {
     driver: Box<dyn Driver>,
     period_s: f64,
     model: platform::PlatformModel,
-    limiter: EnvelopeLimiter,
-    actuator_limits: ActuatorSpaceLimiter,
+    limits: DriveLimits,
     peers: Arc<PeerStates>,
     input_timeout_s: f64,
     latest: Latest<PlatformReference>,
@@ -808,8 +851,7 @@ impl<T: Transport> DriverLoop<T> {
             driver,
             period_s,
             model: context.config.model.clone(),
-            limiter: EnvelopeLimiter::new(context.config.envelope)?,
-            actuator_limits: driver_actuator_limits(context.config, period_s)?,
+            limits: DriveLimits::new(context.config, period_s)?,
             peers: context.peers.clone(),
             input_timeout_s: context.input_timeout_s,
             latest: Latest::default(),
@@ -851,18 +893,8 @@ impl<T: Transport> Periodic for DriverLoop<T> {
             Some(reference) if follow => reference.pose,
             _ => [0.0; 6],
         };
-        // Aim only at poses the actuators reach; the envelope's way there may
-        // still leave that set, and the actuator limits brake it.
-        let reachable = self.actuator_limits.reachable_pose(&Pose::from(target));
-        self.limiter
-            .step(&array6(reachable.as_slice()), self.period_s);
-        let limited = self
-            .actuator_limits
-            .apply(&enveloped_trajectory(&self.limiter));
-        let pose = array6(limited.pose.as_slice());
-        let at_rest = at_neutral(&pose, PARK_POSE_AT_NEUTRAL)
-            && at_neutral(self.limiter.velocity(), PARK_VELOCITY_AT_REST)
-            && self.actuator_limits.following();
+        let pose = self.limits.step(&target, self.period_s);
+        let at_rest = self.limits.at_rest(&pose);
         let wants_park = stopping || (!live && self.engage_requested);
         if wants_park && at_rest && self.parking_since.is_none() {
             self.driver.park();

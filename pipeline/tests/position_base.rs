@@ -7,7 +7,7 @@ use cueing::{AircraftInput, CueInput};
 use motion_base::{DriveCommand, DriveState, Driver};
 use pipeline::LoadedConfig;
 use pipeline::position_lockstep::PositionPipeline;
-use pipeline::serve::drive_command;
+use pipeline::serve::{DriveLimits, drive_command};
 use pipeline::simulated_base::ServoBase;
 
 const CRANK_ARM_HOBBY: &str = include_str!("../../configs/crank-arm-hobby.toml");
@@ -147,4 +147,169 @@ fn a_lost_input_fades_the_rig_to_neutral_without_a_jump() {
             last[arm]
         );
     }
+}
+
+/// The hobby rig with an `[envelope]` and washout limits far beyond what its
+/// arms reach: 0.2 m and 0.5 rad.
+fn crank_rig_with_a_wide_envelope() -> LoadedConfig {
+    let text = CRANK_ARM_HOBBY
+        .replace(
+            "pose = [0.02, 0.02, 0.015, 0.08, 0.08, 0.1]",
+            "pose = [0.2, 0.2, 0.2, 0.5, 0.5, 0.5]",
+        )
+        .replace(
+            "translation_limit_m = [0.02, 0.02, 0.02]",
+            "translation_limit_m = [0.2, 0.2, 0.2]",
+        )
+        .replace(
+            "rotation_limit_rad = [0.12, 0.12, 0.15]",
+            "rotation_limit_rad = [0.5, 0.5, 0.5]",
+        )
+        .replace("angle_limit_rad = 0.1", "angle_limit_rad = 0.4");
+    assert_ne!(text, CRANK_ARM_HOBBY);
+    pipeline::config::load_text(&text, "the hobby rig, wide").expect("a wide envelope loads")
+}
+
+#[test]
+fn an_envelope_beyond_the_arms_never_faults_the_base_and_never_jumps() {
+    let config = crank_rig_with_a_wide_envelope();
+    let envelope = config.envelope.pose;
+    let corner = platform::Pose::from_fn(|axis, _| envelope[axis]);
+    assert!(
+        config.model.arm_angles(&corner).is_err(),
+        "the envelope's corner is out of the arms' reach"
+    );
+    let margin = config.washout.workspace.arm_angle_margin_rad;
+    let speed = config.model.actuator_speed_limit();
+    let mut pipeline = PositionPipeline::new(&config).expect("pipeline");
+    let mut previous: Option<([f64; 6], [f64; 6])> = None;
+    let mut farthest: f64 = 0.0;
+    for tick in 0..12000 {
+        let t = tick as f64 * 1e-3;
+        // Hard manoeuvres, changing every 1.5 s, then the input is lost.
+        let phase = (t / 1.5) as usize;
+        let sign = if phase.is_multiple_of(2) { 1.0 } else { -1.0 };
+        let input = if t < 9.0 {
+            AircraftInput::Running(CueInput {
+                specific_force_mps2: [8.0 * sign, -6.0 * sign, -9.81 - 6.0 * sign],
+                angular_velocity_rad_s: [0.8 * sign, -0.6 * sign, 0.7],
+            })
+        } else {
+            AircraftInput::Lost
+        };
+        let stepped = pipeline
+            .tick(&input)
+            .unwrap_or_else(|error| panic!("t {t}: {error}"))
+            .stepped;
+        if let Some(record) = stepped {
+            farthest = farthest.max(record.commanded_pose.amax());
+            let commanded: [f64; 6] = std::array::from_fn(|arm| record.commanded_positions[arm]);
+            let achieved: [f64; 6] = std::array::from_fn(|arm| record.positions[arm]);
+            if let Some((before_commanded, before_achieved)) = previous {
+                for arm in 0..6 {
+                    // 10 ms at most at the motors' speed: no jump.
+                    let moved = (commanded[arm] - before_commanded[arm]).abs();
+                    assert!(
+                        moved <= speed * 0.0105,
+                        "t {t}: arm {} command moved {moved}",
+                        arm + 1
+                    );
+                    let moved = (achieved[arm] - before_achieved[arm]).abs();
+                    assert!(
+                        moved <= speed * 0.0105,
+                        "t {t}: arm {} moved {moved}",
+                        arm + 1
+                    );
+                }
+            }
+            previous = Some((commanded, achieved));
+        }
+        let totals = pipeline.totals();
+        assert!(
+            totals.least_spare_commanded >= margin - 1e-9,
+            "t {t}: an arm commanded {} rad from a limit",
+            totals.least_spare_commanded
+        );
+        assert!(totals.fastest <= speed + 1e-9, "t {t}");
+    }
+    let totals = pipeline.totals();
+    assert!(
+        totals.braked_ticks > 0,
+        "the arm limits braked the envelope"
+    );
+    assert!(farthest > 0.05, "the rig went far: {farthest}");
+    let last = previous.expect("records");
+    let neutral = drive_command(&config.model, [0.0; 6]).actuator_positions;
+    for (arm, (angle, home)) in last.1.iter().zip(neutral).enumerate() {
+        assert!(
+            (angle - home).abs() < 1e-4,
+            "arm {} at {angle} rad",
+            arm + 1
+        );
+    }
+}
+
+#[test]
+fn commands_through_an_envelope_beyond_the_arms_never_fault_the_base_or_jump() {
+    let config = crank_rig_with_a_wide_envelope();
+    let period = 1e-3;
+    let margin = config.washout.workspace.arm_angle_margin_rad;
+    let speed = config.model.actuator_speed_limit();
+    let limits = config.model.actuator_limits();
+    let mut drive_limits = DriveLimits::new(&config, period).expect("limits");
+    let mut base = engaged(&config);
+    let envelope = config.envelope.pose;
+    // Each second, a corner of the envelope (all 64 in turn, every one out of
+    // the arms' reach), then neutral again.
+    let mut previous: Option<[f64; 6]> = None;
+    let mut least_spare = f64::INFINITY;
+    let mut pose = [0.0; 6];
+    for tick in 2..70_000u32 {
+        let t = f64::from(tick) * period;
+        let corner = (tick / 1000) as usize;
+        let target: [f64; 6] = if corner < 64 {
+            std::array::from_fn(|axis| {
+                if corner >> axis & 1 == 0 {
+                    envelope[axis]
+                } else {
+                    -envelope[axis]
+                }
+            })
+        } else {
+            [0.0; 6]
+        };
+        pose = drive_limits.step(&target, period);
+        let command = drive_command(&config.model, pose);
+        base.step(t, &command).expect("step");
+        assert_eq!(base.fault(), None, "t {t}");
+        for (arm, (angle, [low, high])) in command.actuator_positions.iter().zip(limits).enumerate()
+        {
+            let spare = (angle - low).min(high - angle);
+            assert!(
+                spare >= margin - 1e-9,
+                "t {t}: arm {} commanded {spare} rad from a limit",
+                arm + 1
+            );
+            least_spare = least_spare.min(spare);
+        }
+        if let Some(before) = previous {
+            for (arm, (now, before)) in command.actuator_positions.iter().zip(before).enumerate() {
+                let moved = (now - before).abs();
+                assert!(
+                    moved <= speed * period * 1.001,
+                    "t {t}: arm {} moved {moved}",
+                    arm + 1
+                );
+            }
+        }
+        previous = Some(command.actuator_positions);
+    }
+    assert!(drive_limits.governed_steps() > 0);
+    assert!(
+        least_spare - margin < 0.05,
+        "the arms went near their limits: {least_spare}"
+    );
+    // Home again, at rest.
+    assert!(drive_limits.at_rest(&pose), "{pose:?}");
+    assert_eq!(base.state(), DriveState::Engaged);
 }

@@ -137,6 +137,9 @@ pub struct Tracking {
     largest_tracking_error_rad: f64,
     /// The simulated actuators' first-order time constant (s).
     servo_time_constant_s: f64,
+    /// Control ticks on which the actuator-space limits braked a leg or arm
+    /// off the envelope's command.
+    actuator_braked_ticks: u64,
 }
 
 impl ActuatorSummary {
@@ -145,6 +148,7 @@ impl ActuatorSummary {
             largest_tracking_error_m: totals.largest_tracking_error[0],
             largest_tracking_error_rad: totals.largest_tracking_error[1],
             servo_time_constant_s: pipeline::simulated_base::SERVO_TIME_CONSTANT_S,
+            actuator_braked_ticks: totals.braked_ticks,
         };
         if model.crank_arms().is_none() {
             return Self::Legs(LegSummary {
