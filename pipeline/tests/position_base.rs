@@ -154,7 +154,7 @@ fn a_lost_input_fades_the_rig_to_neutral_without_a_jump() {
 fn crank_rig_with_a_wide_envelope() -> LoadedConfig {
     let text = CRANK_ARM_HOBBY
         .replace(
-            "pose = [0.02, 0.02, 0.015, 0.08, 0.08, 0.1]",
+            "pose = [0.02, 0.02, 0.015, 0.1, 0.1, 0.1]",
             "pose = [0.2, 0.2, 0.2, 0.5, 0.5, 0.5]",
         )
         .replace(
