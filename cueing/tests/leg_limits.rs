@@ -235,51 +235,35 @@ fn crank_arm_rig() -> PlatformModel {
         .expect("crank-arm rig")
 }
 
-/// Arm angles (rad) by the model's own checked inverse kinematics (every rod
-/// closes, every arm within its limits, or `None`), their rates `J t`, and their
-/// accelerations by a central difference of `J t` along the trajectory.
-fn arm_motion(
+/// Arm angles, their rates and their accelerations (rad, rad/s, rad/s^2).
+type ArmMotion = (
+    platform::LegVector,
+    platform::LegVector,
+    platform::LegVector,
+);
+
+/// Arm angles (rad) by the model's own inverse kinematics, checked (every rod
+/// closes, every arm within its limits, or `None`) or, without `checked`, only
+/// where the rods close; their rates `J t`, and their accelerations by a
+/// central difference of `J t` along the trajectory.
+fn arm_motion_of(
     model: &PlatformModel,
     trajectory: &TaskTrajectory,
-) -> Option<(
-    platform::LegVector,
-    platform::LegVector,
-    platform::LegVector,
-)> {
-    arm_motion_by(trajectory, |pose| {
-        model
-            .arm_angles(pose)
-            .ok()
-            .map(|arms| (arms.angles_rad, arms.jacobian))
-    })
-}
-
-/// [`arm_motion`] without the arm limits: where the rods close.
-fn unlimited_arm_motion(
-    model: &PlatformModel,
-    trajectory: &TaskTrajectory,
-) -> Option<(
-    platform::LegVector,
-    platform::LegVector,
-    platform::LegVector,
-)> {
-    arm_motion_by(trajectory, |pose| {
-        model
-            .actuator_kinematics(pose)
-            .ok()
-            .map(|arms| (arms.positions, arms.jacobian))
-    })
-}
-
-/// Angles and Jacobian by `kinematics`, their rates and accelerations.
-fn arm_motion_by(
-    trajectory: &TaskTrajectory,
-    kinematics: impl Fn(&Pose) -> Option<(platform::LegVector, nalgebra::Matrix6<f64>)>,
-) -> Option<(
-    platform::LegVector,
-    platform::LegVector,
-    platform::LegVector,
-)> {
+    checked: bool,
+) -> Option<ArmMotion> {
+    let kinematics = |pose: &Pose| {
+        if checked {
+            model
+                .arm_angles(pose)
+                .ok()
+                .map(|arms| (arms.angles_rad, arms.jacobian))
+        } else {
+            model
+                .actuator_kinematics(pose)
+                .ok()
+                .map(|arms| (arms.positions, arms.jacobian))
+        }
+    };
     let (angles, jacobian) = kinematics(&trajectory.pose)?;
     let rates = jacobian * trajectory.twist;
     let h = 1e-6;
@@ -353,27 +337,24 @@ fn check_crank_arms(
         .expect("crank arms")
         .arms()
         .map(|arm| arm.limits_rad());
-    let mut previous: Option<(
-        platform::LegVector,
-        platform::LegVector,
-        platform::LegVector,
-    )> = None;
+    let mut previous: Option<ArmMotion> = None;
     let mut previous_wanted: Option<platform::LegVector> = None;
     let mut most_reach = 0.0f64;
     for step in 0..600 {
         let t = f64::from(step) * dt;
         let wanted = soft_limited_sweep(t, amplitude, frequency, axis_limits);
         let output = limiter.apply(&wanted);
-        let (angles, rates, accelerations) = arm_motion(&model, &output).ok_or_else(|| {
-            TestCaseError::fail(format!("t {t}: output pose {:?} out of reach", output.pose))
-        })?;
+        let (angles, rates, accelerations) =
+            arm_motion_of(&model, &output, true).ok_or_else(|| {
+                TestCaseError::fail(format!("t {t}: output pose {:?} out of reach", output.pose))
+            })?;
         most_reach = most_reach.max(
             model
                 .arm_angles(&output.pose)
                 .map_or(1.0, |arms| arms.reach_used.max()),
         );
         // The reference's own arm accelerations, where its rods close.
-        let wanted_accelerations = unlimited_arm_motion(&model, &wanted).map(|(_, _, a)| a);
+        let wanted_accelerations = arm_motion_of(&model, &wanted, false).map(|(_, _, a)| a);
         for arm in 0..6 {
             let [low, high] = limits[arm];
             let spare = (angles[arm] - low).min(high - angles[arm]);
