@@ -14,15 +14,16 @@ use jsbsim_bridge::{Fdm, PilotMotion, data_root};
 
 use cueing::AircraftInput;
 use pipeline::LoadedConfig;
-use pipeline::clock::{Stop, StopRequest, TickTiming};
+use pipeline::clock::{StopRequest, TickTiming};
 use pipeline::input::cue_input;
 use pipeline::lockstep::{Lockstep, Pipeline};
 use pipeline::position_lockstep::PositionPipeline;
-use pipeline::run_log::{RunHeader, RunLog};
+use pipeline::run_log::RunHeader;
 use report::batch_channel::{BatchReceiver, batch_channel};
-use report::flight::{Recorder, RunInfo, print_summary};
+use report::flight::{Recorder, RunInfo};
 
 use crate::args::{ConfigArg, CueingArg, DashboardArg, LogArg};
+use crate::lockstep_run::{ForceRun, LockstepRun, PositionRun, refuse_force_only_flags};
 
 #[derive(Debug, Args)]
 pub struct FlyArgs {
@@ -84,25 +85,12 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
     // a simulated position-driven base (docs/platform.md, "Which rigs use which
     // path").
     let force_driven = loaded.model.is_force_driven();
-    if !force_driven {
-        let reason = match loaded.model.missing_force_data() {
-            _ if loaded.model.crank_arms().is_some() => "it has crank arms".to_string(),
-            Some(missing) => format!("its config has no `{}`", missing.key()),
-            None => "it is not force-driven".to_string(),
-        };
-        let refuse = |flag: &str, why: &str| {
-            anyhow::anyhow!(
-                "{flag}: {} is position-driven ({reason}), so `fly` runs it on a simulated position-driven base, and {why}",
-                loaded.model.name()
-            )
-        };
-        if args.log.log.is_some() {
-            return Err(refuse(
-                "--log",
-                "run logs record the force controller's messages, which this path has none of (leave out --log; the run's CSV files and summary.json are written to --out)",
-            ));
-        }
-    }
+    refuse_force_only_flags(
+        "fly",
+        &loaded,
+        args.log.log.is_some(),
+        args.dashboard.dashboard.is_some(),
+    )?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
 
@@ -149,99 +137,6 @@ struct Flight {
     realtime: bool,
 }
 
-/// What the flight loop drives: a pipeline on the control clock and what it
-/// records.
-trait FlightRun {
-    type Pipeline: Lockstep;
-    fn pipeline(&mut self) -> &mut Self::Pipeline;
-    /// Aircraft motion the pipeline takes up on the tick at `time_s`.
-    fn aircraft(&mut self, time_s: f64, motion: &AircraftMotion) -> anyhow::Result<()>;
-    /// One control tick on `motion`, the FDM at step `fdm_steps`.
-    fn tick(&mut self, motion: &AircraftMotion, fdm_steps: u64, stop: Stop) -> anyhow::Result<()>;
-}
-
-/// The paper's controller and the simulated plant, with the run log and the
-/// dashboard's feed.
-struct ForceRun {
-    pipeline: Pipeline,
-    recorder: Recorder,
-    log: Option<RunLog>,
-    feed: Option<dashboard::LockstepFeed>,
-    started: Instant,
-}
-
-impl FlightRun for ForceRun {
-    type Pipeline = Pipeline;
-    fn pipeline(&mut self) -> &mut Pipeline {
-        &mut self.pipeline
-    }
-    fn aircraft(&mut self, time_s: f64, motion: &AircraftMotion) -> anyhow::Result<()> {
-        self.recorder.aircraft(motion);
-        if let Some(log) = self.log.as_mut() {
-            log.aircraft(time_s, motion)?;
-        }
-        Ok(())
-    }
-    fn tick(&mut self, motion: &AircraftMotion, fdm_steps: u64, stop: Stop) -> anyhow::Result<()> {
-        let time_s = self.pipeline.time_s();
-        let tick = self
-            .pipeline
-            .tick(&AircraftInput::Running(cue_input(motion)))?;
-        if let Some(log) = self.log.as_mut() {
-            log.tick(time_s, &tick, [fdm_steps + 1, 0])?;
-        }
-        if let Some(feed) = self.feed.as_mut() {
-            let context = dashboard::TickContext {
-                input_status: None,
-                stop,
-                started: self.started,
-            };
-            feed.tick(&tick, context);
-        }
-        if let Some((_, record)) = tick.stepped {
-            self.recorder.platform(record);
-        }
-        Ok(())
-    }
-}
-
-/// Cueing and the simulated position-driven base.
-struct PositionRun {
-    pipeline: PositionPipeline,
-    recorder: Recorder,
-    feed: Option<dashboard::LockstepFeed>,
-    started: Instant,
-    /// The rig, for the page's drawing of it.
-    model: platform::PlatformModel,
-}
-
-impl FlightRun for PositionRun {
-    type Pipeline = PositionPipeline;
-    fn pipeline(&mut self) -> &mut PositionPipeline {
-        &mut self.pipeline
-    }
-    fn aircraft(&mut self, _time_s: f64, motion: &AircraftMotion) -> anyhow::Result<()> {
-        self.recorder.aircraft(motion);
-        Ok(())
-    }
-    fn tick(&mut self, motion: &AircraftMotion, _fdm_steps: u64, stop: Stop) -> anyhow::Result<()> {
-        let input = AircraftInput::Running(cue_input(motion));
-        let tick = self.pipeline.tick(&input)?;
-        if let Some(record) = tick.stepped {
-            self.recorder.position(record);
-        }
-        if let Some(feed) = self.feed.as_mut() {
-            let context = dashboard::TickContext {
-                input_status: None,
-                stop,
-                started: self.started,
-            };
-            feed.position_tick(&tick, &input, &self.model, context);
-        }
-        Ok(())
-    }
-}
-
 /// `fly` on a force-driven rig.
 fn fly_force(
     args: &FlyArgs,
@@ -266,10 +161,9 @@ fn fly_force(
     let source = flight.source.clone();
     let description = || dashboard::RunDescription::new("fly", &source, loaded, args.scheme.name());
     let tuning = args.dashboard.tuning(&mut pipeline, &args.config);
-    let controls = args.dashboard.controls(&mut pipeline, &stop);
     let (_dashboard, feed) =
         args.dashboard
-            .start_lockstep(description, &pipeline, controls, tuning, out)?;
+            .start_lockstep(description, &pipeline, Some(&stop), tuning, out)?;
     let started = Instant::now();
     let mut run = ForceRun {
         pipeline,
@@ -287,12 +181,7 @@ fn fly_force(
         fdm_rate_hz: args.fdm_rate,
         tick_timing: args.realtime.then(|| timing.summary()),
     };
-    let summary = run.recorder.finish(&run.pipeline, &run_info, None)?;
-    print_summary(out, &summary, &args.out)?;
-    if let Some(log) = run.log {
-        writeln!(out, "logged {}", log.finish()?.display())?;
-    }
-    Ok(())
+    run.finish(&run_info, None, &args.out, out)
 }
 
 /// `fly` on a position-driven rig: the simulated base follows the commands.
@@ -302,23 +191,14 @@ fn fly_position(
     flight: Flight,
     out: &mut impl Write,
 ) -> anyhow::Result<()> {
-    let mut pipeline = PositionPipeline::new(loaded)?;
+    let pipeline = PositionPipeline::new(loaded)?;
     let stop = crate::args::stop_signals()?;
-    let stop_request = StopRequest::new(stop.clone(), None, true);
+    let stop_request = StopRequest::new(stop, None, true);
     let source = flight.source.clone();
-    let description = || dashboard::RunDescription::new("fly", &source, loaded, "none");
-    let tuning = args.dashboard.tuning(&mut pipeline, &args.config);
-    let controls = args.dashboard.controls(&mut pipeline, &stop);
-    let (_dashboard, feed) =
-        args.dashboard
-            .start_lockstep(description, &pipeline, controls, tuning, out)?;
     let started = Instant::now();
     let mut run = PositionRun {
         pipeline,
         recorder: Recorder::create(&args.out, loaded)?,
-        feed,
-        started,
-        model: loaded.model.clone(),
     };
     let (wall_clock_s, timing) = fly_loop(&mut run, flight, &stop_request, started)?;
     let run_info = RunInfo {
@@ -329,15 +209,14 @@ fn fly_position(
         fdm_rate_hz: args.fdm_rate,
         tick_timing: args.realtime.then(|| timing.summary()),
     };
-    let summary = run.recorder.finish(&run.pipeline, &run_info, None)?;
-    print_summary(out, &summary, &args.out)
+    run.finish(&run_info, None, &args.out, out)
 }
 
 /// Steps the FDM to the control clock and `run` on it until the duration, the
 /// script's end or a stop; returns the wall-clock time it took and the paced
 /// ticks' timing.
 fn fly_loop(
-    run: &mut impl FlightRun,
+    run: &mut impl LockstepRun,
     flight: Flight,
     stop_request: &StopRequest,
     started: Instant,
@@ -393,7 +272,12 @@ fn fly_loop(
         if !script_running {
             break;
         }
-        run.tick(&motion, fdm_steps, stopping)?;
+        run.tick(
+            &AircraftInput::Running(cue_input(&motion)),
+            [fdm_steps + 1, 0],
+            None,
+            stopping,
+        )?;
     }
     progress.finish_and_clear();
     Ok((started.elapsed().as_secs_f64(), timing))

@@ -1,5 +1,6 @@
 //! `motioncue listen`: aircraft motion from an external simulator over UDP, through
-//! washout, controller and plant, paced to the wall clock.
+//! washout, controller and plant (on a position-driven rig: washout and the
+//! simulated position-driven base, as under `fly`), paced to the wall clock.
 //!
 //! The sources ([`sources`]) hand good samples to the control loop over a
 //! channel; the loop never waits on the network. With no valid input for
@@ -22,13 +23,15 @@ use controller::Scheme;
 use cueing::AircraftInput;
 
 use crate::args::{ConfigArg, CueingArg, DashboardArg, LogArg};
+use crate::lockstep_run::{ForceRun, LockstepRun, PositionRun, refuse_force_only_flags};
 use crate::sources::SourceArgs;
 use ipc::nanos_from_seconds;
 use pipeline::clock::{StopRequest, TickTiming};
 use pipeline::input::{Latest, aircraft_input};
 use pipeline::lockstep::{Lockstep, Pipeline};
+use pipeline::position_lockstep::PositionPipeline;
 use pipeline::run_log::RunHeader;
-use report::flight::{InputCounts, Recorder, RunInfo, print_summary};
+use report::flight::{InputCounts, Recorder, RunInfo};
 use sources::{Counters, describe, start_sources};
 
 #[derive(Debug, Args)]
@@ -59,6 +62,12 @@ pub struct ListenArgs {
 
 pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let loaded = args.config.load_with(&args.cueing)?;
+    refuse_force_only_flags(
+        "listen",
+        &loaded,
+        args.log.log.is_some(),
+        args.dashboard.dashboard.is_some(),
+    )?;
     let settings = args.sources.settings();
     anyhow::ensure!(
         !settings.list().is_empty(),
@@ -74,105 +83,141 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let counters = Arc::new(Counters::default());
     let running = start_sources(&settings, counters.clone(), out)?;
     let source = describe(&running.bound);
-    let mut pipeline = Pipeline::new(&loaded, args.scheme)?;
-    let mut log = args.log.create(&RunHeader {
-        command: "listen".into(),
-        source: source.clone(),
-        scheme: args.scheme.name().into(),
-        input_timeout_s: Some(args.input_timeout),
-        config: loaded.text.clone(),
-        cueing: Some(loaded.cueing.algorithm),
-    })?;
-    let description =
-        || dashboard::RunDescription::new("listen", &source, &loaded, args.scheme.name());
-    let tuning = args.dashboard.tuning(&mut pipeline, &args.config);
-    let controls = args.dashboard.controls(&mut pipeline, &stop);
-    let (_dashboard, mut feed) =
-        args.dashboard
-            .start_lockstep(description, &pipeline, controls, tuning, out)?;
     // Ctrl-C or SIGTERM parks the platform, then ends the run; a second one
     // ends it at once.
     let stop_request = StopRequest::new(stop.clone(), None, true);
-    let mut timing = TickTiming::default();
-    let mut recorder = Recorder::create(&args.out, &loaded)?;
+    let recorder = Recorder::create(&args.out, &loaded)?;
     let started = Instant::now();
-    let mut latest = Latest::default();
-    let (mut stale_ticks, mut paused_ticks) = (0u64, 0u64);
-    let mut next_report_s = 5.0;
-    loop {
-        let time_s = pipeline.time_s();
-        if time_s >= duration_s {
-            break;
-        }
-        let stopping = stop_request.at(time_s);
-        if stopping.requested() {
-            if stop_request.forced() || pipeline.parked() {
+    let listen = Listen {
+        running,
+        counters: &counters,
+        tick_s: loaded.control_period_s(),
+        duration_s,
+        input_timeout_s: args.input_timeout,
+        stop_request: &stop_request,
+        started,
+    };
+    // Force-driven rigs run the paper's controller and the plant; any other
+    // rig the simulated position-driven base, as under `fly`.
+    if loaded.model.is_force_driven() {
+        let mut pipeline = Pipeline::new(&loaded, args.scheme)?;
+        let log = args.log.create(&RunHeader {
+            command: "listen".into(),
+            source: source.clone(),
+            scheme: args.scheme.name().into(),
+            input_timeout_s: Some(args.input_timeout),
+            config: loaded.text.clone(),
+            cueing: Some(loaded.cueing.algorithm),
+        })?;
+        let description =
+            || dashboard::RunDescription::new("listen", &source, &loaded, args.scheme.name());
+        let tuning = args.dashboard.tuning(&mut pipeline, &args.config);
+        let (_dashboard, feed) =
+            args.dashboard
+                .start_lockstep(description, &pipeline, Some(&stop), tuning, out)?;
+        let run = ForceRun {
+            pipeline,
+            recorder,
+            log,
+            feed,
+            started,
+        };
+        listen.run(run, &source, Some(args.scheme), &args.out, out)
+    } else {
+        let run = PositionRun {
+            pipeline: PositionPipeline::new(&loaded)?,
+            recorder,
+        };
+        listen.run(run, &source, None, &args.out, out)
+    }
+}
+
+/// The sources and the clock a `listen` run paces to.
+struct Listen<'a> {
+    running: sources::RunningSources,
+    counters: &'a Counters,
+    /// The control period (s).
+    tick_s: f64,
+    duration_s: f64,
+    input_timeout_s: f64,
+    stop_request: &'a StopRequest,
+    started: Instant,
+}
+
+impl Listen<'_> {
+    /// Runs `run` on the wall clock until the duration or a stop, then stops
+    /// the sources and writes the outputs.
+    fn run(
+        self,
+        mut run: impl LockstepRun,
+        source: &str,
+        scheme: Option<Scheme>,
+        out_dir: &std::path::Path,
+        out: &mut impl Write,
+    ) -> anyhow::Result<()> {
+        let mut timing = TickTiming::default();
+        let mut latest = Latest::default();
+        let (mut stale_ticks, mut paused_ticks) = (0u64, 0u64);
+        let mut next_report_s = 5.0;
+        let started = self.started;
+        loop {
+            let time_s = run.pipeline().time_s();
+            if time_s >= self.duration_s {
                 break;
             }
-            pipeline.park(stopping);
-        }
-        // Pace to the wall clock.
-        if let Some(wait) = Duration::from_secs_f64(time_s).checked_sub(started.elapsed()) {
-            std::thread::sleep(wait);
-        }
-        timing.record(started.elapsed().as_secs_f64() - time_s);
-        while let Ok(mut motion) = running.samples.try_recv() {
-            motion.time_ns = nanos_from_seconds(time_s);
-            recorder.aircraft(&motion);
-            if let Some(log) = log.as_mut() {
-                log.aircraft(time_s, &motion)?;
+            let stopping = self.stop_request.at(time_s);
+            if stopping.requested() {
+                if self.stop_request.forced() || run.pipeline().parked() {
+                    break;
+                }
+                run.pipeline().park(stopping);
             }
-            latest.update(Some(motion), time_s);
+            // Pace to the wall clock.
+            if let Some(wait) = Duration::from_secs_f64(time_s).checked_sub(started.elapsed()) {
+                std::thread::sleep(wait);
+            }
+            timing.record(started.elapsed().as_secs_f64() - time_s);
+            while let Ok(mut motion) = self.running.samples.try_recv() {
+                motion.time_ns = nanos_from_seconds(time_s);
+                run.aircraft(time_s, &motion)?;
+                latest.update(Some(motion), time_s);
+            }
+            let input = aircraft_input(&latest, time_s, Some(self.input_timeout_s));
+            match input {
+                AircraftInput::Lost => stale_ticks += 1,
+                AircraftInput::Paused => paused_ticks += 1,
+                AircraftInput::Running(_) => {}
+            }
+            let status = self.counters.status(0, 0);
+            run.tick(
+                &input,
+                [status.accepted, status.dropped_total()],
+                Some(&status),
+                stopping,
+            )?;
+            if time_s >= next_report_s {
+                let (accepted, dropped) = self.counters.snapshot();
+                eprintln!("t = {time_s:.0} s: input {accepted} accepted, dropped {dropped:?}");
+                next_report_s += 5.0;
+            }
         }
-        let input = aircraft_input(&latest, time_s, Some(args.input_timeout));
-        match input {
-            AircraftInput::Lost => stale_ticks += 1,
-            AircraftInput::Paused => paused_ticks += 1,
-            AircraftInput::Running(_) => {}
-        }
-        let tick = pipeline.tick(&input)?;
-        let status = counters.status(0, 0);
-        if let Some(log) = log.as_mut() {
-            log.tick(time_s, &tick, [status.accepted, status.dropped_total()])?;
-        }
-        if let Some(feed) = feed.as_mut() {
-            let context = dashboard::TickContext {
-                input_status: Some(&status),
-                stop: stopping,
-                started,
-            };
-            feed.tick(&tick, context);
-        }
-        if let Some((_, record)) = tick.stepped {
-            recorder.platform(record);
-        }
-        if time_s >= next_report_s {
-            let (accepted, dropped) = counters.snapshot();
-            eprintln!("t = {time_s:.0} s: input {accepted} accepted, dropped {dropped:?}");
-            next_report_s += 5.0;
-        }
+        self.running.stop();
+        let (accepted, dropped) = self.counters.snapshot();
+        let tick_s = self.tick_s;
+        let input = InputCounts {
+            accepted,
+            dropped,
+            stale_s: stale_ticks as f64 * tick_s,
+            paused_s: paused_ticks as f64 * tick_s,
+        };
+        let run_info = RunInfo {
+            source,
+            scheme,
+            simulated_s: run.pipeline().time_s(),
+            wall_clock_s: started.elapsed().as_secs_f64(),
+            fdm_rate_hz: 0.0,
+            tick_timing: Some(timing.summary()),
+        };
+        run.finish(&run_info, Some(input), out_dir, out)
     }
-    running.stop();
-    let (accepted, dropped) = counters.snapshot();
-    let tick_s = loaded.control_period_s();
-    let input = InputCounts {
-        accepted,
-        dropped,
-        stale_s: stale_ticks as f64 * tick_s,
-        paused_s: paused_ticks as f64 * tick_s,
-    };
-    let run = RunInfo {
-        source: &source,
-        scheme: Some(args.scheme),
-        simulated_s: pipeline.time_s(),
-        wall_clock_s: started.elapsed().as_secs_f64(),
-        fdm_rate_hz: 0.0,
-        tick_timing: Some(timing.summary()),
-    };
-    let summary = recorder.finish(&pipeline, &run, Some(input))?;
-    print_summary(out, &summary, &args.out)?;
-    if let Some(log) = log {
-        writeln!(out, "logged {}", log.finish()?.display())?;
-    }
-    Ok(())
 }

@@ -10,6 +10,7 @@ mod cue_cli;
 mod dashboard_cli;
 mod fly_cli;
 mod listen_cli;
+mod lockstep_run;
 mod log_cli;
 mod paper_cli;
 mod park_cli;

@@ -57,7 +57,7 @@ pub struct PlatformModel {
 }
 
 /// The force controller and the commands that run it, as errors name them.
-pub const FORCE_CONTROLLER_USERS: &str = "the force controller (`listen`, `replay` and `paper`; `fly` and `serve` run position-driven rigs on a simulated position-driven base)";
+pub const FORCE_CONTROLLER_USERS: &str = "the force controller (`replay` and `paper`; `fly`, `listen` and `serve` run position-driven rigs on a simulated position-driven base)";
 
 /// What only the force-driven path (the paper's controller and the plant
 /// simulator) needs from a config.

@@ -101,7 +101,7 @@ fn stiff_substeps(
 }
 
 /// The plant simulator and the commands that run it, as errors name them.
-pub const PLANT_USERS: &str = "the plant simulator (`listen`, `replay` and `paper`; `fly` and `serve` run position-driven rigs on a simulated position-driven base)";
+pub const PLANT_USERS: &str = "the plant simulator (`replay` and `paper`; `fly`, `listen` and `serve` run position-driven rigs on a simulated position-driven base)";
 
 /// Refuses a payload whose plant cannot be held on its brakes at `pose`: RK4 would
 /// need more than [`MAX_STIFF_SUBSTEPS`] sub-steps per period to stay stable on

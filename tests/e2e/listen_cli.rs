@@ -178,3 +178,132 @@ fn ctrl_c_in_listen_writes_its_outputs_and_a_whole_log() {
     assert!(rows > 100, "{rows} rows");
     crate::support::assert_log_exports_whole(&log, &dir.path().join("csv"));
 }
+
+const CRANK_ARM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/crank-arm-hobby.toml");
+
+/// On a position-driven rig `listen` runs the washout and the simulated
+/// position-driven base, as `fly` does: X-Plane DATA over loopback moves the
+/// arms, inside their limits less the margin, and silence fades them home.
+#[test]
+fn listen_flies_a_crank_arm_rig_on_the_simulated_position_driven_base() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args([
+            "listen",
+            "--xplane",
+            "0",
+            "--duration",
+            "7",
+            "--config",
+            CRANK_ARM,
+            "--out",
+        ])
+        .arg(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("motioncue starts");
+    let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
+    let mut line = String::new();
+    stdout.read_line(&mut line).expect("first line");
+    let address = line
+        .trim()
+        .strip_prefix("listening xplane on ")
+        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+        .to_string();
+    assert!(
+        address.starts_with("127.0.0.1:"),
+        "binds loopback: {address}"
+    );
+    let sender = UdpSocket::bind("127.0.0.1:0").expect("bind");
+    for k in 0..60 {
+        let good = xplane(-0.2, 1.0 + 0.01 * k as f32);
+        sender.send_to(&good, &address).expect("send");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut rest = String::new();
+    for next in stdout.lines() {
+        rest.push_str(&next.expect("line"));
+        rest.push('\n');
+    }
+    let status = child.wait().expect("exits");
+    assert!(status.success(), "listen failed:\n{rest}");
+    assert!(rest.contains("arms commanded"), "{rest}");
+
+    let summary: Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("summary.json")).expect("summary"))
+            .expect("JSON");
+    assert_eq!(summary["path"], "position", "{summary}");
+    assert_eq!(summary["input"]["accepted"], 60, "{summary}");
+    assert!(summary["input"]["stale_s"].as_f64().expect("stale") > 4.0);
+    let spare = summary["least_spare_arm_angle_rad"]
+        .as_f64()
+        .expect("spare");
+    let margin = summary["arm_angle_margin_rad"].as_f64().expect("margin");
+    assert!(spare >= margin, "an arm came {spare} rad from a limit");
+    let fastest = summary["fastest_arm_rad_s"].as_f64().expect("fastest");
+    assert!(
+        fastest <= summary["arm_speed_limit_rad_s"].as_f64().expect("limit"),
+        "{fastest}"
+    );
+    let platform = std::fs::read_to_string(dir.path().join("platform.csv")).expect("csv");
+    let header: Vec<&str> = platform
+        .lines()
+        .next()
+        .expect("header")
+        .split(',')
+        .collect();
+    assert!(header.contains(&"arm_rad_1"), "{header:?}");
+    let furthest = platform_x(&platform);
+    assert!(
+        furthest > 0.005,
+        "the surge moved the platform {furthest} m"
+    );
+    let last: Vec<f64> = platform
+        .lines()
+        .last()
+        .expect("rows")
+        .split(',')
+        .map(|v| v.parse().expect("number"))
+        .collect();
+    // Columns: t, ref_*, shaped_* (commanded), actual_* (the simulated base).
+    assert!(
+        last[7].abs() < 1e-3,
+        "commanded x {} after the input stopped",
+        last[7]
+    );
+    assert!(
+        last[13].abs() < 1e-3,
+        "base x {} after the input stopped",
+        last[13]
+    );
+}
+
+#[test]
+fn listen_refuses_a_run_log_on_a_position_driven_rig() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let output = Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args([
+            "listen",
+            "--xplane",
+            "0",
+            "--duration",
+            "1",
+            "--config",
+            CRANK_ARM,
+            "--log",
+        ])
+        .arg(dir.path().join("run.mlog"))
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .expect("motioncue runs");
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("--log")
+            && stderr.contains("position-driven")
+            && stderr.contains("`listen`"),
+        "{stderr}"
+    );
+}

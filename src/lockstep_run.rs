@@ -1,0 +1,184 @@
+//! What `fly` and `listen` drive on the control clock: on a force-driven rig the
+//! paper's controller and the simulated plant, with the run log and the
+//! dashboard's feed; on any other rig cueing and the simulated position-driven
+//! base (docs/platform.md, "Which rigs use which path").
+
+use std::io::Write;
+use std::path::Path;
+use std::time::Instant;
+
+use cueing::AircraftInput;
+use ipc::{AircraftMotion, InputStatus};
+use pipeline::LoadedConfig;
+use pipeline::clock::Stop;
+use pipeline::lockstep::{Lockstep, Pipeline};
+use pipeline::position_lockstep::PositionPipeline;
+use pipeline::run_log::RunLog;
+use report::flight::{InputCounts, Recorder, RunInfo, print_summary};
+
+/// A pipeline on the control clock and what it records.
+pub trait LockstepRun {
+    type Pipeline: Lockstep;
+    fn pipeline(&mut self) -> &mut Self::Pipeline;
+    /// Aircraft motion the pipeline takes up on the tick at `time_s`.
+    fn aircraft(&mut self, time_s: f64, motion: &AircraftMotion) -> anyhow::Result<()>;
+    /// One control tick on `input`. `counts` (accepted and dropped samples)
+    /// go to the run log, `input_status` to the dashboard.
+    fn tick(
+        &mut self,
+        input: &AircraftInput,
+        counts: [u64; 2],
+        input_status: Option<&InputStatus>,
+        stop: Stop,
+    ) -> anyhow::Result<()>;
+    /// Writes the outputs and the summary to `out_dir`, prints the summary, and
+    /// finishes the run log.
+    fn finish(
+        self,
+        run: &RunInfo<'_>,
+        input: Option<InputCounts>,
+        out_dir: &Path,
+        out: &mut impl Write,
+    ) -> anyhow::Result<()>;
+}
+
+/// The paper's controller and the simulated plant, with the run log and the
+/// dashboard's feed.
+pub struct ForceRun {
+    pub pipeline: Pipeline,
+    pub recorder: Recorder,
+    pub log: Option<RunLog>,
+    pub feed: Option<dashboard::LockstepFeed>,
+    pub started: Instant,
+}
+
+impl LockstepRun for ForceRun {
+    type Pipeline = Pipeline;
+    fn pipeline(&mut self) -> &mut Pipeline {
+        &mut self.pipeline
+    }
+    fn aircraft(&mut self, time_s: f64, motion: &AircraftMotion) -> anyhow::Result<()> {
+        self.recorder.aircraft(motion);
+        if let Some(log) = self.log.as_mut() {
+            log.aircraft(time_s, motion)?;
+        }
+        Ok(())
+    }
+    fn tick(
+        &mut self,
+        input: &AircraftInput,
+        counts: [u64; 2],
+        input_status: Option<&InputStatus>,
+        stop: Stop,
+    ) -> anyhow::Result<()> {
+        let time_s = self.pipeline.time_s();
+        let tick = self.pipeline.tick(input)?;
+        if let Some(log) = self.log.as_mut() {
+            log.tick(time_s, &tick, counts)?;
+        }
+        if let Some(feed) = self.feed.as_mut() {
+            let context = dashboard::TickContext {
+                input_status,
+                stop,
+                started: self.started,
+            };
+            feed.tick(&tick, context);
+        }
+        if let Some((_, record)) = tick.stepped {
+            self.recorder.platform(record);
+        }
+        Ok(())
+    }
+    fn finish(
+        self,
+        run: &RunInfo<'_>,
+        input: Option<InputCounts>,
+        out_dir: &Path,
+        out: &mut impl Write,
+    ) -> anyhow::Result<()> {
+        let summary = self.recorder.finish(&self.pipeline, run, input)?;
+        print_summary(out, &summary, out_dir)?;
+        if let Some(log) = self.log {
+            writeln!(out, "logged {}", log.finish()?.display())?;
+        }
+        Ok(())
+    }
+}
+
+/// Cueing and the simulated position-driven base.
+pub struct PositionRun {
+    pub pipeline: PositionPipeline,
+    pub recorder: Recorder,
+}
+
+impl LockstepRun for PositionRun {
+    type Pipeline = PositionPipeline;
+    fn pipeline(&mut self) -> &mut PositionPipeline {
+        &mut self.pipeline
+    }
+    fn aircraft(&mut self, _time_s: f64, motion: &AircraftMotion) -> anyhow::Result<()> {
+        self.recorder.aircraft(motion);
+        Ok(())
+    }
+    fn tick(
+        &mut self,
+        input: &AircraftInput,
+        _counts: [u64; 2],
+        _input_status: Option<&InputStatus>,
+        _stop: Stop,
+    ) -> anyhow::Result<()> {
+        let tick = self.pipeline.tick(input)?;
+        if let Some(record) = tick.stepped {
+            self.recorder.position(record);
+        }
+        Ok(())
+    }
+    fn finish(
+        self,
+        run: &RunInfo<'_>,
+        input: Option<InputCounts>,
+        out_dir: &Path,
+        out: &mut impl Write,
+    ) -> anyhow::Result<()> {
+        let summary = self.recorder.finish(&self.pipeline, run, input)?;
+        print_summary(out, &summary, out_dir)
+    }
+}
+
+/// On a position-driven rig, an error naming `--log` or `--dashboard` when
+/// given: run logs and the dashboard carry the force controller's messages,
+/// which the position path has none of. `command` is `fly` or `listen`.
+pub fn refuse_force_only_flags(
+    command: &str,
+    loaded: &LoadedConfig,
+    log: bool,
+    dashboard: bool,
+) -> anyhow::Result<()> {
+    if loaded.model.is_force_driven() {
+        return Ok(());
+    }
+    let reason = match loaded.model.missing_force_data() {
+        _ if loaded.model.crank_arms().is_some() => "it has crank arms".to_string(),
+        Some(missing) => format!("its config has no `{}`", missing.key()),
+        None => "it is not force-driven".to_string(),
+    };
+    let refuse = |flag: &str, why: &str| {
+        anyhow::anyhow!(
+            "{flag}: {} is position-driven ({reason}), so `{command}` runs it on a simulated position-driven base, and {why}",
+            loaded.model.name()
+        )
+    };
+    if log {
+        return Err(refuse(
+            "--log",
+            "run logs record the force controller's messages, which this path has none of (leave out --log; the run's CSV files and summary.json are written to --out)",
+        ));
+    }
+    if dashboard {
+        return Err(refuse(
+            "--dashboard",
+            "the dashboard shows the force controller's legs and forces, which this path has none of (leave out --dashboard)",
+        ));
+    }
+    Ok(())
+}
