@@ -23,7 +23,7 @@ use report::batch_channel::{BatchReceiver, batch_channel};
 use report::flight::{Recorder, RunInfo};
 
 use crate::args::{ConfigArg, CueingArg, DashboardArg, LogArg};
-use crate::lockstep_run::{ForceRun, LockstepRun, PositionRun, refuse_force_only_flags};
+use crate::lockstep_run::{ForceRun, LockstepRun, PositionRun, TickInput, refuse_force_only_flags};
 
 #[derive(Debug, Args)]
 pub struct FlyArgs {
@@ -272,12 +272,12 @@ fn fly_loop(
         if !script_running {
             break;
         }
-        run.tick(
-            &AircraftInput::Running(cue_input(&motion)),
-            [fdm_steps + 1, 0],
-            None,
-            stopping,
-        )?;
+        run.tick(TickInput {
+            aircraft: &AircraftInput::Running(cue_input(&motion)),
+            counts: [fdm_steps + 1, 0],
+            input_status: None,
+            stop: stopping,
+        })?;
     }
     progress.finish_and_clear();
     Ok((started.elapsed().as_secs_f64(), timing))

@@ -23,7 +23,7 @@ use controller::Scheme;
 use cueing::AircraftInput;
 
 use crate::args::{ConfigArg, CueingArg, DashboardArg, LogArg};
-use crate::lockstep_run::{ForceRun, LockstepRun, PositionRun, refuse_force_only_flags};
+use crate::lockstep_run::{ForceRun, LockstepRun, PositionRun, TickInput, refuse_force_only_flags};
 use crate::sources::SourceArgs;
 use ipc::nanos_from_seconds;
 use pipeline::clock::{StopRequest, TickTiming};
@@ -189,12 +189,12 @@ impl Listen<'_> {
                 AircraftInput::Running(_) => {}
             }
             let status = self.counters.status(0, 0);
-            run.tick(
-                &input,
-                [status.accepted, status.dropped_total()],
-                Some(&status),
-                stopping,
-            )?;
+            run.tick(TickInput {
+                aircraft: &input,
+                counts: [status.accepted, status.dropped_total()],
+                input_status: Some(&status),
+                stop: stopping,
+            })?;
             if time_s >= next_report_s {
                 let (accepted, dropped) = self.counters.snapshot();
                 eprintln!("t = {time_s:.0} s: input {accepted} accepted, dropped {dropped:?}");

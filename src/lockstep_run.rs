@@ -22,15 +22,11 @@ pub trait LockstepRun {
     fn pipeline(&mut self) -> &mut Self::Pipeline;
     /// Aircraft motion the pipeline takes up on the tick at `time_s`.
     fn aircraft(&mut self, time_s: f64, motion: &AircraftMotion) -> anyhow::Result<()>;
-    /// One control tick on `input`. `counts` (accepted and dropped samples)
-    /// go to the run log, `input_status` to the dashboard.
-    fn tick(
-        &mut self,
-        input: &AircraftInput,
-        counts: [u64; 2],
-        input_status: Option<&InputStatus>,
-        stop: Stop,
-    ) -> anyhow::Result<()>;
+    /// One control tick.
+    fn tick(&mut self, input: TickInput<'_>) -> anyhow::Result<()>;
+    /// The recorder, the pipeline and the run log, at the run's end.
+    fn into_parts(self) -> (Recorder, Self::Pipeline, Option<RunLog>);
+
     /// Writes the outputs and the summary to `out_dir`, prints the summary, and
     /// finishes the run log.
     fn finish(
@@ -39,7 +35,28 @@ pub trait LockstepRun {
         input: Option<InputCounts>,
         out_dir: &Path,
         out: &mut impl Write,
-    ) -> anyhow::Result<()>;
+    ) -> anyhow::Result<()>
+    where
+        Self: Sized,
+    {
+        let (recorder, pipeline, log) = self.into_parts();
+        let summary = recorder.finish(&pipeline, run, input)?;
+        print_summary(out, &summary, out_dir)?;
+        if let Some(log) = log {
+            writeln!(out, "logged {}", log.finish()?.display())?;
+        }
+        Ok(())
+    }
+}
+
+/// What one control tick takes.
+pub struct TickInput<'a> {
+    pub aircraft: &'a AircraftInput,
+    /// Accepted and dropped samples so far, for the run log.
+    pub counts: [u64; 2],
+    /// The input's counters, for the dashboard.
+    pub input_status: Option<&'a InputStatus>,
+    pub stop: Stop,
 }
 
 /// The paper's controller and the simulated plant, with the run log and the
@@ -64,22 +81,16 @@ impl LockstepRun for ForceRun {
         }
         Ok(())
     }
-    fn tick(
-        &mut self,
-        input: &AircraftInput,
-        counts: [u64; 2],
-        input_status: Option<&InputStatus>,
-        stop: Stop,
-    ) -> anyhow::Result<()> {
+    fn tick(&mut self, input: TickInput<'_>) -> anyhow::Result<()> {
         let time_s = self.pipeline.time_s();
-        let tick = self.pipeline.tick(input)?;
+        let tick = self.pipeline.tick(input.aircraft)?;
         if let Some(log) = self.log.as_mut() {
-            log.tick(time_s, &tick, counts)?;
+            log.tick(time_s, &tick, input.counts)?;
         }
         if let Some(feed) = self.feed.as_mut() {
             let context = dashboard::TickContext {
-                input_status,
-                stop,
+                input_status: input.input_status,
+                stop: input.stop,
                 started: self.started,
             };
             feed.tick(&tick, context);
@@ -89,19 +100,8 @@ impl LockstepRun for ForceRun {
         }
         Ok(())
     }
-    fn finish(
-        self,
-        run: &RunInfo<'_>,
-        input: Option<InputCounts>,
-        out_dir: &Path,
-        out: &mut impl Write,
-    ) -> anyhow::Result<()> {
-        let summary = self.recorder.finish(&self.pipeline, run, input)?;
-        print_summary(out, &summary, out_dir)?;
-        if let Some(log) = self.log {
-            writeln!(out, "logged {}", log.finish()?.display())?;
-        }
-        Ok(())
+    fn into_parts(self) -> (Recorder, Pipeline, Option<RunLog>) {
+        (self.recorder, self.pipeline, self.log)
     }
 }
 
@@ -120,28 +120,15 @@ impl LockstepRun for PositionRun {
         self.recorder.aircraft(motion);
         Ok(())
     }
-    fn tick(
-        &mut self,
-        input: &AircraftInput,
-        _counts: [u64; 2],
-        _input_status: Option<&InputStatus>,
-        _stop: Stop,
-    ) -> anyhow::Result<()> {
-        let tick = self.pipeline.tick(input)?;
+    fn tick(&mut self, input: TickInput<'_>) -> anyhow::Result<()> {
+        let tick = self.pipeline.tick(input.aircraft)?;
         if let Some(record) = tick.stepped {
             self.recorder.position(record);
         }
         Ok(())
     }
-    fn finish(
-        self,
-        run: &RunInfo<'_>,
-        input: Option<InputCounts>,
-        out_dir: &Path,
-        out: &mut impl Write,
-    ) -> anyhow::Result<()> {
-        let summary = self.recorder.finish(&self.pipeline, run, input)?;
-        print_summary(out, &summary, out_dir)
+    fn into_parts(self) -> (Recorder, PositionPipeline, Option<RunLog>) {
+        (self.recorder, self.pipeline, None)
     }
 }
 

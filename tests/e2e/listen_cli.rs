@@ -3,7 +3,8 @@
 
 use std::io::{BufRead, BufReader};
 use std::net::UdpSocket;
-use std::process::{Command, Stdio};
+use std::path::Path;
+use std::process::{Child, ChildStdout, Command, Stdio};
 use std::time::Duration;
 
 use serde_json::Value;
@@ -32,12 +33,15 @@ fn xplane(axial_g: f32, pitch_deg: f32) -> Vec<u8> {
     bytes
 }
 
-#[test]
-fn listen_takes_xplane_counts_bad_datagrams_and_fades_when_input_stops() {
-    let dir = tempfile::tempdir().expect("temp dir");
+/// `motioncue listen --xplane 0 --duration 7` with `extra` arguments, writing
+/// to `dir`: the running process, its stdout after the first line, and the
+/// loopback address it listens on.
+fn listen_on_xplane(dir: &Path, extra: &[&str]) -> (Child, BufReader<ChildStdout>, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_motioncue"))
-        .args(["listen", "--xplane", "0", "--duration", "7", "--out"])
-        .arg(dir.path())
+        .args(["listen", "--xplane", "0", "--duration", "7"])
+        .args(extra)
+        .arg("--out")
+        .arg(dir)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -54,7 +58,26 @@ fn listen_takes_xplane_counts_bad_datagrams_and_fades_when_input_stops() {
         address.starts_with("127.0.0.1:"),
         "binds loopback: {address}"
     );
+    (child, stdout, address)
+}
 
+/// The rest of `stdout` once `child` has exited, which it must have done
+/// successfully.
+fn finished(mut child: Child, stdout: BufReader<ChildStdout>) -> String {
+    let mut rest = String::new();
+    for next in stdout.lines() {
+        rest.push_str(&next.expect("line"));
+        rest.push('\n');
+    }
+    let status = child.wait().expect("exits");
+    assert!(status.success(), "listen failed:\n{rest}");
+    rest
+}
+
+#[test]
+fn listen_takes_xplane_counts_bad_datagrams_and_fades_when_input_stops() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (child, stdout, address) = listen_on_xplane(dir.path(), &[]);
     let sender = UdpSocket::bind("127.0.0.1:0").expect("bind");
     // The axial load's slot (5) of row 4, the first record.
     let axial_at = 5 + 4 + 4 * 5;
@@ -73,13 +96,7 @@ fn listen_takes_xplane_counts_bad_datagrams_and_fades_when_input_stops() {
         std::thread::sleep(Duration::from_millis(20));
     }
     // Then silence for the rest of the 7 s.
-    let mut rest = String::new();
-    for next in stdout.lines() {
-        rest.push_str(&next.expect("line"));
-        rest.push('\n');
-    }
-    let status = child.wait().expect("exits");
-    assert!(status.success(), "listen failed:\n{rest}");
+    finished(child, stdout);
 
     let summary: Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("summary.json")).expect("summary"))
@@ -102,12 +119,19 @@ fn listen_takes_xplane_counts_bad_datagrams_and_fades_when_input_stops() {
     let legs = &summary["leg_length_range_m"];
     assert!(legs[0].as_f64().expect("min") > summary["stroke_m"][0].as_f64().expect("stroke"));
     assert!(legs[1].as_f64().expect("max") < summary["stroke_m"][1].as_f64().expect("stroke"));
-    // Faded back: 5.8 s after the input stopped (the washout's slowest time constant
-    // is 2 s) the reference is near neutral in x, having moved forward before.
-    let furthest =
-        platform_x(&std::fs::read_to_string(dir.path().join("platform.csv")).expect("csv"));
-    assert!(furthest > 0.01, "the surge moved the platform {furthest} m");
     let platform = std::fs::read_to_string(dir.path().join("platform.csv")).expect("csv");
+    moved_and_faded_back(&platform, 0.01);
+}
+
+/// Faded back: 5.8 s after the input stopped (the washout's slowest time
+/// constant is 2 s), what the platform was sent and where it is are near
+/// neutral in x, having moved forward by more than `moved_m` before.
+fn moved_and_faded_back(platform: &str, moved_m: f64) {
+    let furthest = platform_x(platform);
+    assert!(
+        furthest > moved_m,
+        "the surge moved the platform {furthest} m"
+    );
     let last: Vec<f64> = platform
         .lines()
         .last()
@@ -115,8 +139,8 @@ fn listen_takes_xplane_counts_bad_datagrams_and_fades_when_input_stops() {
         .split(',')
         .map(|v| v.parse().expect("number"))
         .collect();
-    // Columns: t, ref_* (the washout's), shaped_* (what the controller tracks,
-    // faded), actual_* (the plant).
+    // Columns: t, ref_* (the washout's), shaped_* (what the controller tracks
+    // or the base is sent, faded), actual_* (the plant or the simulated base).
     assert!(
         last[7].abs() < 1e-3,
         "tracked x {} after the input stopped",
@@ -187,47 +211,14 @@ const CRANK_ARM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/crank-arm-
 #[test]
 fn listen_flies_a_crank_arm_rig_on_the_simulated_position_driven_base() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_motioncue"))
-        .args([
-            "listen",
-            "--xplane",
-            "0",
-            "--duration",
-            "7",
-            "--config",
-            CRANK_ARM,
-            "--out",
-        ])
-        .arg(dir.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("motioncue starts");
-    let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
-    let mut line = String::new();
-    stdout.read_line(&mut line).expect("first line");
-    let address = line
-        .trim()
-        .strip_prefix("listening xplane on ")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_string();
-    assert!(
-        address.starts_with("127.0.0.1:"),
-        "binds loopback: {address}"
-    );
+    let (child, stdout, address) = listen_on_xplane(dir.path(), &["--config", CRANK_ARM]);
     let sender = UdpSocket::bind("127.0.0.1:0").expect("bind");
     for k in 0..60 {
         let good = xplane(-0.2, 1.0 + 0.01 * k as f32);
         sender.send_to(&good, &address).expect("send");
         std::thread::sleep(Duration::from_millis(20));
     }
-    let mut rest = String::new();
-    for next in stdout.lines() {
-        rest.push_str(&next.expect("line"));
-        rest.push('\n');
-    }
-    let status = child.wait().expect("exits");
-    assert!(status.success(), "listen failed:\n{rest}");
+    let rest = finished(child, stdout);
     assert!(rest.contains("arms commanded"), "{rest}");
 
     let summary: Value =
@@ -254,29 +245,7 @@ fn listen_flies_a_crank_arm_rig_on_the_simulated_position_driven_base() {
         .split(',')
         .collect();
     assert!(header.contains(&"arm_rad_1"), "{header:?}");
-    let furthest = platform_x(&platform);
-    assert!(
-        furthest > 0.005,
-        "the surge moved the platform {furthest} m"
-    );
-    let last: Vec<f64> = platform
-        .lines()
-        .last()
-        .expect("rows")
-        .split(',')
-        .map(|v| v.parse().expect("number"))
-        .collect();
-    // Columns: t, ref_*, shaped_* (commanded), actual_* (the simulated base).
-    assert!(
-        last[7].abs() < 1e-3,
-        "commanded x {} after the input stopped",
-        last[7]
-    );
-    assert!(
-        last[13].abs() < 1e-3,
-        "base x {} after the input stopped",
-        last[13]
-    );
+    moved_and_faded_back(&platform, 0.005);
 }
 
 #[test]
