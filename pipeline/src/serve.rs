@@ -108,10 +108,10 @@ fn driver_actuator_limits(
 }
 
 /// What a driven base is commanded: the `[envelope]`, aimed only at poses the
-/// actuators reach, then the actuator-space limits ([`driver_actuator_limits`]),
+/// actuators reach, then the actuator-space limits (`driver_actuator_limits`),
 /// which brake each leg or arm before its travel less the margin whatever the
-/// envelope allows. One for the driver stage of `serve` and for `fly`'s
-/// simulated position-driven base.
+/// envelope allows. One for the driver stage of `serve` and for the
+/// simulated position-driven base of `fly` and `listen`.
 pub struct DriveLimits {
     envelope: EnvelopeLimiter,
     actuators: ActuatorSpaceLimiter,
