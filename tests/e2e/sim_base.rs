@@ -752,6 +752,19 @@ fn a_position_driven_config_drives_leg_frames_without_a_payload() {
     assert!(received, "no leg frame");
     // The force path refuses the same config, naming what it lacks and who needs it.
     let output = std::process::Command::new(env!("CARGO_BIN_EXE_motioncue"))
+        .args(["paper", "--config", path, "--out"])
+        .arg(dir.path().join("paper"))
+        .output()
+        .expect("motioncue runs");
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("no `payload`") && stderr.contains("`paper`"),
+        "{stderr}"
+    );
+    // `listen` runs it on the simulated position-driven base, as `fly` does.
+    let listened = dir.path().join("listen");
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_motioncue"))
         .args([
             "listen",
             "--native",
@@ -762,15 +775,16 @@ fn a_position_driven_config_drives_leg_frames_without_a_payload() {
             "1",
         ])
         .arg("--out")
-        .arg(dir.path().join("listen"))
+        .arg(&listened)
         .output()
         .expect("motioncue runs");
-    assert!(!output.status.success());
-    let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(
-        stderr.contains("no `payload`") && stderr.contains("`listen`"),
-        "{stderr}"
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
     );
+    let summary = std::fs::read_to_string(listened.join("summary.json")).expect("summary");
+    assert!(summary.contains("\"path\": \"position\""), "{summary}");
     // `fly` flies it on the simulated position-driven base.
     let out = dir.path().join("fly");
     let output = std::process::Command::new(env!("CARGO_BIN_EXE_motioncue"))
