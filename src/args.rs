@@ -190,6 +190,26 @@ impl DashboardArg {
         })
     }
 
+    /// For a live one-process run (`fly --realtime`, `listen`): the dashboard
+    /// asked for and its feed, with the controls acting on `signals` and on
+    /// `pipeline`'s hold, and the gain controls on its washout, saved to
+    /// `config`'s file.
+    pub fn start_live(
+        &self,
+        description: impl FnOnce() -> dashboard::RunDescription,
+        pipeline: &mut impl Lockstep,
+        signals: &pipeline::clock::StopSignals,
+        config: &ConfigArg,
+        out: &mut impl std::io::Write,
+    ) -> anyhow::Result<(
+        Option<dashboard::Dashboard>,
+        Option<dashboard::LockstepFeed>,
+    )> {
+        let tuning = self.tuning(pipeline, config);
+        let controls = self.controls(pipeline, signals);
+        self.start_lockstep(description, pipeline, controls, tuning, out)
+    }
+
     /// For a one-process run (`fly`, `listen`, `replay`): the dashboard asked
     /// for, and the feed its loop writes; `controls` from
     /// [`DashboardArg::controls`], the gain controls on `tuning`

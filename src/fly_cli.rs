@@ -85,12 +85,7 @@ pub fn run(args: FlyArgs, out: &mut impl Write) -> anyhow::Result<()> {
     // a simulated position-driven base (docs/platform.md, "Which rigs use which
     // path").
     let force_driven = loaded.model.is_force_driven();
-    refuse_force_only_flags(
-        "fly",
-        &loaded,
-        args.log.log.is_some(),
-        args.dashboard.dashboard.is_some(),
-    )?;
+    refuse_force_only_flags("fly", &loaded, args.log.log.is_some())?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
 
@@ -160,10 +155,9 @@ fn fly_force(
     let stop_request = StopRequest::new(stop.clone(), None, true);
     let source = flight.source.clone();
     let description = || dashboard::RunDescription::new("fly", &source, loaded, args.scheme.name());
-    let tuning = args.dashboard.tuning(&mut pipeline, &args.config);
     let (_dashboard, feed) =
         args.dashboard
-            .start_lockstep(description, &pipeline, Some(&stop), tuning, out)?;
+            .start_live(description, &mut pipeline, &stop, &args.config, out)?;
     let started = Instant::now();
     let mut run = ForceRun {
         pipeline,
@@ -191,14 +185,21 @@ fn fly_position(
     flight: Flight,
     out: &mut impl Write,
 ) -> anyhow::Result<()> {
-    let pipeline = PositionPipeline::new(loaded)?;
+    let mut pipeline = PositionPipeline::new(loaded)?;
     let stop = crate::args::stop_signals()?;
-    let stop_request = StopRequest::new(stop, None, true);
+    let stop_request = StopRequest::new(stop.clone(), None, true);
     let source = flight.source.clone();
+    let description = || dashboard::RunDescription::new("fly", &source, loaded, "none");
+    let (_dashboard, feed) =
+        args.dashboard
+            .start_live(description, &mut pipeline, &stop, &args.config, out)?;
     let started = Instant::now();
     let mut run = PositionRun {
         pipeline,
         recorder: Recorder::create(&args.out, loaded)?,
+        feed,
+        started,
+        model: loaded.model.clone(),
     };
     let (wall_clock_s, timing) = fly_loop(&mut run, flight, &stop_request, started)?;
     let run_info = RunInfo {

@@ -62,12 +62,7 @@ pub struct ListenArgs {
 
 pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let loaded = args.config.load_with(&args.cueing)?;
-    refuse_force_only_flags(
-        "listen",
-        &loaded,
-        args.log.log.is_some(),
-        args.dashboard.dashboard.is_some(),
-    )?;
+    refuse_force_only_flags("listen", &loaded, args.log.log.is_some())?;
     let settings = args.sources.settings();
     anyhow::ensure!(
         !settings.list().is_empty(),
@@ -111,10 +106,9 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
         })?;
         let description =
             || dashboard::RunDescription::new("listen", &source, &loaded, args.scheme.name());
-        let tuning = args.dashboard.tuning(&mut pipeline, &args.config);
         let (_dashboard, feed) =
             args.dashboard
-                .start_lockstep(description, &pipeline, Some(&stop), tuning, out)?;
+                .start_live(description, &mut pipeline, &stop, &args.config, out)?;
         let run = ForceRun {
             pipeline,
             recorder,
@@ -124,9 +118,17 @@ pub fn run(args: ListenArgs, out: &mut impl Write) -> anyhow::Result<()> {
         };
         listen.run(run, &source, Some(args.scheme), &args.out, out)
     } else {
+        let mut pipeline = PositionPipeline::new(&loaded)?;
+        let description = || dashboard::RunDescription::new("listen", &source, &loaded, "none");
+        let (_dashboard, feed) =
+            args.dashboard
+                .start_live(description, &mut pipeline, &stop, &args.config, out)?;
         let run = PositionRun {
-            pipeline: PositionPipeline::new(&loaded)?,
+            pipeline,
             recorder,
+            feed,
+            started,
+            model: loaded.model.clone(),
         };
         listen.run(run, &source, None, &args.out, out)
     }

@@ -105,10 +105,14 @@ impl LockstepRun for ForceRun {
     }
 }
 
-/// Cueing and the simulated position-driven base.
+/// Cueing and the simulated position-driven base, with the dashboard's feed.
 pub struct PositionRun {
     pub pipeline: PositionPipeline,
     pub recorder: Recorder,
+    pub feed: Option<dashboard::LockstepFeed>,
+    pub started: Instant,
+    /// The rig, for the page's drawing of it.
+    pub model: platform::PlatformModel,
 }
 
 impl LockstepRun for PositionRun {
@@ -125,6 +129,14 @@ impl LockstepRun for PositionRun {
         if let Some(record) = tick.stepped {
             self.recorder.position(record);
         }
+        if let Some(feed) = self.feed.as_mut() {
+            let context = dashboard::TickContext {
+                input_status: input.input_status,
+                stop: input.stop,
+                started: self.started,
+            };
+            feed.position_tick(&tick, input.aircraft, &self.model, context);
+        }
         Ok(())
     }
     fn into_parts(self) -> (Recorder, PositionPipeline, Option<RunLog>) {
@@ -132,14 +144,13 @@ impl LockstepRun for PositionRun {
     }
 }
 
-/// On a position-driven rig, an error naming `--log` or `--dashboard` when
-/// given: run logs and the dashboard carry the force controller's messages,
-/// which the position path has none of. `command` is `fly` or `listen`.
+/// On a position-driven rig, an error naming `--log` when given: run logs
+/// carry the force controller's messages, which the position path has none
+/// of. `command` is `fly` or `listen`.
 pub fn refuse_force_only_flags(
     command: &str,
     loaded: &LoadedConfig,
     log: bool,
-    dashboard: bool,
 ) -> anyhow::Result<()> {
     if loaded.model.is_force_driven() {
         return Ok(());
@@ -159,12 +170,6 @@ pub fn refuse_force_only_flags(
         return Err(refuse(
             "--log",
             "run logs record the force controller's messages, which this path has none of (leave out --log; the run's CSV files and summary.json are written to --out)",
-        ));
-    }
-    if dashboard {
-        return Err(refuse(
-            "--dashboard",
-            "the dashboard shows the force controller's legs and forces, which this path has none of (leave out --dashboard)",
         ));
     }
     Ok(())
