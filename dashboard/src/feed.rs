@@ -175,45 +175,32 @@ impl LockstepFeed {
     /// Takes one tick in; writes a frame when one is due, and at once when
     /// the engagement changes (a park can end on any control tick).
     pub fn tick(&mut self, tick: &Tick<'_>, context: TickContext<'_>) {
-        let held = self.hold.as_ref().is_some_and(OperatorHold::held);
+        let held = self.held();
         let parking = context.stop.requested() || held;
         let engagement = Engagement::from_status(tick.command.status, parking);
-        let changed = engagement != self.frame.engagement || held != self.frame.held;
         if let Some((reference, record)) = tick.stepped {
-            let aircraft = Motion::from(record.aircraft);
-            let platform = Motion::from(record.achieved);
-            let perceived = self.perception.step(&aircraft, &platform);
-            self.frame.commanded_pose = reference.pose;
-            self.frame.achieved_pose =
-                pipeline::stages::array6(record.control.measured_pose.as_slice());
-            self.frame.aircraft = aircraft;
-            self.frame.platform = Some(platform);
-            self.frame.perceived_aircraft = perceived.map(|[aircraft, _]| aircraft);
-            self.frame.perceived_platform = perceived.map(|[_, platform]| platform);
+            self.take_motion(
+                reference.pose,
+                &record.control.measured_pose,
+                record.aircraft,
+                record.achieved,
+            );
         }
-        let due = tick.stepped.is_some() && tick.time_s + 1e-9 >= self.next_frame_s;
-        if !(due || changed) {
+        if !self.due(tick.time_s, tick.stepped.is_some(), engagement, held) {
             return;
         }
-        if due {
-            self.next_frame_s = tick.time_s + 1.0 / FRAME_RATE_HZ;
-        }
         let frame = &mut self.frame;
-        frame.time_s = tick.time_s;
         frame.leg_length_m = tick.feedback.leg_length_m;
         frame.leg_force_n = Some(tick.command.leg_force_n);
         frame.saturated_mask = tick.command.saturated_mask;
-        frame.input = InputState::of(&tick.input);
-        if let Some(status) = context.input_status {
-            frame.input_accepted = status.accepted;
-            frame.input_dropped = status.dropped;
-        }
-        frame.engagement = engagement;
-        frame.held = held;
-        frame.washout_gains = tick.washout_gains;
-        frame.real_time_factor =
-            Some(tick.time_s / context.started.elapsed().as_secs_f64().max(1e-9));
-        self.writer.write(*frame);
+        self.write(
+            tick.time_s,
+            &tick.input,
+            engagement,
+            held,
+            tick.washout_gains,
+            &context,
+        );
     }
 
     /// Takes one tick of a position-driven run (`fly` on a crank-arm rig or a
@@ -226,21 +213,17 @@ impl LockstepFeed {
         model: &PlatformModel,
         context: TickContext<'_>,
     ) {
-        let held = self.hold.as_ref().is_some_and(OperatorHold::held);
+        let held = self.held();
         let parking = context.stop.requested() || held;
         let engagement = position_engagement(tick.base_state, parking, &self.frame.achieved_pose);
-        let changed = engagement != self.frame.engagement || held != self.frame.held;
         if let Some(record) = tick.stepped {
-            let aircraft = Motion::from(record.aircraft);
-            let platform = Motion::from(record.achieved);
-            let perceived = self.perception.step(&aircraft, &platform);
+            self.take_motion(
+                pipeline::stages::array6(record.cue.reference.pose.as_slice()),
+                &record.trajectory.pose,
+                record.aircraft,
+                record.achieved,
+            );
             let frame = &mut self.frame;
-            frame.commanded_pose = pipeline::stages::array6(record.cue.reference.pose.as_slice());
-            frame.achieved_pose = pipeline::stages::array6(record.trajectory.pose.as_slice());
-            frame.aircraft = aircraft;
-            frame.platform = Some(platform);
-            frame.perceived_aircraft = perceived.map(|[aircraft, _]| aircraft);
-            frame.perceived_platform = perceived.map(|[_, platform]| platform);
             let positions = pipeline::stages::array6(record.positions.as_slice());
             match model.crank_arms() {
                 Some(arms) => {
@@ -256,17 +239,75 @@ impl LockstepFeed {
                 None => frame.leg_length_m = positions,
             }
         }
-        let due = tick.stepped.is_some() && tick.time_s + 1e-9 >= self.next_frame_s;
-        if !(due || changed) {
+        if !self.due(tick.time_s, tick.stepped.is_some(), engagement, held) {
             return;
         }
-        if due {
-            self.next_frame_s = tick.time_s + 1.0 / FRAME_RATE_HZ;
-        }
         let frame = &mut self.frame;
-        frame.time_s = tick.time_s;
         frame.leg_force_n = None;
         frame.saturated_mask = 0;
+        frame.driver = Some(match engagement {
+            Engagement::Fault => "simulated base: fault",
+            Engagement::Parked => "simulated base: at neutral",
+            Engagement::Parking => "simulated base: parking",
+            _ => "simulated base: following the commands",
+        });
+        self.write(
+            tick.time_s,
+            input,
+            engagement,
+            held,
+            tick.washout_gains,
+            &context,
+        );
+    }
+
+    fn held(&self) -> bool {
+        self.hold.as_ref().is_some_and(OperatorHold::held)
+    }
+
+    /// A washout step's poses and motion, and their perception.
+    fn take_motion(
+        &mut self,
+        commanded_pose: [f64; 6],
+        achieved_pose: &platform::Pose,
+        aircraft: cueing::CueInput,
+        achieved: MotionSample,
+    ) {
+        let aircraft = Motion::from(aircraft);
+        let platform = Motion::from(achieved);
+        let perceived = self.perception.step(&aircraft, &platform);
+        let frame = &mut self.frame;
+        frame.commanded_pose = commanded_pose;
+        frame.achieved_pose = pipeline::stages::array6(achieved_pose.as_slice());
+        frame.aircraft = aircraft;
+        frame.platform = Some(platform);
+        frame.perceived_aircraft = perceived.map(|[aircraft, _]| aircraft);
+        frame.perceived_platform = perceived.map(|[_, platform]| platform);
+    }
+
+    /// Whether to write a frame at `time_s`: on a washout step once a frame
+    /// period has passed, or at once when the engagement or the hold changed.
+    fn due(&mut self, time_s: f64, stepped: bool, engagement: Engagement, held: bool) -> bool {
+        let changed = engagement != self.frame.engagement || held != self.frame.held;
+        let due = stepped && time_s + 1e-9 >= self.next_frame_s;
+        if due {
+            self.next_frame_s = time_s + 1.0 / FRAME_RATE_HZ;
+        }
+        due || changed
+    }
+
+    /// Fills in what every frame has and writes it.
+    fn write(
+        &mut self,
+        time_s: f64,
+        input: &AircraftInput,
+        engagement: Engagement,
+        held: bool,
+        washout_gains: Option<cueing::WashoutGains>,
+        context: &TickContext<'_>,
+    ) {
+        let frame = &mut self.frame;
+        frame.time_s = time_s;
         frame.input = InputState::of(input);
         if let Some(status) = context.input_status {
             frame.input_accepted = status.accepted;
@@ -274,15 +315,8 @@ impl LockstepFeed {
         }
         frame.engagement = engagement;
         frame.held = held;
-        frame.driver = Some(match engagement {
-            Engagement::Fault => "simulated base: fault",
-            Engagement::Parked => "simulated base: at neutral",
-            Engagement::Parking => "simulated base: parking",
-            _ => "simulated base: following the commands",
-        });
-        frame.washout_gains = tick.washout_gains;
-        frame.real_time_factor =
-            Some(tick.time_s / context.started.elapsed().as_secs_f64().max(1e-9));
+        frame.washout_gains = washout_gains;
+        frame.real_time_factor = Some(time_s / context.started.elapsed().as_secs_f64().max(1e-9));
         self.writer.write(*frame);
     }
 }
