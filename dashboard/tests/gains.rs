@@ -82,7 +82,6 @@ fn gains_need_the_token_are_checked_take_effect_and_save_with_the_comments_kept(
             let input = CueingInput {
                 aircraft: &input,
                 origin_ns: 0,
-                held: false,
             };
             stage
                 .step(f64::from(step) * 0.01, input, &mut reference)

@@ -49,10 +49,17 @@ pub struct Tick<'a> {
 pub trait Lockstep {
     /// Time of the next control tick (s).
     fn time_s(&self) -> f64;
+    /// The cueing stage.
+    fn cueing_stage(&self) -> &CueingStage;
+    fn cueing_stage_mut(&mut self) -> &mut CueingStage;
     /// Inputs the washout refused (not finite).
-    fn rejected_inputs(&self) -> u64;
+    fn rejected_inputs(&self) -> u64 {
+        self.cueing_stage().rejected_inputs()
+    }
     /// The cueing stage's algorithm, its fallback count included.
-    fn cueing(&self) -> &cueing::Cueing;
+    fn cueing(&self) -> &cueing::Cueing {
+        self.cueing_stage().cueing()
+    }
     fn model(&self) -> &PlatformModel;
     /// Parks from the next tick on (a stop asked for in a real-time run).
     fn park(&mut self, stop: crate::clock::Stop);
@@ -63,9 +70,13 @@ pub trait Lockstep {
         None
     }
     /// Takes washout gain changes from `receiver` (the dashboard's).
-    fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver);
+    fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver) {
+        self.cueing_stage_mut().take_gains_from(receiver);
+    }
     /// Holds the platform at neutral while `hold` is set (the dashboard's park).
-    fn take_hold_from(&mut self, hold: crate::clock::OperatorHold);
+    fn take_hold_from(&mut self, hold: crate::clock::OperatorHold) {
+        self.cueing_stage_mut().take_hold_from(hold);
+    }
 }
 
 impl Lockstep for Pipeline {
@@ -73,12 +84,12 @@ impl Lockstep for Pipeline {
         self.tick as f64 * self.control_dt_s
     }
 
-    fn rejected_inputs(&self) -> u64 {
-        self.cueing.stage().rejected_inputs()
+    fn cueing_stage(&self) -> &CueingStage {
+        self.cueing.stage()
     }
 
-    fn cueing(&self) -> &cueing::Cueing {
-        self.cueing.stage().cueing()
+    fn cueing_stage_mut(&mut self) -> &mut CueingStage {
+        self.cueing.stage_mut()
     }
 
     fn model(&self) -> &PlatformModel {
@@ -93,14 +104,6 @@ impl Lockstep for Pipeline {
     /// The controller has faded out to neutral.
     fn parked(&self) -> bool {
         self.controlled.parked()
-    }
-
-    fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver) {
-        self.cueing.stage_mut().take_gains_from(receiver);
-    }
-
-    fn take_hold_from(&mut self, hold: crate::clock::OperatorHold) {
-        self.cueing.hold_with(hold);
     }
 }
 
@@ -119,8 +122,6 @@ pub struct Pipeline {
 /// latest aircraft motion, its samples stamped on that period.
 pub(crate) struct LockstepCueing {
     stage: CueingStage,
-    /// The operator's hold, when anything may set it (the dashboard).
-    operator_hold: Option<crate::clock::OperatorHold>,
     washout_steps: u64,
     latest_reference: Option<PlatformReference>,
 }
@@ -129,7 +130,6 @@ impl LockstepCueing {
     pub(crate) fn new(config: &LoadedConfig) -> anyhow::Result<Self> {
         Ok(Self {
             stage: CueingStage::new(config)?,
-            operator_hold: None,
             washout_steps: 0,
             latest_reference: None,
         })
@@ -141,11 +141,6 @@ impl LockstepCueing {
 
     pub(crate) fn stage_mut(&mut self) -> &mut CueingStage {
         &mut self.stage
-    }
-
-    /// Holds the platform at neutral while `hold` is set.
-    pub(crate) fn hold_with(&mut self, hold: crate::clock::OperatorHold) {
-        self.operator_hold = Some(hold);
     }
 
     /// The newest reference, if the washout has stepped.
@@ -173,10 +168,6 @@ impl LockstepCueing {
         let input = CueingInput {
             aircraft,
             origin_ns: 0,
-            held: self
-                .operator_hold
-                .as_ref()
-                .is_some_and(crate::clock::OperatorHold::held),
         };
         let cue = self.stage.step(washout_s, input, &mut reference)?;
         self.washout_steps += 1;

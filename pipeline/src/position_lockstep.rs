@@ -21,7 +21,7 @@ use crate::config::LoadedConfig;
 use crate::lockstep::{Lockstep, LockstepCueing};
 use crate::serve::{DriveLimits, drive_command};
 use crate::simulated_base::ServoBase;
-use crate::stages::{EXTRAPOLATE_S, StageError, extrapolate};
+use crate::stages::{CueingStage, EXTRAPOLATE_S, StageError, extrapolate};
 
 /// One washout step's record of a position-driven run.
 pub struct PositionRecord {
@@ -110,12 +110,12 @@ impl Lockstep for PositionPipeline {
         self.tick as f64 * self.control_dt_s
     }
 
-    fn rejected_inputs(&self) -> u64 {
-        self.cueing.stage().rejected_inputs()
+    fn cueing_stage(&self) -> &CueingStage {
+        self.cueing.stage()
     }
 
-    fn cueing(&self) -> &cueing::Cueing {
-        self.cueing.stage().cueing()
+    fn cueing_stage_mut(&mut self) -> &mut CueingStage {
+        self.cueing.stage_mut()
     }
 
     fn model(&self) -> &PlatformModel {
@@ -137,14 +137,6 @@ impl Lockstep for PositionPipeline {
 
     fn actuator_totals(&self) -> Option<&ActuatorTotals> {
         Some(&self.totals)
-    }
-
-    fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver) {
-        self.cueing.stage_mut().take_gains_from(receiver);
-    }
-
-    fn take_hold_from(&mut self, hold: crate::clock::OperatorHold) {
-        self.cueing.hold_with(hold);
     }
 }
 

@@ -280,10 +280,10 @@ pub struct CueingLoop<T: Transport> {
     gain_changes: T::Subscriber<WashoutGainsChange>,
     gains_mailbox: crate::retune::GainsSender,
     last_gain_change: u64,
-    /// The operator's hold from `serve`'s dashboard, and the newest one heard
-    /// (none heard: not held).
+    /// The operator's hold from `serve`'s dashboard, and the stage's hold the
+    /// newest one heard sets (none heard: not held).
     holds: T::Subscriber<OperatorHoldState>,
-    held: bool,
+    hold: crate::clock::OperatorHold,
     cueing: CueingStage,
     peers: Arc<PeerStates>,
     input_timeout_s: f64,
@@ -297,6 +297,8 @@ impl<T: Transport> CueingLoop<T> {
         let mut cueing = CueingStage::new(context.config)?;
         let (gains_mailbox, receiver) = crate::retune::gains_mailbox();
         cueing.take_gains_from(receiver);
+        let hold = crate::clock::OperatorHold::default();
+        cueing.take_hold_from(hold.clone());
         Ok(Self {
             motions: context.transport.subscriber()?,
             references: context.transport.publisher()?,
@@ -304,7 +306,7 @@ impl<T: Transport> CueingLoop<T> {
             gains_mailbox,
             last_gain_change: 0,
             holds: context.transport.subscriber()?,
-            held: false,
+            hold,
             cueing,
             peers: context.peers.clone(),
             input_timeout_s: context.input_timeout_s,
@@ -387,20 +389,20 @@ impl<T: Transport> Periodic for CueingLoop<T> {
         }
         if let Some(hold) = self.holds.latest()? {
             let held = hold.held != 0;
-            if held != self.held {
+            if held != self.hold.held() {
                 let text = if held {
+                    self.hold.hold();
                     "operator's park: fading to neutral and holding there"
                 } else {
+                    self.hold.release();
                     "operator's engage: following the cueing again"
                 };
                 say(out, StageName::Cueing, now_s, text)?;
             }
-            self.held = held;
         }
         let input = CueingInput {
             aircraft: &input,
             origin_ns,
-            held: self.held,
         };
         publish_step(&mut self.cueing, now_s, input, &mut self.references)?;
         Ok(Flow::Continue)

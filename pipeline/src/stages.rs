@@ -95,16 +95,16 @@ pub struct CueingStage {
     sequence: u64,
     /// Where gain changes come from, when anything may change them.
     retune: Option<crate::retune::GainsReceiver>,
+    /// The operator's hold, when anything may set it.
+    operator_hold: Option<crate::clock::OperatorHold>,
 }
 
-/// What the cueing stage steps on: the aircraft's state, when its sample
-/// arrived (`origin_ns`, 0 when unknown), and whether the operator holds the
-/// platform at neutral ([`crate::clock::OperatorHold`]).
+/// What the cueing stage steps on: the aircraft's state and when its sample
+/// arrived (`origin_ns`, 0 when unknown).
 #[derive(Debug, Clone, Copy)]
 pub struct CueingInput<'a> {
     pub aircraft: &'a AircraftInput,
     pub origin_ns: u64,
-    pub held: bool,
 }
 
 impl CueingStage {
@@ -113,7 +113,14 @@ impl CueingStage {
             washout: config.build_cueing()?,
             sequence: 0,
             retune: None,
+            operator_hold: None,
         })
+    }
+
+    /// Marks the references not engaged while `hold` is set (the dashboard's
+    /// park), so the platform fades to neutral and stays there.
+    pub fn take_hold_from(&mut self, hold: crate::clock::OperatorHold) {
+        self.operator_hold = Some(hold);
     }
 
     /// Takes washout gain changes from `receiver`, polled at each step.
@@ -151,7 +158,11 @@ impl Stage for CueingStage {
         input: CueingInput<'_>,
         reference: &mut PlatformReference,
     ) -> Result<CueOutput, StageError> {
-        let engaged = !input.held && !matches!(input.aircraft, AircraftInput::Lost);
+        let held = self
+            .operator_hold
+            .as_ref()
+            .is_some_and(crate::clock::OperatorHold::held);
+        let engaged = !held && !matches!(input.aircraft, AircraftInput::Lost);
         if let Some(retune) = self.retune.as_mut().and_then(|receiver| receiver.poll()) {
             self.washout.retune(&retune);
         }

@@ -260,17 +260,6 @@ const TRACKING_ERROR: usize = 29;
 const LEG_LENGTH: usize = 35;
 const LEG_FORCE: usize = 41;
 
-/// A platform.csv row before its saturation mask: the time, then five groups
-/// of six (poses, or per-actuator values).
-fn platform_row(time_s: f64, groups: [&LegVector; 5]) -> [f64; PLATFORM_VALUES] {
-    let mut values = [0.0; PLATFORM_VALUES];
-    values[0] = time_s;
-    for (index, group) in groups.into_iter().enumerate() {
-        values[1 + 6 * index..7 + 6 * index].copy_from_slice(group.as_slice());
-    }
-    values
-}
-
 /// The tightest actuator limits `[largest min, smallest max]` of `model`.
 fn tightest_actuator_limits(model: &PlatformModel) -> [f64; 2] {
     model.actuator_limits().iter().fold(
@@ -289,6 +278,27 @@ struct PlatformTraces<'a> {
     achieved: &'a Pose,
     actuators: &'a LegVector,
     commands: &'a LegVector,
+}
+
+impl PlatformTraces<'_> {
+    /// The platform.csv row at `time_s`, before its saturation mask: reference,
+    /// shaped (or commanded) and achieved pose, then the actuators and the
+    /// forces (or commands).
+    fn row(&self, time_s: f64) -> [f64; PLATFORM_VALUES] {
+        let mut values = [0.0; PLATFORM_VALUES];
+        values[0] = time_s;
+        let groups = [
+            self.reference,
+            self.shaped,
+            self.achieved,
+            self.actuators,
+            self.commands,
+        ];
+        for (index, group) in groups.into_iter().enumerate() {
+            values[1 + 6 * index..7 + 6 * index].copy_from_slice(group.as_slice());
+        }
+        values
+    }
 }
 
 impl Recorder {
@@ -391,17 +401,18 @@ impl Recorder {
 
     /// One washout step's platform row.
     pub fn platform(&mut self, record: &CueRecord) {
-        let values = platform_row(
-            record.time_s,
-            [
-                &record.cue.reference.pose,
-                &record.control.desired.pose,
-                &record.truth.pose,
-                &record.truth.leg_lengths_m,
-                &record.control.force_command_n,
-            ],
-        );
-        self.send(Row::Platform(values, Some(record.control.saturated_mask)));
+        let traces = PlatformTraces {
+            tilt: &record.cue.tilt_rad,
+            reference: &record.cue.reference.pose,
+            shaped: &record.control.desired.pose,
+            achieved: &record.truth.pose,
+            actuators: &record.truth.leg_lengths_m,
+            commands: &record.control.force_command_n,
+        };
+        self.send(Row::Platform(
+            traces.row(record.time_s),
+            Some(record.control.saturated_mask),
+        ));
 
         let totals = &mut self.totals;
         totals.steps += 1;
@@ -412,50 +423,24 @@ impl Recorder {
         totals.shortest_m = totals.shortest_m.min(record.truth.leg_lengths_m.min());
         totals.longest_m = totals.longest_m.max(record.truth.leg_lengths_m.max());
 
-        self.perceive_and_trace(
-            record.time_s,
-            &record.aircraft,
-            &record.achieved,
-            &PlatformTraces {
-                tilt: &record.cue.tilt_rad,
-                reference: &record.cue.reference.pose,
-                shaped: &record.control.desired.pose,
-                achieved: &record.truth.pose,
-                actuators: &record.truth.leg_lengths_m,
-                commands: &record.control.force_command_n,
-            },
-        );
+        self.perceive_and_trace(record.time_s, &record.aircraft, &record.achieved, &traces);
     }
 
     /// One washout step's platform row of a position-driven run: the
     /// reference, the commanded pose, the achieved pose, and the achieved and
     /// commanded actuator positions.
     pub fn position(&mut self, record: &PositionRecord) {
-        let values = platform_row(
-            record.time_s,
-            [
-                &record.cue.reference.pose,
-                &record.commanded_pose,
-                &record.trajectory.pose,
-                &record.positions,
-                &record.commanded_positions,
-            ],
-        );
-        self.send(Row::Platform(values, None));
+        let traces = PlatformTraces {
+            tilt: &record.cue.tilt_rad,
+            reference: &record.cue.reference.pose,
+            shaped: &record.commanded_pose,
+            achieved: &record.trajectory.pose,
+            actuators: &record.positions,
+            commands: &record.commanded_positions,
+        };
+        self.send(Row::Platform(traces.row(record.time_s), None));
         self.totals.steps += 1;
-        self.perceive_and_trace(
-            record.time_s,
-            &record.aircraft,
-            &record.achieved,
-            &PlatformTraces {
-                tilt: &record.cue.tilt_rad,
-                reference: &record.cue.reference.pose,
-                shaped: &record.commanded_pose,
-                achieved: &record.trajectory.pose,
-                actuators: &record.positions,
-                commands: &record.commanded_positions,
-            },
-        );
+        self.perceive_and_trace(record.time_s, &record.aircraft, &record.achieved, &traces);
     }
 
     /// Feeds the fidelity report and the plot traces.
