@@ -122,20 +122,6 @@ impl Perception {
     }
 }
 
-/// How a position-driven run's engagement reads from its simulated base, and
-/// whether a stop or the operator's hold is taking it to neutral.
-fn position_engagement(base: DriveState, parking: bool, achieved_pose: &[f64; 6]) -> Engagement {
-    let at_neutral = pipeline::serve::offset_from_neutral(achieved_pose) < 1e-3;
-    match base {
-        DriveState::Faulted => Engagement::Fault,
-        DriveState::Idle => Engagement::Parked,
-        _ if parking && at_neutral => Engagement::Parked,
-        _ if parking => Engagement::Parking,
-        DriveState::Engaged => Engagement::Engaged,
-        _ => Engagement::Fading,
-    }
-}
-
 /// What one tick of a one-process run (`fly`, `listen`, `replay`) shows,
 /// besides the tick itself.
 #[derive(Debug, Clone, Copy)]
@@ -215,7 +201,14 @@ impl LockstepFeed {
     ) {
         let held = self.held();
         let parking = context.stop.requested() || held;
-        let engagement = position_engagement(tick.base_state, parking, &self.frame.achieved_pose);
+        // The base follows the cueing while engaged and nothing parks it (held,
+        // it follows a neutral target).
+        let (engagement, driver) = Engagement::of_driven_base(
+            tick.base_state == DriveState::Faulted,
+            tick.base_state == DriveState::Engaged && !parking,
+            &self.frame.achieved_pose,
+            parking,
+        );
         if let Some(record) = tick.stepped {
             self.take_motion(
                 pipeline::stages::array6(record.cue.reference.pose.as_slice()),
@@ -245,12 +238,7 @@ impl LockstepFeed {
         let frame = &mut self.frame;
         frame.leg_force_n = None;
         frame.saturated_mask = 0;
-        frame.driver = Some(match engagement {
-            Engagement::Fault => "simulated base: fault",
-            Engagement::Parked => "simulated base: at neutral",
-            Engagement::Parking => "simulated base: parking",
-            _ => "simulated base: following the commands",
-        });
+        frame.driver = Some(driver);
         self.write(
             tick.time_s,
             input,

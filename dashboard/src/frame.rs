@@ -50,6 +50,29 @@ impl Engagement {
         }
     }
 
+    /// A driven base's engagement (a motion base under `serve`, or the
+    /// simulated position-driven base) and the driver's state to show: from
+    /// whether it faulted, follows the cueing, is within 1 mm of neutral at
+    /// `achieved_pose`, and whether a stop or the operator's hold parks it.
+    pub fn of_driven_base(
+        fault: bool,
+        following: bool,
+        achieved_pose: &[f64; 6],
+        parking: bool,
+    ) -> (Self, &'static str) {
+        if fault {
+            (Engagement::Fault, "fault")
+        } else if following {
+            (Engagement::Engaged, "following the cueing")
+        } else if pipeline::serve::offset_from_neutral(achieved_pose) < 1e-3 {
+            (Engagement::Parked, "parked")
+        } else if parking {
+            (Engagement::Parking, "parking")
+        } else {
+            (Engagement::Fading, "not following")
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Engagement::Engaging => "engaging",

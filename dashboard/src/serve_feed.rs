@@ -157,18 +157,12 @@ impl<T: Transport> ServeFeed<T> {
         if let Some(reference) = &self.latest_reference {
             frame.commanded_pose = reference.pose;
         }
-        let at_neutral = pipeline::serve::offset_from_neutral(&frame.achieved_pose) < 1e-3;
-        let (engagement, driver) = if feedback.fault_mask != 0 {
-            (Engagement::Fault, "fault")
-        } else if feedback.following() {
-            (Engagement::Engaged, "following the cueing")
-        } else if at_neutral {
-            (Engagement::Parked, "parked")
-        } else if parking {
-            (Engagement::Parking, "parking")
-        } else {
-            (Engagement::Fading, "not following")
-        };
+        let (engagement, driver) = Engagement::of_driven_base(
+            feedback.fault_mask != 0,
+            feedback.following(),
+            &frame.achieved_pose,
+            parking,
+        );
         frame.engagement = engagement;
         frame.driver = Some(driver);
     }
