@@ -152,7 +152,7 @@ impl DashboardArg {
 
     /// With a dashboard asked for and the classical washout: the gain controls,
     /// `pipeline` taking their changes; saving writes to `config`'s file.
-    pub fn tuning(
+    fn tuning(
         &self,
         pipeline: &mut impl Lockstep,
         config: &ConfigArg,
@@ -176,7 +176,7 @@ impl DashboardArg {
     /// With a dashboard asked for, a live run's controls: its emergency park
     /// acts on `signals`, its park and engage on an operator's hold that
     /// `pipeline` takes.
-    pub fn controls(
+    fn controls(
         &self,
         pipeline: &mut impl Lockstep,
         signals: &pipeline::clock::StopSignals,
