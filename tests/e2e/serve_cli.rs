@@ -401,6 +401,9 @@ fn park_from_another_terminal_normal_and_emergency() {
             "emergency {emergency}: parked and stopped {parked_after:?} after the request; leg speed at most {:.3} m/s, change {:.4} m/s per 10 ms, final {:.5} m",
             path.max_speed_mps, path.max_speed_change_mps, path.final_offset_m
         );
+        // Shown only when the test fails: what the stages said, to tell a
+        // machine stall (a take-over by the plant) from the park itself.
+        eprintln!("serve said: {lines:#?}");
         path.assert_moved_then_parked_smoothly();
         took.push(parked_after);
     }
