@@ -100,14 +100,15 @@ fn plant_step(c: &mut Criterion) {
     }
 }
 
-/// One FDORTS tick: FK, model, shaper, both observers and the law, on the
-/// references and measured legs of a recorded paper-experiment run.
-fn fdorts_tick(c: &mut Criterion) {
+/// One controller tick of `scheme`: FK, model, shaper, both observers and the
+/// law, on the references and measured legs of a recorded paper-experiment run
+/// (from rest, so the first 0.4 s shape over budget).
+fn scheme_tick(c: &mut Criterion, scheme: Scheme, name: &str) {
     let model = reference();
     let config = ControllerConfig::default();
     let experiment = PaperExperiment::default();
     let run = experiment
-        .run("FDORTS", &model, &config, Scheme::FdoRts.features())
+        .run(scheme.name(), &model, &config, scheme.features())
         .expect("experiment runs");
     let inputs: Vec<(TaskTrajectory, LegVector)> = run
         .samples
@@ -119,10 +120,9 @@ fn fdorts_tick(c: &mut Criterion) {
             )
         })
         .collect();
-    let mut controller =
-        Controller::new(model, config, Scheme::FdoRts, &inputs[0].1).expect("controller");
+    let mut controller = Controller::new(model, config, scheme, &inputs[0].1).expect("controller");
     let mut tick = 0;
-    c.bench_function("controller/fdorts_tick", |b| {
+    c.bench_function(name, |b| {
         b.iter(|| {
             let (target, measured) = &inputs[tick % inputs.len()];
             tick += 1;
@@ -131,11 +131,21 @@ fn fdorts_tick(c: &mut Criterion) {
     });
 }
 
+fn fdorts_tick(c: &mut Criterion) {
+    scheme_tick(c, Scheme::FdoRts, "controller/fdorts_tick");
+}
+
+/// FDORTS-M: with the mass adaptation and the least-distortion shaper's QP.
+fn fdorts_m_tick(c: &mut Criterion) {
+    scheme_tick(c, Scheme::FdoRtsMass, "controller/fdorts_m_tick");
+}
+
 criterion_group!(
     benches,
     model_at_one_pose,
     warm_forward_kinematics,
     plant_step,
-    fdorts_tick
+    fdorts_tick,
+    fdorts_m_tick
 );
 criterion_main!(benches);

@@ -30,10 +30,14 @@ fn control_ticks_and_plant_steps_do_not_allocate() {
             &plant.measured_lengths(),
         )
         .expect("controller");
+        let mut shaper_limited_ticks = 0;
         let ((), allocations) = allocations_during(|| {
             for reference in &references {
                 let measured = plant.measured_lengths();
                 let output = controller.step(reference, &measured).expect("step");
+                if output.shaping.is_some_and(|shaped| shaped.limited) {
+                    shaper_limited_ticks += 1;
+                }
                 plant.step(&output.force_command_n).expect("plant");
             }
         });
@@ -41,5 +45,10 @@ fn control_ticks_and_plant_steps_do_not_allocate() {
             allocations, 0,
             "{scheme} allocated {allocations} times in 1000 ticks"
         );
+        // The start from rest is over budget: every shaping mode's limiting
+        // path (the least-distortion QP included) ran inside the count.
+        if scheme.features().shaping.is_some() {
+            assert!(shaper_limited_ticks > 0, "{scheme} never limited");
+        }
     }
 }

@@ -269,6 +269,26 @@ impl PlatformModel {
         Ok((dynamic, bias))
     }
 
+    /// `J^-T M` at the pose of `legs`: column `i` is the leg forces one unit of
+    /// task acceleration along axis `i` needs (eq. 1 mapped to the legs).
+    pub fn leg_forces_per_acceleration(
+        &self,
+        legs: &LegKinematics,
+    ) -> Result<Matrix6<f64>, KinematicsError> {
+        let jacobian_lu = Lu6::new(&legs.jacobian).ok_or(KinematicsError::Singular)?;
+        let terms = self.mass_terms(&legs.rotation);
+        let mut columns = Matrix6::zeros();
+        for axis in 0..6 {
+            let mut unit = Twist::zeros();
+            unit[axis] = 1.0;
+            columns.set_column(
+                axis,
+                &jacobian_lu.solve_transpose(&terms.times(self.mass_kg, &unit)),
+            );
+        }
+        Ok(columns)
+    }
+
     /// `M_l` and `H_l` of eq. 4 at the pose of `legs`, for legs moving at
     /// `leg_velocity_mps`, in factored form (one LU of `J`).
     pub fn factored_joint_dynamics<'a>(

@@ -29,7 +29,10 @@ struct LegForceBounds {
     demanded: [f64; 6],
     /// Row `i` of `A`.
     rows: [[f64; 6]; 6],
-    limit: f64,
+    /// Each leg's limit (N).
+    limit: [f64; 6],
+    /// The largest limit, which scales the tolerance.
+    largest_limit: f64,
 }
 
 impl LegForceBounds {
@@ -48,7 +51,7 @@ impl LegForceBounds {
 impl Constraints for LegForceBounds {
     fn most_violated(&mut self, delta: &[f64]) -> Option<usize> {
         let mut worst = None;
-        let mut largest = TOLERANCE * self.limit;
+        let mut largest = TOLERANCE * self.largest_limit;
         for leg in 0..6 {
             for side in 0..2 {
                 let excess = -self.slack(2 * leg + side, delta);
@@ -71,16 +74,17 @@ impl Constraints for LegForceBounds {
     }
 
     fn slack(&self, id: usize, delta: &[f64]) -> f64 {
-        let force = self.force(id / 2, delta);
+        let leg = id / 2;
+        let force = self.force(leg, delta);
         if id.is_multiple_of(2) {
-            force + self.limit
+            force + self.limit[leg]
         } else {
-            self.limit - force
+            self.limit[leg] - force
         }
     }
 
     fn violated(&self, id: usize, delta: &[f64]) -> bool {
-        self.slack(id, delta) < -TOLERANCE * self.limit
+        self.slack(id, delta) < -TOLERANCE * self.largest_limit
     }
 }
 
@@ -126,13 +130,30 @@ impl ForceAllocation {
         limit: f64,
         force_per_acceleration: impl Fn(usize) -> LegVector,
     ) -> LegVector {
-        if demanded.iter().all(|force| force.abs() <= limit) {
-            return *demanded;
+        let limits = LegVector::repeat(limit);
+        self.allocate_within(demanded, &limits, force_per_acceleration)
+            .map_or_else(
+                || demanded.map(|force| force.clamp(-limit, limit)),
+                |(forces, _)| forces,
+            )
+    }
+
+    /// As [`Self::allocate`] with a limit per leg (each at least 0), returning the
+    /// forces and the acceleration change `delta`; `None` when the QP fails.
+    pub fn allocate_within(
+        &mut self,
+        demanded: &LegVector,
+        limits: &LegVector,
+        force_per_acceleration: impl Fn(usize) -> LegVector,
+    ) -> Option<(LegVector, [f64; 6])> {
+        if (0..6).all(|leg| demanded[leg].abs() <= limits[leg]) {
+            return Some((*demanded, [0.0; 6]));
         }
         let mut bounds = LegForceBounds {
             demanded: std::array::from_fn(|leg| demanded[leg]),
             rows: [[0.0; 6]; 6],
-            limit,
+            limit: std::array::from_fn(|leg| limits[leg]),
+            largest_limit: limits.max().max(f64::MIN_POSITIVE),
         };
         for axis in 0..6 {
             let column = force_per_acceleration(axis);
@@ -149,11 +170,16 @@ impl ForceAllocation {
         {
             Ok(_) => {
                 self.allocated_ticks += 1;
-                LegVector::from_fn(|leg, _| bounds.force(leg, &self.delta).clamp(-limit, limit))
+                let forces = LegVector::from_fn(|leg, _| {
+                    bounds
+                        .force(leg, &self.delta)
+                        .clamp(-limits[leg], limits[leg])
+                });
+                Some((forces, self.delta))
             }
             Err(QpFailure::Infeasible | QpFailure::IterationLimit) => {
                 self.failed_ticks += 1;
-                demanded.map(|force| force.clamp(-limit, limit))
+                None
             }
         }
     }

@@ -61,11 +61,6 @@ pub struct FuzzyObserverConfig {
     pub hold_leakage_per_s: f64,
     /// A measured leg this close to a stroke end holds the observer (m).
     pub end_stop_margin_m: f64,
-    /// FDORTS-M: the adaptation gain of the payload mass error (1/s); with
-    /// `gamma` it must stay below the Routh bound.
-    pub mass_adaptation_gain: f64,
-    /// FDORTS-M: the largest mass error the estimate may take (a fraction).
-    pub mass_error_limit: f64,
 }
 
 impl Default for FuzzyObserverConfig {
@@ -79,8 +74,6 @@ impl Default for FuzzyObserverConfig {
             velocity_error_spread_mps: 0.5,
             hold_leakage_per_s: 2.0,
             end_stop_margin_m: 0.005,
-            mass_adaptation_gain: 50.0,
-            mass_error_limit: 0.5,
         }
     }
 }

@@ -84,9 +84,8 @@ impl Scheme {
             Scheme::Ctc | Scheme::CtcQp => (None, false),
             Scheme::CtcRts => (Some(ShapingMode::PerLeg), false),
             Scheme::FdoRts => (Some(ShapingMode::PerLeg), true),
-            Scheme::FdoRtsDirectionPreserving | Scheme::FdoRtsMass => {
-                (Some(ShapingMode::DirectionPreserving), true)
-            }
+            Scheme::FdoRtsMass => (Some(ShapingMode::LeastDistortion), true),
+            Scheme::FdoRtsDirectionPreserving => (Some(ShapingMode::DirectionPreserving), true),
         };
         let force_allocation = self == Scheme::CtcQp;
         let mass_adaptation = self == Scheme::FdoRtsMass;
@@ -151,6 +150,8 @@ pub struct ControllerConfig {
     pub velocity_observer: VelocityObserverGains,
     pub disturbance_observer: FuzzyObserverConfig,
     pub shaper: ShaperConfig,
+    /// FDORTS-M's own estimator, in place of the paper's observer gains.
+    pub fdorts_m: MassAdaptiveConfig,
 }
 
 impl Default for ControllerConfig {
@@ -162,6 +163,49 @@ impl Default for ControllerConfig {
             velocity_observer: VelocityObserverGains::default(),
             disturbance_observer: FuzzyObserverConfig::default(),
             shaper: ShaperConfig::default(),
+            fdorts_m: MassAdaptiveConfig::default(),
+        }
+    }
+}
+
+/// FDORTS-M's estimator, the `[controller.fdorts_m]` table: its velocity
+/// observer (eq. 20) and FDO (eq. 19) gains, which replace
+/// `[controller.velocity_observer]` and the FDO's `sigma` and `gamma` for that
+/// scheme only, and the payload mass error's adaptation.
+///
+/// The defaults place the poles rather than copy the paper's: the velocity
+/// observer at 50 rad/s with damping 0.7 (`gd = 70`, `gp = 2500`; the paper's is
+/// at 10 rad/s, slower than the control law's 31.6 rad/s), `sigma` at twice
+/// that, and `gamma + mass_adaptation_gain` = 1050, which puts the slowest pole
+/// of `s (s + sigma)(s^2 + gd s + gp) + (gamma + mass_adaptation_gain) gp` at
+/// -24.7 1/s with damping at least 0.76 (the paper's gains: -1.2 1/s, 0.16).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MassAdaptiveConfig {
+    /// The velocity observer's `G_D` (1/s).
+    pub gd: f64,
+    /// The velocity observer's `G_P` (1/s^2).
+    pub gp: f64,
+    /// The FDO's `sigma` (1/s).
+    pub sigma: f64,
+    /// The FDO's adaptation gain `gamma` (1/s).
+    pub gamma: f64,
+    /// The payload mass error's adaptation gain (1/s); with `gamma` it must
+    /// stay below the Routh bound.
+    pub mass_adaptation_gain: f64,
+    /// The largest mass error the estimate may take (a fraction).
+    pub mass_error_limit: f64,
+}
+
+impl Default for MassAdaptiveConfig {
+    fn default() -> Self {
+        Self {
+            gd: 70.0,
+            gp: 2500.0,
+            sigma: 100.0,
+            gamma: 700.0,
+            mass_adaptation_gain: 350.0,
+            mass_error_limit: 0.5,
         }
     }
 }
@@ -198,18 +242,19 @@ impl ControllerConfig {
                 other => other,
             },
         )?;
+        let own = &self.fdorts_m;
+        let own_gd = range("fdorts_m.gd", own.gd, 1e-3, 1e5)?;
+        let own_gp = range("fdorts_m.gp", own.gp, 1e-3, 1e7)?;
+        let own_sigma = range("fdorts_m.sigma", own.sigma, 1e-3, 1e5)?;
+        let own_bound = gamma_stability_bound(own_sigma, own_gd, own_gp);
+        range("fdorts_m.gamma", own.gamma, 1e-6, own_bound)?;
         range(
-            "disturbance_observer.mass_adaptation_gain",
-            fdo.mass_adaptation_gain,
+            "fdorts_m.mass_adaptation_gain",
+            own.mass_adaptation_gain,
             0.0,
-            bound,
+            own_bound,
         )?;
-        range(
-            "disturbance_observer.mass_error_limit",
-            fdo.mass_error_limit,
-            0.0,
-            0.9,
-        )?;
+        range("fdorts_m.mass_error_limit", own.mass_error_limit, 0.0, 0.9)?;
         range(
             "disturbance_observer.leakage_per_s",
             fdo.leakage_per_s,
@@ -250,6 +295,32 @@ impl ControllerConfig {
         range("shaper.ad", self.shaper.ad, 0.0, 1e4)?;
         range("shaper.reserve_n", self.shaper.reserve_n, 0.0, 1e7)?;
         Ok(())
+    }
+}
+
+impl ControllerConfig {
+    /// This config with FDORTS-M's estimator gains in place of the paper's,
+    /// refused when `gamma + mass_adaptation_gain` is not below their Routh bound.
+    fn with_mass_adaptive_estimator(mut self) -> Result<Self, ControlError> {
+        let own = self.fdorts_m;
+        let bound = gamma_stability_bound(own.sigma, own.gd, own.gp);
+        if own.gamma + own.mass_adaptation_gain >= bound {
+            return Err(ControlError::Config(ConfigError::Inconsistent {
+                key: "controller.fdorts_m.mass_adaptation_gain".into(),
+                reason: format!(
+                    "gamma + mass_adaptation_gain = {} + {} must stay below {bound:.2}, the \
+                     Routh bound for sigma = {}, gd = {}, gp = {}",
+                    own.gamma, own.mass_adaptation_gain, own.sigma, own.gd, own.gp
+                ),
+            }));
+        }
+        self.velocity_observer = VelocityObserverGains {
+            gd: own.gd,
+            gp: own.gp,
+        };
+        self.disturbance_observer.sigma = own.sigma;
+        self.disturbance_observer.gamma = own.gamma;
+        Ok(self)
     }
 }
 
@@ -338,22 +409,11 @@ impl Controller {
     ) -> Result<Self, ControlError> {
         config.validate()?;
         model.check_force_driven(platform::FORCE_CONTROLLER_USERS)?;
-        let fdo = &config.disturbance_observer;
-        let bound = gamma_stability_bound(
-            fdo.sigma,
-            config.velocity_observer.gd,
-            config.velocity_observer.gp,
-        );
-        if features.mass_adaptation && fdo.gamma + fdo.mass_adaptation_gain >= bound {
-            return Err(ControlError::Config(ConfigError::Inconsistent {
-                key: "controller.disturbance_observer.mass_adaptation_gain".into(),
-                reason: format!(
-                    "gamma + mass_adaptation_gain = {} + {} must stay below {bound:.2}, the \
-                     Routh bound, for a scheme that adapts the mass (FDORTS-M)",
-                    fdo.gamma, fdo.mass_adaptation_gain
-                ),
-            }));
-        }
+        let config = if features.mass_adaptation {
+            config.with_mass_adaptive_estimator()?
+        } else {
+            config
+        };
         let mut forward_kinematics =
             ForwardKinematics::new().with_stroke_margin(config.fk_stroke_margin_m);
         let pose = forward_kinematics.solve(&model, measured_length_m)?;
@@ -366,7 +426,7 @@ impl Controller {
         });
         let shaper = features
             .shaping
-            .map(|mode| TrajectoryShaper::new(mode, config.shaper, &pose));
+            .map(|mode| TrajectoryShaper::new(&model, mode, config.shaper, &pose));
         let force_allocation = if features.force_allocation {
             Some(ForceAllocation::new(&model).ok_or(ControlError::Config(
                 ConfigError::Inconsistent {
@@ -571,8 +631,8 @@ impl Controller {
         let at_end_stop = self.at_end_stop(measured_length_m);
         if let Some(observer) = self.disturbance_observer.as_mut() {
             let force_error = dynamics.mass_times(&observer.observation_error(&velocity_estimate));
-            // The mass error adapts on clipped ticks too: the clipping is known
-            // (`f = sat(u)`), and a heavier plant is what makes the legs clip.
+            // The mass error adapts on the ticks the fuzzy weights do: adapting
+            // on clipped ticks too was tried and tracked worse.
             if self.features.mass_adaptation
                 && !at_end_stop
                 && self.commands_applied
@@ -580,7 +640,7 @@ impl Controller {
             {
                 // Normalised gradient: a loop gain of at most
                 // `mass_adaptation_gain` on any leg, as the fuzzy weights' `gamma`.
-                let config = &self.config.disturbance_observer;
+                let config = &self.config.fdorts_m;
                 let weight_share_n = self.model.mass_kg() * self.model.gravity_mps2() / 6.0;
                 let norm = mass_regressor
                     .norm_squared()

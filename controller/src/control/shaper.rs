@@ -16,10 +16,19 @@
 //!   `|s J^-T M a + J^-T H| <= budget` on every leg, and `a_mod = s a`. The
 //!   acceleration keeps its direction and only loses magnitude. If gravity alone
 //!   is over budget (s = 0 is not enough) it falls back to per-leg clamping.
+//! - [`ShapingMode::LeastDistortion`]: `a_mod = a + delta` with the `delta` that
+//!   minimises `delta' W delta`, `W = diag(m, m, m, I_xx, I_yy, I_zz)`, subject to
+//!   `|F + J^-T M delta| <= budget` on every leg: the QP of
+//!   [`super::force_allocation`], applied to the shaped motion rather than to the
+//!   law's forces. It may turn the acceleration, but changes it least by the
+//!   payload's kinetic-energy measure. If the QP fails it falls back to per-leg
+//!   clamping.
 //!
 //! Then `X_mod` and `Xdot_mod` integrate `a_mod` (semi-implicit Euler).
 
 use serde::{Deserialize, Serialize};
+
+use super::force_allocation::ForceAllocation;
 
 use platform::{
     EulerSines, LegVector, PlatformModel, Pose, Twist, advance_pose_with, pose_difference_as_twist,
@@ -33,6 +42,9 @@ pub enum ShapingMode {
     PerLeg,
     /// Scale the whole acceleration, keeping its direction.
     DirectionPreserving,
+    /// The acceleration nearest the wanted one, in the payload's kinetic-energy
+    /// metric, whose forces are within budget (a QP).
+    LeastDistortion,
 }
 
 /// Pull-back gains of eq. 26 and the force reserve.
@@ -71,22 +83,34 @@ pub struct ShapedReference {
 }
 
 /// The shaper's state: the modified trajectory `X_mod`, `Xdot_mod`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct TrajectoryShaper {
     mode: ShapingMode,
     config: ShaperConfig,
     pose: Pose,
     twist: Twist,
+    /// The QP of [`ShapingMode::LeastDistortion`].
+    allocation: Option<ForceAllocation>,
 }
 
 impl TrajectoryShaper {
-    /// Starts the modified trajectory at `pose`, at rest.
-    pub fn new(mode: ShapingMode, config: ShaperConfig, pose: &Pose) -> Self {
+    /// Starts the modified trajectory at `pose`, at rest, for `model`'s payload.
+    pub fn new(
+        model: &PlatformModel,
+        mode: ShapingMode,
+        config: ShaperConfig,
+        pose: &Pose,
+    ) -> Self {
+        let allocation = match mode {
+            ShapingMode::LeastDistortion => ForceAllocation::new(model),
+            ShapingMode::PerLeg | ShapingMode::DirectionPreserving => None,
+        };
         Self {
             mode,
             config,
             pose: *pose,
             twist: Twist::zeros(),
+            allocation,
         }
     }
 
@@ -135,15 +159,27 @@ impl TrajectoryShaper {
         let (acceleration, shaped_force, limited) = if within(&required) {
             (wanted, required, false)
         } else {
+            let least = match (self.mode, self.allocation.as_mut()) {
+                (ShapingMode::LeastDistortion, Some(allocation)) => {
+                    let per_acceleration = model.leg_forces_per_acceleration(&legs)?;
+                    allocation
+                        .allocate_within(&required, &budget, |axis| {
+                            per_acceleration.column(axis).into_owned()
+                        })
+                        .map(|(forces, change)| (wanted + Twist::from(change), forces))
+                }
+                _ => None,
+            };
             let scale = match self.mode {
                 ShapingMode::DirectionPreserving => {
                     direction_scale(&dynamic_force, &bias_force, &budget)
                 }
-                ShapingMode::PerLeg => None,
+                ShapingMode::PerLeg | ShapingMode::LeastDistortion => None,
             };
-            match scale {
-                Some(scale) => (wanted * scale, dynamic_force * scale + bias_force, true),
-                None => {
+            match (least, scale) {
+                (Some((acceleration, forces)), _) => (acceleration, forces, true),
+                (None, Some(scale)) => (wanted * scale, dynamic_force * scale + bias_force, true),
+                (None, None) => {
                     let clamped =
                         LegVector::from_fn(|leg, _| required[leg].clamp(-budget[leg], budget[leg]));
                     let wrench = legs.wrench_from_leg_forces(&clamped);

@@ -5,6 +5,7 @@ mod control_config;
 mod force_allocation;
 mod integration_accuracy;
 mod mass_adaptation;
+mod model_error;
 mod observers;
 mod shaper;
 mod support;

@@ -33,7 +33,9 @@ fn the_mass_estimate_converges_to_the_plants_mass_error() {
             PlantConfig::default(),
             Scheme::FdoRtsMass.features(),
         );
-        for tick in 0..6000 {
+        // The fuzzy weights take a share of the force error first and hand it
+        // over as the motion goes on: -0.066 after 6 s, -0.0997 after 30 s.
+        for tick in 0..30_000 {
             let output = closed
                 .tick(&translation(f64::from(tick) * 1e-3))
                 .expect("step");
@@ -79,7 +81,7 @@ fn without_a_mass_error_the_estimate_stays_near_zero_and_other_schemes_have_none
 fn a_mass_gain_over_the_routh_bound_is_refused_naming_the_key() {
     let model = reference();
     let mut config = controller::ControllerConfig::default();
-    config.disturbance_observer.mass_adaptation_gain = 60.0; // 100 + 60 > 155.6
+    config.fdorts_m.mass_adaptation_gain = 4100.0; // 700 + 4100 > 4723.2
     let lengths = model
         .inverse_kinematics(&Pose::zeros())
         .expect("ik")
@@ -87,8 +89,8 @@ fn a_mass_gain_over_the_routh_bound_is_refused_naming_the_key() {
     let error = controller::Controller::new(model.clone(), config, Scheme::FdoRtsMass, &lengths)
         .expect_err("over the bound");
     let text = error.to_string();
-    assert!(text.contains("mass_adaptation_gain"), "{text}");
-    assert!(text.contains("155.56"), "{text}");
+    assert!(text.contains("fdorts_m.mass_adaptation_gain"), "{text}");
+    assert!(text.contains("4723.18"), "{text}");
     // The paper's schemes do not use it, so the same config is theirs to run.
     assert!(controller::Controller::new(model, config, Scheme::FdoRts, &lengths).is_ok());
 }
