@@ -88,6 +88,21 @@ impl Constraints for LegForceBounds {
     }
 }
 
+/// The QP's weights on the acceleration change, `diag(m, m, m, I_xx, I_yy, I_zz)`
+/// of `model`'s payload.
+pub fn kinetic_energy_weights(model: &PlatformModel) -> [f64; 6] {
+    let inertia = model.inertia_kg_m2();
+    let mass = model.mass_kg();
+    [
+        mass,
+        mass,
+        mass,
+        inertia[(0, 0)],
+        inertia[(1, 1)],
+        inertia[(2, 2)],
+    ]
+}
+
 /// The QP and its work space, made once per controller.
 #[derive(Debug, Clone)]
 pub struct ForceAllocation {
@@ -102,16 +117,7 @@ pub struct ForceAllocation {
 impl ForceAllocation {
     /// For `model`'s payload; `None` if its mass or inertia is not positive.
     pub fn new(model: &PlatformModel) -> Option<Self> {
-        let inertia = model.inertia_kg_m2();
-        let mass = model.mass_kg();
-        let weights = [
-            mass,
-            mass,
-            mass,
-            inertia[(0, 0)],
-            inertia[(1, 1)],
-            inertia[(2, 2)],
-        ];
+        let weights = kinetic_energy_weights(model);
         let hessian = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&weights));
         Some(Self {
             solver: DualActiveSet::new(&hessian)?,

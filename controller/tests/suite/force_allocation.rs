@@ -1,6 +1,6 @@
 //! The QP baseline's force allocation against cases solved independently.
 
-use controller::control::force_allocation::ForceAllocation;
+use controller::control::force_allocation::{ForceAllocation, kinetic_energy_weights};
 use platform::{LegVector, PlatformConfig};
 use proptest::prelude::*;
 
@@ -8,15 +8,7 @@ fn allocation() -> (ForceAllocation, f64, [f64; 6]) {
     let model = PlatformConfig::reference_hexapod()
         .validate()
         .expect("valid");
-    let inertia = model.inertia_kg_m2();
-    let weights = [
-        model.mass_kg(),
-        model.mass_kg(),
-        model.mass_kg(),
-        inertia[(0, 0)],
-        inertia[(1, 1)],
-        inertia[(2, 2)],
-    ];
+    let weights = kinetic_energy_weights(&model);
     (
         ForceAllocation::new(&model).expect("allocation"),
         model.force_limit_n(),

@@ -1,5 +1,6 @@
 //! The trajectory shaper never demands more than the budget.
 
+use controller::control::force_allocation::kinetic_energy_weights;
 use controller::{ShaperConfig, ShapingMode, TrajectoryShaper};
 use platform::{LegVector, Pose, TaskTrajectory, Twist};
 use proptest::prelude::*;
@@ -103,20 +104,6 @@ fn direction_preserving_mode_keeps_the_direction_and_per_leg_mode_turns_it() {
     );
 }
 
-/// The payload's kinetic-energy weights, `diag(m, m, m, I_xx, I_yy, I_zz)`.
-fn kinetic_weights(model: &platform::PlatformModel) -> [f64; 6] {
-    let inertia = model.inertia_kg_m2();
-    let mass = model.mass_kg();
-    [
-        mass,
-        mass,
-        mass,
-        inertia[(0, 0)],
-        inertia[(1, 1)],
-        inertia[(2, 2)],
-    ]
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(96))]
 
@@ -150,7 +137,7 @@ proptest! {
         let inside = |forces: &LegVector, slack: f64| {
             (0..6).all(|leg| forces[leg].abs() <= budget[leg] * (1.0 + slack) + 1e-6)
         };
-        let weights = kinetic_weights(&model);
+        let weights = kinetic_energy_weights(&model);
         let cost = |acceleration: &Twist| {
             (0..6).map(|axis| weights[axis] * (acceleration[axis] - wanted[axis]).powi(2)).sum::<f64>()
         };
