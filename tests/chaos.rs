@@ -148,6 +148,10 @@ struct Watch {
     max_speed_at: Option<Instant>,
     max_speed_change_at: Option<Instant>,
     last: Option<LegFeedback>,
+    /// Every 10 ms window: when the monitor saw it, the plant's time, the leg
+    /// speeds and whether the plant followed the controller, for a failure to
+    /// show what happened around its worst moment.
+    windows: Vec<(Instant, f64, [f64; 6], bool)>,
 }
 
 /// Checks every leg reading until `stop`.
@@ -199,6 +203,9 @@ fn monitor(instance: String, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<W
                         }
                         last_speed = Some(speed);
                         window = Some((time_s, reading.leg_length_m));
+                        watch
+                            .windows
+                            .push((Instant::now(), time_s, speed, reading.following()));
                     }
                     Some(_) => {}
                     None => window = Some((time_s, reading.leg_length_m)),
@@ -217,8 +224,10 @@ struct Server {
     instance: String,
     native: String,
     stages: Vec<Option<Process>>,
-    /// Output of the stage processes that have exited.
-    finished: Vec<(String, bool, Vec<String>)>,
+    /// When each running stage's process was started.
+    spawned: Vec<Instant>,
+    /// Output of the stage processes that have exited, with when each started.
+    finished: Vec<(String, bool, Vec<String>, Instant)>,
 }
 
 impl Server {
@@ -235,6 +244,7 @@ impl Server {
         if name == "input" {
             args.extend(["--native", &self.native]);
         }
+        self.spawned[index] = Instant::now();
         self.stages[index] = Some(Process::start(&args));
     }
 
@@ -247,7 +257,8 @@ impl Server {
                 .is_some_and(|stage| stage.child.try_wait().expect("status").is_some());
             if exited {
                 let (ok, lines) = self.stages[index].take().expect("stage").wait();
-                self.finished.push((name.to_string(), ok, lines));
+                self.finished
+                    .push((name.to_string(), ok, lines, self.spawned[index]));
                 self.start_stage(index);
                 restarted += 1;
             }
@@ -300,6 +311,7 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
         instance: instance.clone(),
         native: "0".into(),
         stages: (0..STAGES.len()).map(|_| None).collect(),
+        spawned: vec![Instant::now(); STAGES.len()],
         finished: Vec::new(),
     };
     for index in 0..STAGES.len() {
@@ -316,14 +328,16 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
     server.wait_until_active(Duration::from_secs(60));
 
     let mut counts = std::collections::BTreeMap::<String, u32>::new();
-    let mut events: Vec<(Instant, String)> = Vec::new();
-    let mut count = |what: String| {
-        events.push((Instant::now(), what.clone()));
+    // Each fault with when it began and when it ended.
+    let mut events: Vec<(Instant, Instant, String)> = Vec::new();
+    let mut count = |began: Instant, what: String| {
+        events.push((began, Instant::now(), what.clone()));
         *counts.entry(what).or_default() += 1;
     };
     let started = Instant::now();
     let mut restarts = 0;
     while started.elapsed().as_secs_f64() < chaos_s as f64 {
+        let began = Instant::now();
         let fault = rng.random_range(0..5);
         let lasts = Duration::from_millis(rng.random_range(100..2500));
         match fault {
@@ -331,7 +345,7 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
                 // SIGKILL a stage other than the plant; it is started again.
                 let index = rng.random_range(1..STAGES.len());
                 server.signal(index, libc::SIGKILL);
-                count(format!("SIGKILL {}", STAGES[index]));
+                count(began, format!("SIGKILL {}", STAGES[index]));
                 std::thread::sleep(lasts);
             }
             1 => {
@@ -345,22 +359,22 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
                 server.signal(index, libc::SIGSTOP);
                 std::thread::sleep(stopped);
                 server.signal(index, libc::SIGCONT);
-                count(format!("SIGSTOP {}", STAGES[index]));
+                count(began, format!("SIGSTOP {}", STAGES[index]));
             }
             2 => {
                 mode.store(SEND_NOTHING, Ordering::Relaxed);
                 std::thread::sleep(lasts);
-                count("input cut".into());
+                count(began, "input cut".into());
             }
             3 => {
                 mode.store(SEND_FLOOD, Ordering::Relaxed);
                 std::thread::sleep(lasts.min(Duration::from_millis(1000)));
-                count("input flood".into());
+                count(began, "input flood".into());
             }
             _ => {
                 mode.store(SEND_BAD, Ordering::Relaxed);
                 std::thread::sleep(lasts);
-                count("bad datagrams".into());
+                count(began, "bad datagrams".into());
             }
         }
         mode.store(SEND_NORMAL, Ordering::Relaxed);
@@ -378,7 +392,7 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
     for (index, stage) in server.stages.iter_mut().enumerate() {
         if let Some(mut stage) = stage.take() {
             let (ok, lines) = stage.wait();
-            outcome.push((STAGES[index].to_string(), ok, lines));
+            outcome.push((STAGES[index].to_string(), ok, lines, server.spawned[index]));
         }
     }
     stop.store(true, Ordering::Relaxed);
@@ -396,8 +410,19 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
         .solve(&config.model, &LegVector::from(last.leg_length_m))
         .expect("forward kinematics");
     let final_pose_offset = pipeline::serve::offset_from_neutral(final_pose.as_slice());
-    for (stage, ok, lines) in &outcome {
-        let tail = &lines[lines.len().saturating_sub(6)..];
+    let too_fast = watch.max_speed_mps >= MAX_LEG_SPEED_MPS
+        || watch.max_speed_change_mps >= MAX_LEG_SPEED_CHANGE_MPS;
+    for (stage, ok, lines, spawned) in outcome.iter().chain(server.finished.iter()) {
+        let shown = if too_fast { 200 } else { 6 };
+        let tail = &lines[lines.len().saturating_sub(shown)..];
+        // On the monitor's time line, roughly: each stage's clock starts as
+        // its process does.
+        let spawned_s = if *spawned > started {
+            spawned.duration_since(started).as_secs_f64()
+        } else {
+            -started.duration_since(*spawned).as_secs_f64()
+        };
+        println!("{stage} started at {spawned_s:.3} s (monitor's time)");
         println!(
             "{stage} exited {}: {tail:#?}",
             if *ok { "ok" } else { "with an error" }
@@ -428,23 +453,43 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
         let Some(at) = at else { continue };
         let near: Vec<String> = events
             .iter()
-            .filter(|(when, _)| {
+            .filter(|(_, when, _)| {
                 let apart = if *when > at { *when - at } else { at - *when };
                 apart < Duration::from_secs(4)
             })
-            .map(|(when, fault)| {
+            .map(|(began, when, fault)| {
+                let from_s = began.duration_since(started).as_secs_f64();
                 let offset_s = when.duration_since(started).as_secs_f64();
-                format!("{fault} ended at {offset_s:.1} s")
+                format!("{fault} from {from_s:.2} s, ended at {offset_s:.2} s")
             })
             .collect();
         let at_s = at.saturating_duration_since(started).as_secs_f64();
         println!("{what} at {at_s:.1} s; faults ending within 4 s of it: {near:?}");
+        // The leg speeds from 0.3 s before to 0.1 s after, when they are too high.
+        if watch.max_speed_mps >= MAX_LEG_SPEED_MPS
+            || watch.max_speed_change_mps >= MAX_LEG_SPEED_CHANGE_MPS
+        {
+            for (seen, plant_s, speed, following) in &watch.windows {
+                let offset_s = seen.saturating_duration_since(started).as_secs_f64();
+                if (at_s - 0.3..=at_s + 0.1).contains(&offset_s) {
+                    println!(
+                        "  seen {offset_s:.3} s, plant {plant_s:.3} s, {}: speeds {:.3?} m/s",
+                        if *following {
+                            "following"
+                        } else {
+                            "not following"
+                        },
+                        speed
+                    );
+                }
+            }
+        }
     }
     let said = |name: &str| {
         outcome
             .iter()
-            .filter(|(stage, _, _)| stage == name)
-            .flat_map(|(_, _, lines)| lines.iter().cloned())
+            .filter(|(stage, _, _, _)| stage == name)
+            .flat_map(|(_, _, lines, _)| lines.iter().cloned())
             .collect::<Vec<String>>()
     };
     assert!(
@@ -484,7 +529,7 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
         "{:#?}",
         outcome
             .iter()
-            .map(|(stage, ok, lines)| (stage, ok, lines.len(), lines.last()))
+            .map(|(stage, ok, lines, _)| (stage, ok, lines.len(), lines.last()))
             .collect::<Vec<_>>()
     );
 }

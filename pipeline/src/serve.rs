@@ -436,7 +436,7 @@ pub struct ControllerLoop<T: Transport> {
     /// Whether a stop that faded the platform out has parked it.
     park_check: ParkCheck,
     /// When the last tick ran: a controller held up for longer than the
-    /// plant waits for commands starts over.
+    /// plant waits for commands starts over, if the plant has taken over.
     last_tick_s: Option<f64>,
     input_counts: InputStatus,
     status: ControllerStatus,
@@ -500,12 +500,27 @@ impl<T: Transport> Periodic for ControllerLoop<T> {
         let newest_feedback = self.feedback_seen.update(self.feedback_in.latest()?, now_s);
         let held_up_s = self.last_tick_s.map_or(0.0, |last_s| now_s - last_s);
         self.last_tick_s = Some(now_s);
-        if held_up_s > COMMAND_TIMEOUT_S && self.running.take().is_some() {
-            // The plant has parked the platform meanwhile, and this state
-            // (shaped trajectory, observers, engagement) is that old.
-            let text = format!(
-                "held up for {held_up_s:.3} s: the plant has taken over; starting over from the measured legs"
-            );
+        if held_up_s > COMMAND_TIMEOUT_S && self.running.is_some() {
+            // Whether the plant took over meanwhile is what its newest reading
+            // says. If it did, this state (shaped trajectory, observers,
+            // engagement) is that old, and the platform has moved on without
+            // it. A stall of the whole machine holds the plant up too: it then
+            // never took over, its platform has not moved on in its own time,
+            // and starting over at rest under a moving platform would jolt it.
+            let taken_over = self
+                .feedback_seen
+                .get()
+                .is_some_and(|feedback| !feedback.following());
+            let text = if taken_over {
+                self.running = None;
+                format!(
+                    "held up for {held_up_s:.3} s: the plant has taken over; starting over from the measured legs"
+                )
+            } else {
+                format!(
+                    "held up for {held_up_s:.3} s, and the plant with it (it still follows the commands): carrying on"
+                )
+            };
             say(out, StageName::Controller, now_s, &text)?;
         }
         // Commanding a dead or frozen plant would claim what nobody does.

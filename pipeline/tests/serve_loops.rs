@@ -127,8 +127,9 @@ struct Lockstep<'a> {
     tasks: Vec<(&'a mut dyn Periodic, u64, bool)>,
     said: Vec<u8>,
     stop: Stop,
-    /// A task held up (as by SIGSTOP): its index, from and until when (s).
-    held: Option<(usize, f64, f64)>,
+    /// Tasks held up (as by SIGSTOP, or all of them by a stalled machine):
+    /// each one's index, from and until when (s).
+    held: Vec<(usize, f64, f64)>,
 }
 
 impl<'a> Lockstep<'a> {
@@ -138,7 +139,7 @@ impl<'a> Lockstep<'a> {
             tasks: tasks.into_iter().map(|task| (task, 0, false)).collect(),
             said: Vec::new(),
             stop: Stop::No,
-            held: None,
+            held: Vec::new(),
         }
     }
 
@@ -160,10 +161,9 @@ impl<'a> Lockstep<'a> {
             each_ms(now_s);
             for (index, (task, tick, done)) in self.tasks.iter_mut().enumerate() {
                 let period_s = task.period_s();
-                if let Some((held, from_s, until_s)) = self.held
-                    && held == index
-                    && (from_s..until_s).contains(&now_s)
-                {
+                if let Some(&(_, _, until_s)) = self.held.iter().find(|(held, from_s, until_s)| {
+                    *held == index && (*from_s..*until_s).contains(&now_s)
+                }) {
                     // Held up: it ticks again when let go, skipping what it missed.
                     *tick = ((until_s - 1e-9) / period_s).ceil() as u64;
                     continue;
@@ -653,7 +653,7 @@ fn a_held_up_controller_starts_over<T: Transport>(transport: T) {
     let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
     let (mut cueing, mut controller, mut plant) = simulated_stages(&context, &peers);
     let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller, &mut cueing]);
-    lockstep.held = Some((1, 3.0, 4.5));
+    lockstep.held = vec![(1, 3.0, 4.5)];
     let (mut legs, mut feed, mut offsets) =
         (LegMotion::default(), MotionFeed::default(), Vec::new());
     lockstep.run(12.0, |now_s| {
@@ -682,6 +682,59 @@ fn a_held_up_controller_starts_over<T: Transport>(transport: T) {
     );
     assert!(largest_offset(&offsets, 10.0..12.0) > 1e-3, "engaged again");
     legs.assert_smooth();
+}
+
+/// The whole machine stalls for 61 ms mid-swing (every stage held up at once,
+/// as a loaded machine does, and as the chaos test caught): the plant, held up
+/// too, never took over, so the controller carries on with its state rather
+/// than start over at rest under a moving platform. Starting over changed a
+/// leg's speed by 0.036 m/s in 10 ms here (0.108 in the chaos run); carrying
+/// on, 0.0094, as without the stall. Speeds are on the plant's own clock.
+fn a_stalled_machine_carries_on<T: Transport>(transport: T) {
+    let config = config();
+    let peers = PeerStates::new();
+    let context = context(&transport, &config, &peers);
+    let mut motions = transport.publisher::<AircraftMotion>().expect("publisher");
+    let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
+    let (mut cueing, mut controller, mut plant) = simulated_stages(&context, &peers);
+    let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller, &mut cueing]);
+    lockstep.held = (0..3).map(|task| (task, 1.5, 1.561)).collect();
+    let (mut legs, mut feed, mut offsets) =
+        (LegMotion::default(), MotionFeed::default(), Vec::new());
+    lockstep.run(6.0, |now_s| {
+        feed.feed(now_s, &mut motions, surge_swinging);
+        while let Some(feedback) = feedback_seen.receive().expect("receive") {
+            legs.see(&feedback, ipc::seconds_from_nanos(feedback.time_ns));
+            offsets.push((now_s, offset_from_neutral(&config, &feedback)));
+        }
+    });
+    let said = lockstep.said();
+    drop(lockstep);
+    println!("{said}");
+    assert!(said.contains("held up for 0.06"), "{said}");
+    assert!(said.contains("carrying on"), "{said}");
+    assert!(!said.contains("starting over"), "{said}");
+    assert!(!said.contains("controller lost"), "{said}");
+    assert!(
+        largest_offset(&offsets, 1.0..1.5) > 1e-3,
+        "the surge moved it"
+    );
+    legs.assert_smooth();
+    assert!(
+        legs.speed_change_mps < 0.02,
+        "leg speed change {} m/s per 10 ms",
+        legs.speed_change_mps
+    );
+}
+
+#[test]
+fn a_stalled_machine_carries_on_in_process() {
+    a_stalled_machine_carries_on(InProcess::new());
+}
+
+#[test]
+fn a_stalled_machine_carries_on_over_iceoryx2() {
+    a_stalled_machine_carries_on(iceoryx());
 }
 
 #[test]
