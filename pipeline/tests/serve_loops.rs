@@ -642,10 +642,16 @@ fn the_controller_stops_on_a_lost_or_frozen_plant<T: Transport>(transport: T, fr
     assert!(!said.contains("parked"), "{said}");
 }
 
-/// The controller is held up for 1.5 s (as by SIGSTOP) while the surge has
-/// moved the platform: the plant parks it itself, the controller starts over
-/// when it is let go, and engages again; no leg jumps at any point.
-fn a_held_up_controller_starts_over<T: Transport>(transport: T) {
+/// Flies `surge` on the simulated stages (plant, controller, cueing: tasks 0,
+/// 1 and 2) until `until_s` with the tasks in `held` held up; returns what the
+/// stages said, the legs' motion on the plant's own clock, and the offsets
+/// from neutral.
+fn surge_with_tasks_held<T: Transport>(
+    transport: T,
+    held: Vec<(usize, f64, f64)>,
+    surge: fn(f64) -> Option<f64>,
+    until_s: f64,
+) -> (String, LegMotion, Vec<(f64, f64)>) {
     let config = config();
     let peers = PeerStates::new();
     let context = context(&transport, &config, &peers);
@@ -653,19 +659,27 @@ fn a_held_up_controller_starts_over<T: Transport>(transport: T) {
     let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
     let (mut cueing, mut controller, mut plant) = simulated_stages(&context, &peers);
     let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller, &mut cueing]);
-    lockstep.held = vec![(1, 3.0, 4.5)];
+    lockstep.held = held;
     let (mut legs, mut feed, mut offsets) =
         (LegMotion::default(), MotionFeed::default(), Vec::new());
-    lockstep.run(12.0, |now_s| {
-        feed.feed(now_s, &mut motions, surge_from_1_s);
+    lockstep.run(until_s, |now_s| {
+        feed.feed(now_s, &mut motions, surge);
         while let Some(feedback) = feedback_seen.receive().expect("receive") {
-            legs.see(&feedback, now_s);
+            legs.see(&feedback, ipc::seconds_from_nanos(feedback.time_ns));
             offsets.push((now_s, offset_from_neutral(&config, &feedback)));
         }
     });
     let said = lockstep.said();
-    drop(lockstep);
     println!("{said}");
+    (said, legs, offsets)
+}
+
+/// The controller is held up for 1.5 s (as by SIGSTOP) while the surge has
+/// moved the platform: the plant parks it itself, the controller starts over
+/// when it is let go, and engages again; no leg jumps at any point.
+fn a_held_up_controller_starts_over<T: Transport>(transport: T) {
+    let (said, legs, offsets) =
+        surge_with_tasks_held(transport, vec![(1, 3.0, 4.5)], surge_from_1_s, 12.0);
     assert!(said.contains("plant: t = 3.0"), "{said}");
     assert!(said.contains("controller lost: parking"), "{said}");
     assert!(said.contains("held up for 1.5"), "{said}");
@@ -691,26 +705,8 @@ fn a_held_up_controller_starts_over<T: Transport>(transport: T) {
 /// leg's speed by 0.036 m/s in 10 ms here (0.108 in the chaos run); carrying
 /// on, 0.0094, as without the stall. Speeds are on the plant's own clock.
 fn a_stalled_machine_carries_on<T: Transport>(transport: T) {
-    let config = config();
-    let peers = PeerStates::new();
-    let context = context(&transport, &config, &peers);
-    let mut motions = transport.publisher::<AircraftMotion>().expect("publisher");
-    let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
-    let (mut cueing, mut controller, mut plant) = simulated_stages(&context, &peers);
-    let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller, &mut cueing]);
-    lockstep.held = (0..3).map(|task| (task, 1.5, 1.561)).collect();
-    let (mut legs, mut feed, mut offsets) =
-        (LegMotion::default(), MotionFeed::default(), Vec::new());
-    lockstep.run(6.0, |now_s| {
-        feed.feed(now_s, &mut motions, surge_swinging);
-        while let Some(feedback) = feedback_seen.receive().expect("receive") {
-            legs.see(&feedback, ipc::seconds_from_nanos(feedback.time_ns));
-            offsets.push((now_s, offset_from_neutral(&config, &feedback)));
-        }
-    });
-    let said = lockstep.said();
-    drop(lockstep);
-    println!("{said}");
+    let everything = (0..3).map(|task| (task, 1.5, 1.561)).collect();
+    let (said, legs, offsets) = surge_with_tasks_held(transport, everything, surge_swinging, 6.0);
     assert!(said.contains("held up for 0.06"), "{said}");
     assert!(said.contains("carrying on"), "{said}");
     assert!(!said.contains("starting over"), "{said}");
