@@ -296,9 +296,7 @@ impl ControllerConfig {
         range("shaper.reserve_n", self.shaper.reserve_n, 0.0, 1e7)?;
         Ok(())
     }
-}
 
-impl ControllerConfig {
     /// This config with FDORTS-M's estimator gains in place of the paper's,
     /// refused when `gamma + mass_adaptation_gain` is not below their Routh bound.
     fn with_mass_adaptive_estimator(mut self) -> Result<Self, ControlError> {
