@@ -212,7 +212,25 @@ impl Default for MassAdaptiveConfig {
 
 impl ControllerConfig {
     /// The `[controller]` table of a config file; the paper's gains when absent.
+    /// FDORTS-M's keys in their old place, `[controller.disturbance_observer]`,
+    /// are refused with where they went.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        let file = platform::parse_file(text)?;
+        let old_place = file
+            .get("controller")
+            .and_then(|controller| controller.get("disturbance_observer"))
+            .and_then(|observer| observer.as_table());
+        if let Some(key) = ["mass_adaptation_gain", "mass_error_limit"]
+            .into_iter()
+            .find(|key| old_place.is_some_and(|observer| observer.contains_key(*key)))
+        {
+            return Err(ConfigError::Inconsistent {
+                key: format!("controller.disturbance_observer.{key}"),
+                reason: format!(
+                    "FDORTS-M's keys moved to [controller.fdorts_m]: write `{key}` there"
+                ),
+            });
+        }
         platform::table_from_toml(text, "controller")
     }
 

@@ -100,3 +100,18 @@ fn the_reference_config_carries_the_paper_gains() {
         "{error}"
     );
 }
+
+#[test]
+fn fdorts_m_keys_in_their_old_table_are_refused_with_where_they_went() {
+    let old = "[controller.disturbance_observer]\nmass_adaptation_gain = 50.0\n";
+    let error = controller::ControllerConfig::from_toml(old).expect_err("old place");
+    let text = error.to_string();
+    assert!(
+        text.contains("controller.disturbance_observer.mass_adaptation_gain"),
+        "{text}"
+    );
+    assert!(text.contains("[controller.fdorts_m]"), "{text}");
+    let new = "[controller.fdorts_m]\nmass_adaptation_gain = 50.0\n";
+    let config = controller::ControllerConfig::from_toml(new).expect("new place");
+    assert_eq!(config.fdorts_m.mass_adaptation_gain, 50.0);
+}
