@@ -466,9 +466,7 @@ fn chaos_keeps_the_platform_safe_and_ends_parked() {
         let at_s = at.saturating_duration_since(started).as_secs_f64();
         println!("{what} at {at_s:.1} s; faults ending within 4 s of it: {near:?}");
         // The leg speeds from 0.3 s before to 0.1 s after, when they are too high.
-        if watch.max_speed_mps >= MAX_LEG_SPEED_MPS
-            || watch.max_speed_change_mps >= MAX_LEG_SPEED_CHANGE_MPS
-        {
+        if too_fast {
             for (seen, plant_s, speed, following) in &watch.windows {
                 let offset_s = seen.saturating_duration_since(started).as_secs_f64();
                 if (at_s - 0.3..=at_s + 0.1).contains(&offset_s) {

@@ -153,6 +153,21 @@ impl Browser {
         )
     }
 
+    /// Presses `button` with `token`, expects `status`, and waits until
+    /// `script` holds on the page.
+    async fn press_and_wait(
+        &self,
+        button: &str,
+        token: &str,
+        status: u64,
+        script: &str,
+        timeout: Duration,
+    ) {
+        let (answered, reply) = self.press(button, token).await;
+        assert_eq!(answered, status, "{button}: {reply}");
+        self.wait_for(script, timeout).await;
+    }
+
     /// A screenshot of the rig's canvas alone.
     async fn rig_screenshot(&self) -> Vec<u8> {
         let rig = self
@@ -332,10 +347,14 @@ async fn the_page_shows_the_rig_moving_and_its_controls_need_the_token() {
     let (status, reply) = browser.press("engage", &token).await;
     assert_eq!(status, 200, "{reply}");
     assert_eq!(reply["engagement"], json!("engaged"), "{reply}");
-    let (status, reply) = browser.press("park", &token).await;
-    assert_eq!(status, 202, "{reply}");
     browser
-        .wait_for("return dashboard.frame.engagement === 'parking'", timeout)
+        .press_and_wait(
+            "park",
+            &token,
+            202,
+            "return dashboard.frame.engagement === 'parking'",
+            timeout,
+        )
         .await;
     browser
         .wait_for("return dashboard.frame.engagement === 'parked'", timeout)
@@ -367,10 +386,14 @@ async fn the_page_shows_the_rig_moving_and_its_controls_need_the_token() {
             timeout,
         )
         .await;
-    let (status, reply) = browser.press("emergency", &token).await;
-    assert_eq!(status, 202, "{reply}");
     browser
-        .wait_for("return dashboard.frame.engagement === 'parked'", timeout)
+        .press_and_wait(
+            "emergency",
+            &token,
+            202,
+            "return dashboard.frame.engagement === 'parked'",
+            timeout,
+        )
         .await;
     // The run ends once parked; the page says it lost the stream.
     let (succeeded, lines) = fly.wait();
@@ -596,18 +619,20 @@ async fn a_crank_arm_rig_shows_its_arms_and_parks_from_the_page() {
         .await;
     assert!(points.as_u64().expect("a count") > 600, "{points}");
 
-    let (status, reply) = browser.press("park", &token).await;
-    assert_eq!(status, 202, "{reply}");
     browser
-        .wait_for(
+        .press_and_wait(
+            "park",
+            &token,
+            202,
             "return dashboard.frame.engagement === 'parked' && dashboard.frame.held",
             timeout,
         )
         .await;
-    let (status, reply) = browser.press("engage", &token).await;
-    assert_eq!(status, 202, "{reply}");
     browser
-        .wait_for(
+        .press_and_wait(
+            "engage",
+            &token,
+            202,
             "return dashboard.frame.engagement === 'engaged' && !dashboard.frame.held",
             timeout,
         )
