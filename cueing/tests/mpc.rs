@@ -3,9 +3,10 @@
 //! fallback to the classical washout, determinism and config errors. (No
 //! allocation per step: tests/perception.rs, which has the counting allocator.)
 
+use cueing::perception::VestibularModel;
 use cueing::{
     AircraftInput, CueInput, CueOutput, CueingConfig, MotionLimits, MpcConfig, MpcCueing,
-    WashoutConfig,
+    PerceptionConfig, WashoutConfig,
 };
 use platform::{ConfigError, PlatformConfig, PlatformModel};
 
@@ -187,10 +188,13 @@ fn references_are_continuous_and_inside_the_envelope() {
 }
 
 #[test]
-fn a_sustained_surge_or_sway_is_tilted_in_slowly_and_held() {
+fn a_sustained_surge_or_sway_is_tilted_in_below_perception_and_held() {
     // Surge tilts in pitch (twist 4) towards +asin(s f/g), sway in roll (twist
     // 3) towards -asin(s f/g), with s the axis's specific-force scale;
-    // translation is x (0) and y (1).
+    // translation is x (0) and y (1). The tilt's rotation, through the canal
+    // model the scores use (not the MPC's own copy), stays under the axis's
+    // perception threshold.
+    let thresholds = PerceptionConfig::default().thresholds();
     for (force_axis, rotation_axis, translation_axis, sign) in [(0, 4, 0, 1.0), (1, 3, 1, -1.0)] {
         let mut stage = mpc(&MpcConfig::default(), &envelope());
         let mut force = [0.0, 0.0, -G];
@@ -207,13 +211,24 @@ fn a_sustained_surge_or_sway_is_tilted_in_slowly_and_held() {
             .iter()
             .map(|o| o.reference.twist[rotation_axis].abs())
             .fold(0.0, f64::max);
+        let mut pilot = VestibularModel::new(stage.dt_s(), &[0.0, 0.0, -G]).expect("model");
+        let most_felt = outputs
+            .iter()
+            .map(|o| {
+                let w = &o.reference.twist;
+                pilot
+                    .step(&[0.0, 0.0, -G], &[w[3], w[4], w[5]])
+                    .angular_velocity_rad_s[rotation_axis - 3]
+                    .abs()
+            })
+            .fold(0.0, f64::max);
+        let threshold = thresholds[rotation_axis];
         eprintln!(
-            "force axis {force_axis}, after 30 s: tilt {:.4} rad (asin(f/g) {expected:.4}), translation {:.4} m; fastest tilt rate {fastest_tilt:.4} rad/s",
+            "force axis {force_axis}, after 30 s: tilt {:.4} rad (asin(f/g) {expected:.4}), translation {:.4} m; fastest tilt rate {fastest_tilt:.4} rad/s, felt at most {most_felt:.4} rad/s (threshold {threshold})",
             last.pose[rotation_axis], last.pose[translation_axis]
         );
         assert!((last.pose[rotation_axis] - expected).abs() < 0.1 * expected.abs());
-        // The canal cost keeps the tilt rate below the 3 deg/s rotation threshold.
-        assert!(fastest_tilt < 3f64.to_radians(), "{fastest_tilt}");
+        assert!(most_felt < threshold, "{most_felt} against {threshold}");
         assert!(last.pose[translation_axis].abs() < 0.02);
         assert_eq!(stage.fallback_steps(), 0);
     }
@@ -463,6 +478,14 @@ fn config_errors_name_the_key() {
         "cueing.mpc.first_block_s",
     );
     expect_key("[cueing.mpc]\nhorizon = 3.0", "horizon");
+    expect_key(
+        "[cueing.mpc]\nangular_velocity_dead_zone_rad_s = [0.05, 0.0, 0.04]",
+        "cueing.mpc.angular_velocity_dead_zone_rad_s[1]",
+    );
+    expect_key(
+        "[cueing.mpc]\nangular_velocity_excess_weight = [1e5, 1e5, -1.0]",
+        "cueing.mpc.angular_velocity_excess_weight[2]",
+    );
     let parsed = CueingConfig::from_toml("[cueing]\nalgorithm = \"mpc\"\n[cueing.mpc]\nblocks = 8")
         .expect("valid");
     assert_eq!(parsed.algorithm, cueing::Algorithm::Mpc);

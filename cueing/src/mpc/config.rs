@@ -72,6 +72,12 @@ pub struct MpcConfig {
     pub specific_force_weight: Axes,
     /// Weight on the perceived angular-velocity error, per axis (1/(rad/s)^2).
     pub angular_velocity_weight: Axes,
+    /// Perceived angular-velocity error the pilot is taken not to feel, per
+    /// axis (rad/s): beyond it, `angular_velocity_excess_weight` applies.
+    pub angular_velocity_dead_zone_rad_s: Axes,
+    /// Weight on the perceived angular-velocity error beyond the dead zone,
+    /// per axis (1/(rad/s)^2).
+    pub angular_velocity_excess_weight: Axes,
     /// Washout weight on the pose, x y z roll pitch yaw (1/m^2, 1/rad^2).
     pub position_weight: [f64; 6],
     /// Washout weight on the pose rate.
@@ -93,7 +99,9 @@ pub struct MpcConfig {
 
 impl Default for MpcConfig {
     /// Tuned on the corpus's tuning flights (tests/flights) by the perception
-    /// score; heave is not cued (its onsets were mostly of the wrong sign).
+    /// score and the wrong-sign seconds; heave is not cued (its onsets were
+    /// mostly of the wrong sign), nor is roll rate (the platform's roll is
+    /// left to tilt coordination, within the dead zone).
     fn default() -> Self {
         Self {
             horizon_s: 3.0,
@@ -101,16 +109,19 @@ impl Default for MpcConfig {
             first_block_s: 0.02,
             specific_force_scale: [1.0, 1.0, 0.0],
             specific_force_limit_mps2: [5.0; 3],
-            angular_velocity_scale: [0.5; 3],
+            angular_velocity_scale: [0.0, 0.55, 0.55],
             angular_velocity_limit_rad_s: [0.5; 3],
-            specific_force_weight: [2.5, 2.5, 1.25],
-            angular_velocity_weight: [3000.0, 3000.0, 600.0],
-            position_weight: [3.0, 3.0, 12.0, 1.0, 1.0, 10.0],
-            velocity_weight: [1.0, 1.0, 4.0, 1.0, 1.0, 1.0],
-            jerk_weight: [0.1; 6],
+            specific_force_weight: [4.0, 6.0, 1.25],
+            angular_velocity_weight: [100.0, 100.0, 20.0],
+            // 0.9 of the rotation thresholds (Reid and Nahon 1985).
+            angular_velocity_dead_zone_rad_s: [0.0472, 0.0565, 0.0409],
+            angular_velocity_excess_weight: [1e5; 3],
+            position_weight: [0.9, 0.9, 12.0, 0.7, 0.7, 10.0],
+            velocity_weight: [0.3, 0.3, 4.0, 1.0, 1.0, 1.0],
+            jerk_weight: [0.15; 6],
             leg_acceleration_limit_mps2: 10.0,
             linearisation_margin_m: 0.003,
-            max_iterations: 60,
+            max_iterations: 200,
             fallback_frequency_rad_s: 6.0,
         }
     }
@@ -194,6 +205,18 @@ impl MpcConfig {
             &self.angular_velocity_weight,
             0.0,
             1e6,
+        )?;
+        each(
+            "angular_velocity_dead_zone_rad_s",
+            &self.angular_velocity_dead_zone_rad_s,
+            1e-4,
+            1.0,
+        )?;
+        each(
+            "angular_velocity_excess_weight",
+            &self.angular_velocity_excess_weight,
+            1e-3,
+            1e9,
         )?;
         each("position_weight", &self.position_weight, 0.0, 1e6)?;
         each("velocity_weight", &self.velocity_weight, 0.0, 1e6)?;

@@ -9,7 +9,9 @@
 //! from gravity in the model; the canals driven by the Euler rates; and the
 //! same organs driven by the aircraft's motion, held constant over the horizon.
 //! The cost integrates the perceived specific-force and angular-velocity
-//! errors, the washout terms `p' W_p p + v' W_v v` and the jerk. Move blocking:
+//! errors, the angular-velocity error beyond a dead zone at the perception
+//! thresholds (a slack per block end and axis, heavily weighted), the washout
+//! terms `p' W_p p + v' W_v v` and the jerk. Move blocking:
 //! `blocks` constant jerks per axis over `horizon_s`, lengths growing
 //! geometrically. The QP (condensed, dense, fixed Hessian) has constraints at
 //! every block end on the `[envelope]` pose, velocity and acceleration and on
@@ -59,6 +61,8 @@ const REACH: usize = 36;
 const REACH_MARGIN: f64 = 0.05;
 /// Pose step of the reach's central differences (m, rad).
 const REACH_STEP: f64 = 1e-6;
+/// Rotational axes, each with a canal and a dead-zone slack per block end.
+const ROTATIONS: usize = 3;
 
 /// Pose, velocity and acceleration limits per axis (the `[envelope]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -93,12 +97,37 @@ struct Horizon {
     lower: [f64; QUANTITIES],
     upper: [f64; QUANTITIES],
     tolerance: [f64; QUANTITIES],
+    /// Jerk moves; the dead-zone slacks follow them in `u`.
+    moves: usize,
+    /// Perceived angular-velocity error left free, per rotational axis.
+    dead_zone: [f64; ROTATIONS],
+    /// `C_w Phi_k` per block end and axis: the perceived angular-velocity
+    /// error's free response, from the whole model state.
+    canal_free_map: Vec<[f64; STATES]>,
+    /// `C_w Gamma_k` per block end `k` and block `j`: the effect of block
+    /// `j`'s jerk on rotational axis `i` on that axis's error at `k`.
+    canal_forced: Vec<[f64; ROTATIONS]>,
+    /// The error's free response per block end, for this step.
+    canal_free: Vec<[f64; ROTATIONS]>,
+}
+
+/// The perceived angular-velocity error's rows over the horizon:
+/// `e_k = C_w Phi_k x_0 + C_w Gamma_k U` at each block end `k`.
+struct CanalRows {
+    free_map: Vec<[f64; STATES]>,
+    forced: Vec<[f64; ROTATIONS]>,
 }
 
 impl Horizon {
     /// For blocks of `lengths_s`, each actuator within `actuators` (position,
     /// speed and acceleration) and each pose axis within `limits`.
-    fn new(lengths_s: &[f64], actuators: &[ActuatorBounds; 6], limits: &MotionLimits) -> Self {
+    fn new(
+        lengths_s: &[f64],
+        actuators: &[ActuatorBounds; 6],
+        limits: &MotionLimits,
+        dead_zone: [f64; ROTATIONS],
+        canal: CanalRows,
+    ) -> Self {
         let blocks = lengths_s.len();
         let transition = |t: f64| [[1.0, t, 0.5 * t * t], [0.0, 1.0, t], [0.0, 0.0, 1.0]];
         let mut ends = vec![0.0; blocks + 1];
@@ -153,7 +182,57 @@ impl Horizon {
             lower,
             upper,
             tolerance,
+            moves: blocks * AXES,
+            dead_zone,
+            canal_free_map: canal.free_map,
+            canal_forced: canal.forced,
+            canal_free: vec![[0.0; ROTATIONS]; blocks],
         }
+    }
+
+    /// The perceived angular-velocity error's free response from the model
+    /// `state`.
+    fn update_perception(&mut self, state: &[f64]) {
+        for (k, free) in self.canal_free.iter_mut().enumerate() {
+            for (axis, value) in free.iter_mut().enumerate() {
+                let row = &self.canal_free_map[k * ROTATIONS + axis];
+                *value = row.iter().zip(state).map(|(c, x)| c * x).sum();
+            }
+        }
+    }
+
+    /// Constraint rows: the motion rows, then two dead-zone rows per block
+    /// end and rotational axis.
+    fn rows(&self) -> usize {
+        self.blocks * (QUANTITIES + ROTATIONS) * 2
+    }
+
+    /// The first dead-zone row's id.
+    fn dead_zone_rows(&self) -> usize {
+        self.blocks * QUANTITIES * 2
+    }
+
+    /// Rotational axis `axis`'s perceived angular-velocity error at block end
+    /// `k` for moves `u`.
+    fn canal_error(&self, k: usize, axis: usize, u: &[f64]) -> f64 {
+        let forced: f64 = (0..=k)
+            .map(|j| self.canal_forced[k * self.blocks + j][axis] * u[j * AXES + 3 + axis])
+            .sum();
+        self.canal_free[k][axis] + forced
+    }
+
+    /// `+-e + s + dead zone` of a dead-zone row (`offset` from the first,
+    /// `(k * 3 + axis) * 2 + side`): negative when the error is beyond the
+    /// dead zone by more than its slack.
+    fn dead_zone_slack(&self, offset: usize, u: &[f64]) -> f64 {
+        let (k, axis, side) = (
+            offset / (2 * ROTATIONS),
+            (offset / 2) % ROTATIONS,
+            offset % 2,
+        );
+        let sign = if side == 0 { 1.0 } else { -1.0 };
+        let excess = u[self.moves + k * ROTATIONS + axis];
+        sign * self.canal_error(k, axis, u) + excess + self.dead_zone[axis]
     }
 
     /// Linearises at the platform state `axes` (`[p, v, a]` per pose axis);
@@ -279,10 +358,37 @@ impl Constraints for Horizon {
                 }
             }
         }
+        let first = self.dead_zone_rows();
+        for offset in 0..self.blocks * ROTATIONS * 2 {
+            let axis = (offset / 2) % ROTATIONS;
+            let scale = 2.0 * self.dead_zone[axis];
+            let excess = -self.dead_zone_slack(offset, u);
+            if excess > 1e-9 * scale && excess / scale > largest {
+                largest = excess / scale;
+                worst = Some(first + offset);
+            }
+        }
         worst
     }
 
     fn normal(&self, id: usize, normal: &mut [f64], support: &mut [usize]) -> usize {
+        if let Some(offset) = id.checked_sub(self.dead_zone_rows()) {
+            let (k, axis, side) = (
+                offset / (2 * ROTATIONS),
+                (offset / 2) % ROTATIONS,
+                offset % 2,
+            );
+            let sign = if side == 0 { 1.0 } else { -1.0 };
+            for (j, entry) in support[..=k].iter_mut().enumerate() {
+                let column = j * AXES + 3 + axis;
+                normal[column] = sign * self.canal_forced[k * self.blocks + j][axis];
+                *entry = column;
+            }
+            let slack = self.moves + k * ROTATIONS + axis;
+            normal[slack] = 1.0;
+            support[k + 1] = slack;
+            return k + 2;
+        }
         let (k, q, side) = Self::split(id);
         let sign = if side == 0 { 1.0 } else { -1.0 };
         let mut nonzeros = 0;
@@ -311,11 +417,18 @@ impl Constraints for Horizon {
     }
 
     fn violated(&self, id: usize, u: &[f64]) -> bool {
+        if let Some(offset) = id.checked_sub(self.dead_zone_rows()) {
+            let axis = (offset / 2) % ROTATIONS;
+            return self.dead_zone_slack(offset, u) < -2e-9 * self.dead_zone[axis];
+        }
         let q = Self::split(id).1;
         self.slack(id, u) < -self.tolerance[q]
     }
 
     fn slack(&self, id: usize, u: &[f64]) -> f64 {
+        if let Some(offset) = id.checked_sub(self.dead_zone_rows()) {
+            return self.dead_zone_slack(offset, u);
+        }
         let (k, q, side) = Self::split(id);
         let value = self.quantity(q, &self.predict(k, u));
         if side == 0 {
@@ -417,12 +530,13 @@ fn residues<const N: usize>(poles: [f64; N], numerator: impl Fn(f64) -> f64) -> 
     })
 }
 
-/// The continuous-time model `x' = A x + B jerk` and its cost weight
-/// `Q = C' W C` (see the module docs).
+/// The continuous-time model `x' = A x + B jerk`, its cost weight
+/// `Q = C' W C` (see the module docs) and `C_w`, the rows of `C` that give the
+/// perceived angular-velocity error.
 fn continuous_model(
     config: &MpcConfig,
     head_m: &[f64; 3],
-) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     let params = VestibularParams::default();
     let mut a = DMatrix::<f64>::zeros(STATES, STATES);
     let mut b = DMatrix::<f64>::zeros(STATES, AXES);
@@ -495,7 +609,8 @@ fn continuous_model(
     }
     let weighted = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(weights)) * &outputs;
     let q = outputs.transpose() * weighted;
-    (a, b, q)
+    let canal_error = outputs.rows(3, ROTATIONS).into_owned();
+    (a, b, q, canal_error)
 }
 
 /// What the QP holds each actuator to: the leg limiter's travel (less the
@@ -562,12 +677,20 @@ impl MpcCueing {
         let classical = Washout::new(washout, model)?;
         let dt = classical.dt_s();
         let lengths = config.block_lengths_s();
-        let (a, b, q) = continuous_model(config, &washout.head_position_m);
-        let moves = lengths.len() * AXES;
+        let (a, b, q, canal_error) = continuous_model(config, &washout.head_position_m);
+        let blocks = lengths.len();
+        let moves = blocks * AXES;
+        // The decision variables: the jerk moves, then one dead-zone slack
+        // per block end and rotational axis.
+        let variables = moves + blocks * ROTATIONS;
         let mut transition = DMatrix::<f64>::identity(STATES, STATES);
         let mut forced = DMatrix::<f64>::zeros(STATES, moves);
-        let mut hessian = DMatrix::<f64>::zeros(moves, moves);
-        let mut linear = DMatrix::<f64>::zeros(moves, STATES);
+        let mut hessian = DMatrix::<f64>::zeros(variables, variables);
+        let mut linear = DMatrix::<f64>::zeros(variables, STATES);
+        let mut canal = CanalRows {
+            free_map: Vec::with_capacity(blocks * ROTATIONS),
+            forced: vec![[0.0; ROTATIONS]; blocks * blocks],
+        };
         for (k, &length) in lengths.iter().enumerate() {
             let (ad, bd) = discretise(&a, &b, length);
             transition = &ad * transition;
@@ -575,10 +698,27 @@ impl MpcCueing {
             let mut block = forced.view_mut((0, k * AXES), (STATES, AXES));
             block += &bd;
             let weighted = (&q * &forced) * length;
-            hessian += forced.transpose() * &weighted;
-            linear += weighted.transpose() * &transition;
+            let mut jerks = hessian.view_mut((0, 0), (moves, moves));
+            jerks += forced.transpose() * &weighted;
+            let mut jerk_rows = linear.view_mut((0, 0), (moves, STATES));
+            jerk_rows += weighted.transpose() * &transition;
             for axis in 0..AXES {
                 hessian[(k * AXES + axis, k * AXES + axis)] += length * config.jerk_weight[axis];
+            }
+            for axis in 0..ROTATIONS {
+                let slack = moves + k * ROTATIONS + axis;
+                hessian[(slack, slack)] = length * config.angular_velocity_excess_weight[axis];
+            }
+            let free = &canal_error * &transition;
+            let error_forced = &canal_error * &forced;
+            for axis in 0..ROTATIONS {
+                canal
+                    .free_map
+                    .push(std::array::from_fn(|x| free[(axis, x)]));
+                // Each canal is driven by its own axis's Euler rate only.
+                for j in 0..=k {
+                    canal.forced[k * blocks + j][axis] = error_forced[(axis, j * AXES + 3 + axis)];
+                }
             }
         }
         let hessian = (&hessian + hessian.transpose()) * 0.5;
@@ -599,6 +739,8 @@ impl MpcCueing {
             &lengths,
             &actuator_bounds(model, config, leg_guard.bounds()),
             limits,
+            config.angular_velocity_dead_zone_rad_s,
+            canal,
         );
         let w = config.fallback_frequency_rad_s;
         let fallback_bounds = std::array::from_fn(|axis| ActuatorBounds {
@@ -625,7 +767,7 @@ impl MpcCueing {
             step_input: row_major(&step_input),
             state: vec![0.0; STATES],
             scratch: vec![0.0; STATES],
-            moves: vec![0.0; moves],
+            moves: vec![0.0; variables],
             steps: 0,
             fallbacks: 0,
             iterations: 0,
@@ -769,6 +911,7 @@ impl MpcCueing {
         if !self.horizon.update(axes, &self.model) {
             return None;
         }
+        self.horizon.update_perception(&self.state);
         for (row, value) in self.moves.iter_mut().enumerate() {
             let gain = &self.gain[row * STATES..(row + 1) * STATES];
             *value = -gain
@@ -812,7 +955,7 @@ impl MpcCueing {
                     .sum::<f64>()
             })
             .collect();
-        let count = self.horizon.blocks * QUANTITIES * 2;
+        let count = self.horizon.rows();
         let zeros = vec![0.0; n];
         let mut normal = vec![0.0; n];
         let mut support = vec![0; n];
