@@ -97,8 +97,6 @@ struct Horizon {
     lower: [f64; QUANTITIES],
     upper: [f64; QUANTITIES],
     tolerance: [f64; QUANTITIES],
-    /// Jerk moves; the dead-zone slacks follow them in `u`.
-    moves: usize,
     /// Perceived angular-velocity error left free, per rotational axis.
     dead_zone: [f64; ROTATIONS],
     /// `C_w Phi_k` per block end and axis: the perceived angular-velocity
@@ -182,7 +180,6 @@ impl Horizon {
             lower,
             upper,
             tolerance,
-            moves: blocks * AXES,
             dead_zone,
             canal_free_map: canal.free_map,
             canal_forced: canal.forced,
@@ -221,18 +218,43 @@ impl Horizon {
         self.canal_free[k][axis] + forced
     }
 
-    /// `+-e + s + dead zone` of a dead-zone row (`offset` from the first,
-    /// `(k * 3 + axis) * 2 + side`): negative when the error is beyond the
-    /// dead zone by more than its slack.
-    fn dead_zone_slack(&self, offset: usize, u: &[f64]) -> f64 {
-        let (k, axis, side) = (
+    /// Splits a dead-zone row (`offset` from the first) into block end,
+    /// rotational axis and side (0: the lower bound).
+    fn split_dead_zone(offset: usize) -> (usize, usize, usize) {
+        (
             offset / (2 * ROTATIONS),
             (offset / 2) % ROTATIONS,
             offset % 2,
-        );
+        )
+    }
+
+    /// Where in `u` the dead-zone slack of block end `k` and `axis` is, of
+    /// `blocks`: after the jerk moves.
+    fn dead_zone_variable(blocks: usize, k: usize, axis: usize) -> usize {
+        blocks * AXES + k * ROTATIONS + axis
+    }
+
+    /// `+-e + s + dead zone` of a dead-zone row with error `error`: negative
+    /// when the error is beyond the dead zone by more than its slack.
+    fn dead_zone_slack_at(
+        &self,
+        (k, axis, side): (usize, usize, usize),
+        error: f64,
+        u: &[f64],
+    ) -> f64 {
         let sign = if side == 0 { 1.0 } else { -1.0 };
-        let excess = u[self.moves + k * ROTATIONS + axis];
-        sign * self.canal_error(k, axis, u) + excess + self.dead_zone[axis]
+        sign * error + u[Self::dead_zone_variable(self.blocks, k, axis)] + self.dead_zone[axis]
+    }
+
+    fn dead_zone_slack(&self, offset: usize, u: &[f64]) -> f64 {
+        let row = Self::split_dead_zone(offset);
+        self.dead_zone_slack_at(row, self.canal_error(row.0, row.1, u), u)
+    }
+
+    /// A dead-zone row counts as violated beyond this (its scale, the dead
+    /// zone's width, times 1e-9, as the hard rows').
+    fn dead_zone_tolerance(&self, axis: usize) -> f64 {
+        2e-9 * self.dead_zone[axis]
     }
 
     /// Linearises at the platform state `axes` (`[p, v, a]` per pose axis);
@@ -359,13 +381,17 @@ impl Constraints for Horizon {
             }
         }
         let first = self.dead_zone_rows();
-        for offset in 0..self.blocks * ROTATIONS * 2 {
-            let axis = (offset / 2) % ROTATIONS;
-            let scale = 2.0 * self.dead_zone[axis];
-            let excess = -self.dead_zone_slack(offset, u);
-            if excess > 1e-9 * scale && excess / scale > largest {
-                largest = excess / scale;
-                worst = Some(first + offset);
+        for k in 0..self.blocks {
+            for axis in 0..ROTATIONS {
+                let error = self.canal_error(k, axis, u);
+                let scale = 2.0 * self.dead_zone[axis];
+                for side in 0..2 {
+                    let excess = -self.dead_zone_slack_at((k, axis, side), error, u);
+                    if excess > self.dead_zone_tolerance(axis) && excess / scale > largest {
+                        largest = excess / scale;
+                        worst = Some(first + (k * ROTATIONS + axis) * 2 + side);
+                    }
+                }
             }
         }
         worst
@@ -373,18 +399,14 @@ impl Constraints for Horizon {
 
     fn normal(&self, id: usize, normal: &mut [f64], support: &mut [usize]) -> usize {
         if let Some(offset) = id.checked_sub(self.dead_zone_rows()) {
-            let (k, axis, side) = (
-                offset / (2 * ROTATIONS),
-                (offset / 2) % ROTATIONS,
-                offset % 2,
-            );
+            let (k, axis, side) = Self::split_dead_zone(offset);
             let sign = if side == 0 { 1.0 } else { -1.0 };
             for (j, entry) in support[..=k].iter_mut().enumerate() {
                 let column = j * AXES + 3 + axis;
                 normal[column] = sign * self.canal_forced[k * self.blocks + j][axis];
                 *entry = column;
             }
-            let slack = self.moves + k * ROTATIONS + axis;
+            let slack = Self::dead_zone_variable(self.blocks, k, axis);
             normal[slack] = 1.0;
             support[k + 1] = slack;
             return k + 2;
@@ -418,8 +440,8 @@ impl Constraints for Horizon {
 
     fn violated(&self, id: usize, u: &[f64]) -> bool {
         if let Some(offset) = id.checked_sub(self.dead_zone_rows()) {
-            let axis = (offset / 2) % ROTATIONS;
-            return self.dead_zone_slack(offset, u) < -2e-9 * self.dead_zone[axis];
+            let axis = Self::split_dead_zone(offset).1;
+            return self.dead_zone_slack(offset, u) < -self.dead_zone_tolerance(axis);
         }
         let q = Self::split(id).1;
         self.slack(id, u) < -self.tolerance[q]
@@ -706,7 +728,7 @@ impl MpcCueing {
                 hessian[(k * AXES + axis, k * AXES + axis)] += length * config.jerk_weight[axis];
             }
             for axis in 0..ROTATIONS {
-                let slack = moves + k * ROTATIONS + axis;
+                let slack = Horizon::dead_zone_variable(blocks, k, axis);
                 hessian[(slack, slack)] = length * config.angular_velocity_excess_weight[axis];
             }
             let free = &canal_error * &transition;
