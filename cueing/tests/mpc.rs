@@ -3,10 +3,10 @@
 //! fallback to the classical washout, determinism and config errors. (No
 //! allocation per step: tests/perception.rs, which has the counting allocator.)
 
-use cueing::perception::VestibularModel;
+use cueing::perception::{FidelityStream, MotionSample, VestibularModel};
 use cueing::{
     AircraftInput, CueInput, CueOutput, CueingConfig, MotionLimits, MpcConfig, MpcCueing,
-    PerceptionConfig, WashoutConfig,
+    PerceptionConfig, WashoutConfig, head_motion,
 };
 use platform::{ConfigError, PlatformConfig, PlatformModel};
 
@@ -32,6 +32,15 @@ fn envelope() -> MotionLimits {
         pose: [0.2, 0.2, 0.05, 0.14, 0.14, 0.14],
         velocity: [0.5, 0.5, 0.4, 0.6, 0.6, 0.8],
         acceleration: [5.0, 5.0, 5.0, 6.0, 6.0, 6.0],
+    }
+}
+
+/// What `fly` and `cue` give the MPC by default: the washout's axis limits,
+/// the `[envelope]`'s velocity and acceleration.
+fn shipped_limits() -> MotionLimits {
+    MotionLimits {
+        pose: WashoutConfig::default().workspace.axis_limits(),
+        ..envelope()
     }
 }
 
@@ -171,7 +180,7 @@ fn references_are_continuous_and_inside_the_envelope() {
     // Position and velocity move no faster than the envelope allows (with 5%
     // for Euler rates against angular velocity), and the acceleration is
     // continuous: on this input, far beyond the envelope, it changed by at most
-    // 1.24 m/s^2 (rad/s^2) in a step (the washout's property test allows 4).
+    // 1.75 m/s^2 (rad/s^2) in a step (the washout's property test allows 4).
     let fastest = limits.velocity.iter().copied().fold(0.0, f64::max);
     let hardest = limits.acceleration.iter().copied().fold(0.0, f64::max);
     assert!(dp <= 1.05 * fastest * dt, "{dp}");
@@ -231,6 +240,60 @@ fn a_sustained_surge_or_sway_is_tilted_in_below_perception_and_held() {
         assert!(most_felt < threshold, "{most_felt} against {threshold}");
         assert!(last.pose[translation_axis].abs() < 0.02);
         assert_eq!(stage.fallback_steps(), 0);
+    }
+}
+
+/// Seconds of wrong-sign cue in `axis` (0 surge, 1 sway), scored as `cue`
+/// scores a flight, while the aircraft's specific force there swings as in a
+/// dutch roll or turbulence: 1 m/s^2 at `frequency_rad_s`, for 40 s.
+fn wrong_sign_in_a_swing(config: &MpcConfig, axis: usize, frequency_rad_s: f64) -> f64 {
+    let mut stage = mpc(config, &shipped_limits());
+    let head = WashoutConfig::default().head_position_m;
+    let mut fidelity = FidelityStream::new(stage.dt_s()).expect("stream");
+    for k in 0..4000 {
+        let mut force = [0.0, 0.0, -G];
+        force[axis] = (frequency_rad_s * k as f64 * stage.dt_s()).sin();
+        let input = CueInput {
+            specific_force_mps2: force,
+            angular_velocity_rad_s: [0.0; 3],
+        };
+        let output = stage.step_input(&AircraftInput::Running(input));
+        let aircraft = MotionSample {
+            specific_force_mps2: input.specific_force_mps2,
+            angular_velocity_rad_s: input.angular_velocity_rad_s,
+        };
+        fidelity
+            .push(&aircraft, &head_motion(&output.reference, &head))
+            .expect("finite");
+    }
+    assert_eq!(stage.fallback_steps(), 0);
+    let scores = fidelity.finish().expect("samples").scores;
+    [scores.fx, scores.fy][axis].wrong_sign_s
+}
+
+#[test]
+fn a_swinging_force_is_forecast_to_swing_back_and_never_cued_the_wrong_way() {
+    // Held constant over the horizon, each swing is planned for as if it
+    // lasted: the platform tilts for it, slowly, and is still tilted when the
+    // aircraft's force has reversed. Forecast to return to its sustained
+    // level (here about 0), the swing is cued by translation, in phase. (In
+    // the 0.2 m box of `envelope()`, smaller than what ships, 0.28 s and
+    // 0.80 s remain at 2.5 rad/s, against 10.4 s and 11.4 s held.)
+    let forecast = MpcConfig::default();
+    let held = MpcConfig {
+        specific_force_forecast_decay_per_s: [0.0; 3],
+        ..forecast
+    };
+    for axis in [0, 1] {
+        for frequency_rad_s in [2.5, 5.0] {
+            let with_forecast = wrong_sign_in_a_swing(&forecast, axis, frequency_rad_s);
+            let without = wrong_sign_in_a_swing(&held, axis, frequency_rad_s);
+            eprintln!(
+                "axis {axis}, {frequency_rad_s} rad/s: wrong-sign {with_forecast:.2} s forecast, {without:.2} s held"
+            );
+            assert!(without > 5.0, "{without}");
+            assert_eq!(with_forecast, 0.0);
+        }
     }
 }
 
@@ -485,6 +548,14 @@ fn config_errors_name_the_key() {
     expect_key(
         "[cueing.mpc]\nangular_velocity_excess_weight = [1e5, 1e5, -1.0]",
         "cueing.mpc.angular_velocity_excess_weight[2]",
+    );
+    expect_key(
+        "[cueing.mpc]\nspecific_force_forecast_decay_per_s = [1.0, -2.0, 0.0]",
+        "cueing.mpc.specific_force_forecast_decay_per_s[1]",
+    );
+    expect_key(
+        "[cueing.mpc]\nspecific_force_sustained_time_constant_s = [0.0, 1.0, 1.0]",
+        "cueing.mpc.specific_force_sustained_time_constant_s[0]",
     );
     let parsed = CueingConfig::from_toml("[cueing]\nalgorithm = \"mpc\"\n[cueing.mpc]\nblocks = 8")
         .expect("valid");

@@ -64,6 +64,12 @@ pub struct MpcConfig {
     pub specific_force_scale: Axes,
     /// Limit on the scaled specific force, per axis (m/s^2).
     pub specific_force_limit_mps2: Axes,
+    /// Rate at which the aircraft's specific force is forecast to return to
+    /// its sustained level over the horizon, per axis (1/s); 0 holds it.
+    pub specific_force_forecast_decay_per_s: Axes,
+    /// Time constant of the low-pass that gives that sustained level, per
+    /// axis (s).
+    pub specific_force_sustained_time_constant_s: Axes,
     /// Gain on the aircraft's angular velocity, per axis.
     pub angular_velocity_scale: Axes,
     /// Limit on the scaled angular velocity, per axis (rad/s).
@@ -98,10 +104,11 @@ pub struct MpcConfig {
 }
 
 impl Default for MpcConfig {
-    /// Tuned on the corpus's tuning flights (tests/flights) by the perception
-    /// score and the wrong-sign seconds; heave is not cued (its onsets were
-    /// mostly of the wrong sign), nor is roll rate (the platform's roll is
-    /// left to tilt coordination, within the dead zone).
+    /// Tuned on the corpus's tuning flights (tests/flights) and on swings of
+    /// surge and sway, by the perception score and the wrong-sign seconds,
+    /// keeping the acceleration continuous on aggressive input; heave is not
+    /// cued (its onsets were mostly of the wrong sign), nor is roll rate (the
+    /// platform's roll is left to tilt coordination, within the dead zone).
     fn default() -> Self {
         Self {
             horizon_s: 3.0,
@@ -109,16 +116,18 @@ impl Default for MpcConfig {
             first_block_s: 0.02,
             specific_force_scale: [1.0, 1.0, 0.0],
             specific_force_limit_mps2: [5.0; 3],
+            specific_force_forecast_decay_per_s: [2.0, 3.0, 0.0],
+            specific_force_sustained_time_constant_s: [3.4, 0.67, 2.0],
             angular_velocity_scale: [0.0, 0.55, 0.55],
             angular_velocity_limit_rad_s: [0.5; 3],
-            specific_force_weight: [4.0, 6.0, 1.25],
+            specific_force_weight: [45.0, 30.0, 1.25],
             angular_velocity_weight: [100.0, 100.0, 20.0],
             // 0.9 of the rotation thresholds (Reid and Nahon 1985).
             angular_velocity_dead_zone_rad_s: [0.0472, 0.0565, 0.0409],
             angular_velocity_excess_weight: [1e5; 3],
-            position_weight: [0.9, 0.9, 12.0, 0.7, 0.7, 10.0],
-            velocity_weight: [0.3, 0.3, 4.0, 1.0, 1.0, 1.0],
-            jerk_weight: [0.15; 6],
+            position_weight: [0.18, 0.18, 12.0, 0.7, 0.7, 10.0],
+            velocity_weight: [0.2, 0.2, 4.0, 1.0, 1.0, 1.0],
+            jerk_weight: [0.0067, 0.0067, 0.0067, 0.022, 0.022, 0.022],
             leg_acceleration_limit_mps2: 10.0,
             linearisation_margin_m: 0.003,
             max_iterations: 200,
@@ -181,6 +190,18 @@ impl MpcConfig {
             &self.specific_force_limit_mps2,
             0.0,
             50.0,
+        )?;
+        each(
+            "specific_force_forecast_decay_per_s",
+            &self.specific_force_forecast_decay_per_s,
+            0.0,
+            100.0,
+        )?;
+        each(
+            "specific_force_sustained_time_constant_s",
+            &self.specific_force_sustained_time_constant_s,
+            0.01,
+            100.0,
         )?;
         each(
             "angular_velocity_scale",

@@ -7,7 +7,10 @@
 //! gain) driven by the platform's linearised specific force beyond 1 g,
 //! `[a_x + g theta, a_y - g phi, a_z] + alpha x h`, so tilt coordination comes
 //! from gravity in the model; the canals driven by the Euler rates; and the
-//! same organs driven by the aircraft's motion, held constant over the horizon.
+//! same organs driven by the aircraft's motion, forecast over the horizon:
+//! its rates held, its specific force returning from where it is to its
+//! sustained level (a low-pass of it) at `specific_force_forecast_decay_per_s`,
+//! so a swing is not planned for as if it lasted.
 //! The cost integrates the perceived specific-force and angular-velocity
 //! errors, the angular-velocity error beyond a dead zone at the perception
 //! thresholds (a slack per block end and axis, heavily weighted), the washout
@@ -48,8 +51,11 @@ const PLATFORM_CANAL: usize = 24;
 const AIRCRAFT_INPUT: usize = 33;
 const AIRCRAFT_OTOLITH: usize = 39;
 const AIRCRAFT_CANAL: usize = 45;
+/// Index of the first state of the aircraft's sustained specific force, the
+/// level its forecast returns to.
+const AIRCRAFT_SUSTAINED: usize = 54;
 /// Model states.
-const STATES: usize = 54;
+const STATES: usize = 57;
 /// Constrained quantities per block end: pose, velocity and acceleration per
 /// axis, then leg length (or arm angle), speed and acceleration per actuator,
 /// then each crank rig's rod's share of its reach (0 for linear legs).
@@ -534,6 +540,9 @@ pub struct MpcCueing {
     /// One step's transition, row-major, and its jerk input matrix.
     step_state: Vec<f64>,
     step_input: Vec<f64>,
+    /// Per axis, the share of the gap to the aircraft's specific force that
+    /// its sustained level closes each step (a first-order low-pass).
+    sustained_gain: [f64; 3],
     state: Vec<f64>,
     scratch: Vec<f64>,
     moves: Vec<f64>,
@@ -622,6 +631,16 @@ fn continuous_model(
         }
         weights[axis] = config.specific_force_weight[axis];
         weights[3 + axis] = config.angular_velocity_weight[axis];
+    }
+    // The aircraft's forecast: its specific force returns to its sustained
+    // level, f' = -lambda (f - f_sustained), f_sustained' = 0.
+    for (axis, &decay) in config
+        .specific_force_forecast_decay_per_s
+        .iter()
+        .enumerate()
+    {
+        a[(AIRCRAFT_INPUT + axis, AIRCRAFT_INPUT + axis)] = -decay;
+        a[(AIRCRAFT_INPUT + axis, AIRCRAFT_SUSTAINED + axis)] = decay;
     }
     for axis in 0..AXES {
         outputs[(6 + axis, axis * 3)] = 1.0;
@@ -787,6 +806,9 @@ impl MpcCueing {
             recorded: None,
             step_state: row_major(&step_state),
             step_input: row_major(&step_input),
+            sustained_gain: config
+                .specific_force_sustained_time_constant_s
+                .map(|tau| 1.0 - (-dt / tau).exp()),
             state: vec![0.0; STATES],
             scratch: vec![0.0; STATES],
             moves: vec![0.0; variables],
@@ -925,6 +947,11 @@ impl MpcCueing {
             let rate = c.angular_velocity_scale[axis] * input.angular_velocity_rad_s[axis];
             let limit = c.angular_velocity_limit_rad_s[axis];
             self.state[AIRCRAFT_INPUT + 3 + axis] = rate.clamp(-limit, limit);
+        }
+        for (axis, gain) in self.sustained_gain.iter().enumerate() {
+            let now = self.state[AIRCRAFT_INPUT + axis];
+            let sustained = &mut self.state[AIRCRAFT_SUSTAINED + axis];
+            *sustained += gain * (now - *sustained);
         }
     }
 
