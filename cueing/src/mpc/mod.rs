@@ -28,12 +28,13 @@
 
 mod config;
 
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::{DMatrix, SVector, Vector3};
 use platform::{ConfigError, PlatformModel, Pose, Twist, euler_rate_matrix};
 
 pub use config::{Algorithm, CueingConfig, MpcConfig};
 
 use crate::config::WashoutConfig;
+use crate::filters::{StateSpace, first_order_low_pass};
 use crate::hold::InputHold;
 use crate::leg_limits::{ActuatorBounds, ActuatorSpaceLimiter, ActuatorState, ROD_REACH_LIMIT};
 use crate::perception::VestibularParams;
@@ -540,9 +541,9 @@ pub struct MpcCueing {
     /// One step's transition, row-major, and its jerk input matrix.
     step_state: Vec<f64>,
     step_input: Vec<f64>,
-    /// Per axis, the share of the gap to the aircraft's specific force that
-    /// its sustained level closes each step (a first-order low-pass).
-    sustained_gain: [f64; 3],
+    /// Per axis, the low-pass of the aircraft's specific force that gives
+    /// the sustained level its forecast returns to.
+    sustained_force: [StateSpace<1>; 3],
     state: Vec<f64>,
     scratch: Vec<f64>,
     moves: Vec<f64>,
@@ -806,9 +807,9 @@ impl MpcCueing {
             recorded: None,
             step_state: row_major(&step_state),
             step_input: row_major(&step_input),
-            sustained_gain: config
+            sustained_force: config
                 .specific_force_sustained_time_constant_s
-                .map(|tau| 1.0 - (-dt / tau).exp()),
+                .map(|tau| first_order_low_pass(tau, dt)),
             state: vec![0.0; STATES],
             scratch: vec![0.0; STATES],
             moves: vec![0.0; variables],
@@ -919,6 +920,9 @@ impl MpcCueing {
             // the washout terms act and the model settles as the washout's does.
             self.state[PLATFORM_OTOLITH..AIRCRAFT_INPUT].fill(0.0);
             self.state[AIRCRAFT_OTOLITH..].fill(0.0);
+            for filter in &mut self.sustained_force {
+                filter.set_state(SVector::zeros());
+            }
         }
         let jerk = match self.solve(&axes) {
             Some(jerk) => jerk,
@@ -948,10 +952,9 @@ impl MpcCueing {
             let limit = c.angular_velocity_limit_rad_s[axis];
             self.state[AIRCRAFT_INPUT + 3 + axis] = rate.clamp(-limit, limit);
         }
-        for (axis, gain) in self.sustained_gain.iter().enumerate() {
-            let now = self.state[AIRCRAFT_INPUT + axis];
-            let sustained = &mut self.state[AIRCRAFT_SUSTAINED + axis];
-            *sustained += gain * (now - *sustained);
+        for (axis, filter) in self.sustained_force.iter_mut().enumerate() {
+            filter.step(self.state[AIRCRAFT_INPUT + axis]);
+            self.state[AIRCRAFT_SUSTAINED + axis] = filter.state()[0];
         }
     }
 
