@@ -77,8 +77,17 @@ fn run(
 
 /// The largest change per step of position, velocity and acceleration over all axes.
 fn largest_changes(outputs: &[CueOutput]) -> [f64; 3] {
+    largest_changes_over(outputs, |_| true)
+}
+
+/// As [`largest_changes`], over the steps `k` for which `counted(k)`: the
+/// change from output `k` to `k + 1`, which step `k`'s jerk makes.
+fn largest_changes_over(outputs: &[CueOutput], counted: impl Fn(usize) -> bool) -> [f64; 3] {
     let mut largest = [0.0f64; 3];
-    for pair in outputs.windows(2) {
+    for (k, pair) in outputs.windows(2).enumerate() {
+        if !counted(k) {
+            continue;
+        }
         let (a, b) = (&pair[0].reference, &pair[1].reference);
         for axis in 0..6 {
             largest[0] = largest[0].max((b.pose[axis] - a.pose[axis]).abs());
@@ -322,32 +331,44 @@ fn lost_input_takes_the_platform_home() {
 }
 
 /// 60 s of aggressive input with a one-change budget, so that nearly every
-/// step falls back.
-fn all_fallback(limits: &MotionLimits) -> (MpcCueing, Vec<CueOutput>) {
+/// step falls back; also whether each step fell back.
+fn all_fallback(limits: &MotionLimits) -> (MpcCueing, Vec<CueOutput>, Vec<bool>) {
     let config = MpcConfig {
         max_iterations: 1,
         ..MpcConfig::default()
     };
     let mut stage = mpc(&config, limits);
-    let outputs = run(&mut stage, 6000, aggressive);
-    (stage, outputs)
+    let mut fell_back = Vec::with_capacity(6000);
+    let outputs = (0..6000)
+        .map(|k| {
+            let before = stage.fallback_steps();
+            let output = stage.step_input(&aggressive(k));
+            fell_back.push(stage.fallback_steps() > before);
+            output
+        })
+        .collect();
+    (stage, outputs, fell_back)
 }
 
 #[test]
 fn a_tiny_iteration_budget_falls_back_to_the_classical_washout_without_a_jump() {
     let limits = envelope();
-    let (stage, outputs) = all_fallback(&limits);
-    let [dp, dv, da] = largest_changes(&outputs);
+    let (stage, outputs, fell_back) = all_fallback(&limits);
+    let [dp, dv, da] = largest_changes_over(&outputs, |k| fell_back[k]);
+    let [_, _, da_solved] = largest_changes_over(&outputs, |k| !fell_back[k]);
     eprintln!(
-        "fallbacks {} of 6000; largest change per step {dp:.5} {dv:.5} {da:.5}",
+        "fallbacks {} of 6000; largest change per fallback step {dp:.5} {dv:.5} {da:.5}; largest acceleration change per solved step {da_solved:.5}",
         stage.fallback_steps()
     );
-    assert!(stage.fallback_steps() > 100);
+    assert!(stage.fallback_steps() > 5000);
     let dt = stage.dt_s();
     // The classical washout moves the pose at up to 1.26 m/s on this input (its
     // legs, steep on this rig, at under their 0.8 m/s limit): no faster than that.
     assert!(dp <= 1.05 * 1.3 * dt, "{dp}");
     assert!(da < 0.5, "{da}");
+    // A step solved between fallbacks (one whose kept constraints leave a
+    // single change to make) turns no faster than the MPC does on this input.
+    assert!(da_solved < 2.0, "{da_solved}");
     // The follower brakes each axis inside its pose limits, and the leg guard
     // keeps every leg inside the stroke less the margin.
     for output in &outputs {
@@ -364,19 +385,21 @@ fn a_tiny_iteration_budget_falls_back_to_the_classical_washout_without_a_jump() 
     assert!(spare >= margin, "a leg came {spare} m from its stroke end");
 }
 
-/// Every step falling back, with an envelope wider than the legs allow: the
-/// leg guard, not the box, keeps the follower's legs inside the stroke.
+/// Nearly every step falling back, with an envelope wider than the legs
+/// allow: the leg guard, not the box, keeps the follower's legs inside the
+/// stroke.
 #[test]
 fn a_fallback_follower_keeps_the_legs_inside_the_stroke_when_the_box_does_not() {
-    let (stage, outputs) = all_fallback(&wide_envelope());
+    let (stage, outputs, fell_back) = all_fallback(&wide_envelope());
     let margin = WashoutConfig::default().workspace.stroke_margin_m;
     let spare = least_spare_stroke(&reference(), &outputs);
-    let [dp, dv, da] = largest_changes(&outputs);
+    let [dp, dv, da] = largest_changes_over(&outputs, |k| fell_back[k]);
     eprintln!(
-        "wide envelope, all fallback: least spare stroke {spare:.5} m; legs braked on {} steps; largest change per step {dp:.5} {dv:.5} {da:.5}",
+        "wide envelope, all but {} steps fall back: least spare stroke {spare:.5} m; legs braked on {} steps; largest change per fallback step {dp:.5} {dv:.5} {da:.5}",
+        6000 - stage.fallback_steps(),
         stage.leg_limited_steps()
     );
-    assert_eq!(stage.fallback_steps(), 6000);
+    assert!(stage.fallback_steps() > 5900);
     assert!(spare >= margin, "a leg came {spare} m from its stroke end");
     assert!(da < 1.0, "{da}");
 }

@@ -8,12 +8,23 @@
 //! would turn negative. `J = L^-T Q` and the triangular `R` are updated by
 //! Givens rotations (their section 4). The constraints are not stored: they are
 //! asked for through [`Constraints`], so a caller can generate them from a
-//! trajectory. Warm start: the constraints active at the end of the last solve
-//! are tried first, in their order, each added if it is violated, before the
+//! trajectory. Warm start: the last solve's active constraints whose normals
+//! have not changed keep their factors (only the bounds and `g` moved), and the
+//! solve starts from the minimum with them held as equalities, dropping any
+//! whose multiplier turned negative. The other constraints active last time are
+//! then tried first, in their order, each added if it is violated, before the
 //! search for the most violated one; a sequence of similar problems then makes
-//! fewer wrong picks. Every buffer is allocated at construction.
+//! few changes. `J` is rebuilt from `L^-T` after [`REFACTOR_INTERVAL`] solves
+//! (at the latest after [`REFACTOR_LIMIT`]), which bounds the round-off its
+//! rotations gather. Every buffer is allocated at construction.
 
 use nalgebra::DMatrix;
+
+/// Solves after which `J` is rebuilt from `L^-T` at the first solve that
+/// keeps no factors, which costs only the copy.
+pub const REFACTOR_INTERVAL: u32 = 1000;
+/// Solves after which `J` is rebuilt even if that discards kept factors.
+pub const REFACTOR_LIMIT: u32 = 10 * REFACTOR_INTERVAL;
 
 /// The constraints of one solve, generated on demand.
 pub trait Constraints {
@@ -26,6 +37,9 @@ pub trait Constraints {
     fn slack(&self, id: usize, u: &[f64]) -> f64;
     /// Whether constraint `id` is violated at `u` by more than its tolerance.
     fn violated(&self, id: usize, u: &[f64]) -> bool;
+    /// Whether constraint `id`'s normal is the one it had at the last solve
+    /// (its bound may have moved), so the factors built with it still hold.
+    fn normal_unchanged(&self, id: usize) -> bool;
 }
 
 /// Why a solve stopped without an optimum.
@@ -48,8 +62,10 @@ pub struct DualActiveSet {
     /// `R`, column-major, upper triangular in its first `active.len()` columns.
     r: Vec<f64>,
     active: Vec<usize>,
-    /// The last solve's active set, tried first by the next.
+    /// The last solve's active set.
     previous: Vec<usize>,
+    /// Solves since `J` was last rebuilt from `j_initial`.
+    solves_since_refactor: u32,
     dual: Vec<f64>,
     d: Vec<f64>,
     z: Vec<f64>,
@@ -73,6 +89,7 @@ impl DualActiveSet {
             r: vec![0.0; n * n],
             active: Vec::with_capacity(n),
             previous: Vec::with_capacity(n),
+            solves_since_refactor: 0,
             dual: vec![0.0; n],
             d: vec![0.0; n],
             z: vec![0.0; n],
@@ -110,17 +127,27 @@ impl DualActiveSet {
         max_iterations: usize,
     ) -> Result<usize, QpFailure> {
         let n = self.n;
-        self.j.copy_from_slice(&self.j_initial);
         self.previous.clear();
         self.previous.extend_from_slice(&self.active);
-        self.active.clear();
-        let mut iterations = 0;
+        for index in (0..self.active.len()).rev() {
+            if !constraints.normal_unchanged(self.active[index]) {
+                self.drop(index);
+            }
+        }
+        self.solves_since_refactor += 1;
+        let since = self.solves_since_refactor;
+        if since >= REFACTOR_LIMIT || (since >= REFACTOR_INTERVAL && self.active.is_empty()) {
+            self.solves_since_refactor = 0;
+            self.j.copy_from_slice(&self.j_initial);
+            self.active.clear();
+        }
+        let mut iterations = self.hold_kept_rows(u, constraints);
         let mut hinted = 0;
         loop {
             let added = if hinted < self.previous.len() {
                 let id = self.previous[hinted];
                 hinted += 1;
-                if !constraints.violated(id, u) {
+                if self.active.contains(&id) || !constraints.violated(id, u) {
                     continue;
                 }
                 id
@@ -208,6 +235,53 @@ impl DualActiveSet {
         Ok(iterations)
     }
 
+    /// Moves `u` from the unconstrained minimum `u0` to the minimum with the
+    /// active constraints held as equalities, whose factors are current:
+    /// `t = R^-T (b - N' u0)`, multipliers `R^-1 t` and `u = u0 + J1 t`.
+    /// Drops the constraint with the most negative multiplier until none is
+    /// negative; returns how many it dropped.
+    fn hold_kept_rows(&mut self, u: &mut [f64], constraints: &impl Constraints) -> usize {
+        let n = self.n;
+        let mut dropped = 0;
+        loop {
+            let q = self.active.len();
+            if q == 0 {
+                return dropped;
+            }
+            for (row, &id) in self.active.iter().enumerate() {
+                let mut sum = -constraints.slack(id, u);
+                for column in 0..row {
+                    sum -= self.r[column + row * n] * self.d[column];
+                }
+                self.d[row] = sum / self.r[row + row * n];
+            }
+            for row in (0..q).rev() {
+                let mut sum = self.d[row];
+                for column in row + 1..q {
+                    sum -= self.r[row + column * n] * self.dual[column];
+                }
+                self.dual[row] = sum / self.r[row + row * n];
+            }
+            let most_negative = (0..q)
+                .filter(|&index| self.dual[index] < 0.0)
+                .min_by(|&a, &b| self.dual[a].total_cmp(&self.dual[b]));
+            if let Some(index) = most_negative {
+                self.drop(index);
+                self.drops += 1;
+                dropped += 1;
+                continue;
+            }
+            for column in 0..q {
+                let scale = self.d[column];
+                let j = &self.j[column * n..(column + 1) * n];
+                for (u, j) in u.iter_mut().zip(j) {
+                    *u += scale * j;
+                }
+            }
+            return dropped;
+        }
+    }
+
     /// Adds `id` with multiplier `dual`, using `d = J' n` of the current `J`.
     fn add(&mut self, id: usize, dual: f64) {
         let n = self.n;
@@ -217,8 +291,7 @@ impl DualActiveSet {
             if b == 0.0 {
                 continue;
             }
-            let h = a.hypot(b);
-            let (c, s) = (a / h, b / h);
+            let (c, s, h) = givens(a, b);
             self.d[column - 1] = h;
             self.d[column] = 0.0;
             self.rotate_j(column - 1, c, s);
@@ -249,8 +322,7 @@ impl DualActiveSet {
             if b == 0.0 {
                 continue;
             }
-            let h = a.hypot(b);
-            let (c, s) = (a / h, b / h);
+            let (c, s, _) = givens(a, b);
             for k in column..q - 1 {
                 let (x, y) = (self.r[column + k * n], self.r[column + 1 + k * n]);
                 self.r[column + k * n] = c * x + s * y;
@@ -274,6 +346,17 @@ impl DualActiveSet {
     }
 }
 
+/// The rotation `(c, s)` that takes `(a, b)`, `b != 0`, to `(h, 0)`, and `h`.
+/// `a` and `b` are scaled first: `hypot` of subnormals (round-off left in `d`)
+/// loses precision, and a rotation with `c^2 + s^2 != 1` would corrupt `J`,
+/// which is kept from solve to solve.
+fn givens(a: f64, b: f64) -> (f64, f64, f64) {
+    let scale = a.abs().max(b.abs());
+    let (x, y) = (a / scale, b / scale);
+    let length = x.hypot(y);
+    (x / length, y / length, scale * length)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -285,6 +368,16 @@ mod tests {
     /// Box and general constraints given as dense rows `n' u >= b`.
     struct Rows {
         rows: Vec<(Vec<f64>, f64)>,
+        normals_fixed: bool,
+    }
+
+    impl Rows {
+        fn fixed(rows: Vec<(Vec<f64>, f64)>) -> Self {
+            Self {
+                rows,
+                normals_fixed: true,
+            }
+        }
     }
 
     impl Constraints for Rows {
@@ -313,6 +406,9 @@ mod tests {
         fn violated(&self, id: usize, u: &[f64]) -> bool {
             self.slack(id, u) < -1e-10
         }
+        fn normal_unchanged(&self, _id: usize) -> bool {
+            self.normals_fixed
+        }
     }
 
     fn unconstrained(h: &DMatrix<f64>, g: &[f64]) -> Vec<f64> {
@@ -328,15 +424,13 @@ mod tests {
         // Wright's example 16.4; the optimum is (1.4, 1.7).
         let h = DMatrix::from_row_slice(2, 2, &[2.0, 0.0, 0.0, 2.0]);
         let g = [-2.0, -5.0];
-        let mut rows = Rows {
-            rows: vec![
-                (vec![1.0, -2.0], -2.0),
-                (vec![-1.0, -2.0], -6.0),
-                (vec![-1.0, 2.0], -2.0),
-                (vec![1.0, 0.0], 0.0),
-                (vec![0.0, 1.0], 0.0),
-            ],
-        };
+        let mut rows = Rows::fixed(vec![
+            (vec![1.0, -2.0], -2.0),
+            (vec![-1.0, -2.0], -6.0),
+            (vec![-1.0, 2.0], -2.0),
+            (vec![1.0, 0.0], 0.0),
+            (vec![0.0, 1.0], 0.0),
+        ]);
         let mut solver = DualActiveSet::new(&h).unwrap();
         let mut u = unconstrained(&h, &g);
         solver.solve(&mut u, &mut rows, 20).unwrap();
@@ -364,7 +458,7 @@ mod tests {
             (vec![0.0, -1.0, 0.0, 1.0], 0.5),
             (vec![0.0, 0.0, -1.0, 0.0], -0.8),
         ];
-        let mut constraints = Rows { rows: rows.clone() };
+        let mut constraints = Rows::fixed(rows.clone());
         let mut solver = DualActiveSet::new(&h).unwrap();
         let mut u = unconstrained(&h, &g);
         solver.solve(&mut u, &mut constraints, 50).unwrap();
@@ -382,12 +476,10 @@ mod tests {
         assert!(multipliers.iter().all(|m| *m > -1e-9));
 
         // Contradictory constraints are infeasible; a tiny budget runs out.
-        let mut contradictory = Rows {
-            rows: vec![
-                (vec![1.0, 0.0, 0.0, 0.0], 1.0),
-                (vec![-1.0, 0.0, 0.0, 0.0], 0.0),
-            ],
-        };
+        let mut contradictory = Rows::fixed(vec![
+            (vec![1.0, 0.0, 0.0, 0.0], 1.0),
+            (vec![-1.0, 0.0, 0.0, 0.0], 0.0),
+        ]);
         let mut u = unconstrained(&h, &g);
         solver.forget();
         assert_eq!(
@@ -397,7 +489,7 @@ mod tests {
         let mut u = unconstrained(&h, &g);
         solver.forget();
         assert_eq!(
-            solver.solve(&mut u, &mut Rows { rows }, 1),
+            solver.solve(&mut u, &mut Rows::fixed(rows), 1),
             Err(QpFailure::IterationLimit)
         );
     }
@@ -422,13 +514,104 @@ mod tests {
         ] {
             let mut cold = DualActiveSet::new(&h).unwrap();
             let mut u_cold = unconstrained(&h, &g);
-            cold.solve(&mut u_cold, &mut Rows { rows: rows.clone() }, 20)
+            cold.solve(&mut u_cold, &mut Rows::fixed(rows.clone()), 20)
                 .unwrap();
             let mut u_warm = unconstrained(&h, &g);
-            warm.solve(&mut u_warm, &mut Rows { rows: rows.clone() }, 20)
+            warm.solve(&mut u_warm, &mut Rows::fixed(rows.clone()), 20)
                 .unwrap();
             for (a, b) in u_cold.iter().zip(&u_warm) {
                 assert!((a - b).abs() < 1e-12, "{u_cold:?} {u_warm:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn rotations_stay_orthonormal_for_subnormal_entries() {
+        // Round-off left in `d` can be subnormal; `hypot` of such values
+        // alone gave c^2 + s^2 = 1 - 7.7e-9 here, which corrupted the kept `J`.
+        for (a, b) in [
+            (-4.65857986e-316, -1.07986263e-316),
+            (1.2320243e-317, 4.7820989e-316),
+            (1e-300, 2e-320),
+            (3.0, -4.0),
+        ] {
+            let (c, s, h) = givens(a, b);
+            assert!(
+                (c * c + s * s - 1.0).abs() < 4.0 * f64::EPSILON,
+                "{a:e} {b:e}"
+            );
+            // It takes (a, b) to (h, 0) to within round-off and, for
+            // subnormals, their spacing; checked scaled by 2^1000 (exactly), so
+            // that the products are not subnormal themselves.
+            let scale = 2f64.powi(1000);
+            let tolerance = 4.0 * f64::EPSILON * h * scale + f64::from_bits(1) * scale;
+            let (a, b, h) = (a * scale, b * scale, h * scale);
+            assert!((-s * a + c * b).abs() <= tolerance, "{a:e} {b:e}");
+            assert!((c * a + s * b - h).abs() <= tolerance, "{a:e} {b:e}");
+        }
+    }
+
+    /// Deterministic values in [-1, 1) for the drifting problems below.
+    fn sequence(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+
+    #[test]
+    fn kept_factors_follow_drifting_bounds_and_gradients_to_the_cold_optimum() {
+        // An 8-variable problem whose gradient and bounds drift from solve to
+        // solve, as the cueing's do, past a rebuild of J; each solve is checked
+        // against a fresh solver's. With fixed normals the warm solver holds its
+        // kept rows; with changing ones it re-adds them.
+        let n = 8;
+        let mut seed = 7;
+        let h = {
+            let a = DMatrix::from_fn(n, n, |_, _| sequence(&mut seed));
+            &a * a.transpose() + DMatrix::identity(n, n)
+        };
+        let normals: Vec<Vec<f64>> = (0..24)
+            .map(|_| (0..n).map(|_| sequence(&mut seed)).collect())
+            .collect();
+        let g0: Vec<f64> = (0..n).map(|_| 4.0 * sequence(&mut seed)).collect();
+        for normals_fixed in [true, false] {
+            let mut warm = DualActiveSet::new(&h).unwrap();
+            let mut changes = 0;
+            let solves = REFACTOR_LIMIT as usize + 200;
+            for step in 0..solves {
+                let t = step as f64 * 0.01;
+                let g: Vec<f64> = g0
+                    .iter()
+                    .enumerate()
+                    .map(|(i, g)| g * (t + i as f64).cos())
+                    .collect();
+                let rows: Vec<(Vec<f64>, f64)> = normals
+                    .iter()
+                    .enumerate()
+                    .map(|(i, row)| (row.clone(), -0.5 + 0.3 * (0.7 * t + i as f64).sin()))
+                    .collect();
+                let mut u_cold = unconstrained(&h, &g);
+                DualActiveSet::new(&h)
+                    .unwrap()
+                    .solve(&mut u_cold, &mut Rows::fixed(rows.clone()), 100)
+                    .unwrap();
+                let mut u_warm = unconstrained(&h, &g);
+                let mut constraints = Rows {
+                    rows,
+                    normals_fixed,
+                };
+                changes += warm.solve(&mut u_warm, &mut constraints, 100).unwrap();
+                for (a, b) in u_cold.iter().zip(&u_warm) {
+                    assert!((a - b).abs() < 1e-10, "step {step}: {u_cold:?} {u_warm:?}");
+                }
+                assert!(!warm.active().is_empty(), "step {step}: nothing binds");
+            }
+            let per_solve = changes as f64 / solves as f64;
+            if normals_fixed {
+                assert!(per_solve < 0.5, "{per_solve} changes per solve");
+            } else {
+                assert!(per_solve > 1.0, "{per_solve} changes per solve");
             }
         }
     }

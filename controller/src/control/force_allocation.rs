@@ -86,6 +86,11 @@ impl Constraints for LegForceBounds {
     fn violated(&self, id: usize, delta: &[f64]) -> bool {
         self.slack(id, delta) < -TOLERANCE * self.largest_limit
     }
+
+    /// The rows are the legs' at this tick's pose.
+    fn normal_unchanged(&self, _id: usize) -> bool {
+        false
+    }
 }
 
 /// The QP's weights on the acceleration change, `diag(m, m, m, I_xx, I_yy, I_zz)`

@@ -28,7 +28,7 @@
 
 mod config;
 
-use nalgebra::{DMatrix, SVector, Vector3};
+use nalgebra::{DMatrix, DVectorView, DVectorViewMut, SVector, Vector3};
 use platform::{ConfigError, PlatformModel, Pose, Twist, euler_rate_matrix};
 
 pub use config::{Algorithm, CueingConfig, MpcConfig};
@@ -61,6 +61,8 @@ const STATES: usize = 57;
 /// axis, then leg length (or arm angle), speed and acceleration per actuator,
 /// then each crank rig's rod's share of its reach (0 for linear legs).
 const QUANTITIES: usize = 42;
+/// The first leg quantity.
+const LEG: usize = 18;
 /// The first rod-reach quantity.
 const REACH: usize = 36;
 /// Reach kept free below the leg limiter's [`ROD_REACH_LIMIT`], for the
@@ -106,20 +108,20 @@ struct Horizon {
     tolerance: [f64; QUANTITIES],
     /// Perceived angular-velocity error left free, per rotational axis.
     dead_zone: [f64; ROTATIONS],
-    /// `C_w Phi_k` per block end and axis: the perceived angular-velocity
-    /// error's free response, from the whole model state.
-    canal_free_map: Vec<[f64; STATES]>,
+    /// `C_w Phi_k`, one row per block end and axis: the perceived
+    /// angular-velocity error's free response, from the whole model state.
+    canal_free_map: DMatrix<f64>,
     /// `C_w Gamma_k` per block end `k` and block `j`: the effect of block
     /// `j`'s jerk on rotational axis `i` on that axis's error at `k`.
     canal_forced: Vec<[f64; ROTATIONS]>,
-    /// The error's free response per block end, for this step.
-    canal_free: Vec<[f64; ROTATIONS]>,
+    /// The error's free response per block end and axis, for this step.
+    canal_free: Vec<f64>,
 }
 
 /// The perceived angular-velocity error's rows over the horizon:
 /// `e_k = C_w Phi_k x_0 + C_w Gamma_k U` at each block end `k`.
 struct CanalRows {
-    free_map: Vec<[f64; STATES]>,
+    free_map: DMatrix<f64>,
     forced: Vec<[f64; ROTATIONS]>,
 }
 
@@ -162,7 +164,7 @@ impl Horizon {
             }
         }
         for (leg, bounds) in actuators.iter().enumerate() {
-            [lower[18 + leg], upper[18 + leg]] = bounds.position;
+            [lower[LEG + leg], upper[LEG + leg]] = bounds.position;
             upper[24 + leg] = bounds.speed;
             lower[24 + leg] = -bounds.speed;
             upper[30 + leg] = bounds.acceleration;
@@ -190,19 +192,17 @@ impl Horizon {
             dead_zone,
             canal_free_map: canal.free_map,
             canal_forced: canal.forced,
-            canal_free: vec![[0.0; ROTATIONS]; blocks],
+            canal_free: vec![0.0; blocks * ROTATIONS],
         }
     }
 
     /// The perceived angular-velocity error's free response from the model
     /// `state`.
     fn update_perception(&mut self, state: &[f64]) {
-        for (k, free) in self.canal_free.iter_mut().enumerate() {
-            for (axis, value) in free.iter_mut().enumerate() {
-                let row = &self.canal_free_map[k * ROTATIONS + axis];
-                *value = row.iter().zip(state).map(|(c, x)| c * x).sum();
-            }
-        }
+        let state = DVectorView::from_slice(state, STATES);
+        let mut free =
+            DVectorViewMut::from_slice(&mut self.canal_free, self.canal_free_map.nrows());
+        self.canal_free_map.mul_to(&state, &mut free);
     }
 
     /// Constraint rows: the motion rows, then two dead-zone rows per block
@@ -222,7 +222,7 @@ impl Horizon {
         let forced: f64 = (0..=k)
             .map(|j| self.canal_forced[k * self.blocks + j][axis] * u[j * AXES + 3 + axis])
             .sum();
-        self.canal_free[k][axis] + forced
+        self.canal_free[k * ROTATIONS + axis] + forced
     }
 
     /// Splits a dead-zone row (`offset` from the first) into block end,
@@ -343,7 +343,7 @@ impl Horizon {
 
     /// Quantity `q` (see [`QUANTITIES`]) of the state `state`.
     fn quantity(&self, q: usize, state: &[[f64; 3]; AXES]) -> f64 {
-        if q < 18 {
+        if q < LEG {
             return state[q % AXES][q / AXES];
         }
         if q >= REACH {
@@ -351,7 +351,7 @@ impl Horizon {
             let map = &self.reach_map[rod];
             return self.reach_offset[rod] + (0..AXES).map(|a| map[a] * state[a][0]).sum::<f64>();
         }
-        let (kind, leg) = ((q - 18) / 6, (q - 18) % 6);
+        let (kind, leg) = ((q - LEG) / 6, (q - LEG) % 6);
         let map = &self.leg_map[leg];
         let sum: f64 = (0..AXES).map(|a| map[a] * state[a][kind]).sum();
         match kind {
@@ -422,15 +422,15 @@ impl Constraints for Horizon {
         let sign = if side == 0 { 1.0 } else { -1.0 };
         let mut nonzeros = 0;
         let kind = match q {
-            0..18 => q / AXES,
+            0..LEG => q / AXES,
             REACH.. => 0,
-            _ => (q - 18) / 6,
+            _ => (q - LEG) / 6,
         };
         for axis in 0..AXES {
             let coefficient = match q {
-                0..18 => f64::from(u8::from(q % AXES == axis)),
+                0..LEG => f64::from(u8::from(q % AXES == axis)),
                 REACH.. => self.reach_map[q - REACH][axis],
-                _ => self.leg_map[(q - 18) % 6][axis],
+                _ => self.leg_map[(q - LEG) % 6][axis],
             };
             if coefficient == 0.0 {
                 continue;
@@ -452,6 +452,12 @@ impl Constraints for Horizon {
         }
         let q = Self::split(id).1;
         self.slack(id, u) < -self.tolerance[q]
+    }
+
+    /// The pose, velocity, acceleration and dead-zone rows' normals come from
+    /// the fixed block responses; the legs' and rods' from this step's pose.
+    fn normal_unchanged(&self, id: usize) -> bool {
+        id >= self.dead_zone_rows() || Self::split(id).1 < LEG
     }
 
     fn slack(&self, id: usize, u: &[f64]) -> f64 {
@@ -532,15 +538,15 @@ pub struct MpcCueing {
     leg_guard: ActuatorSpaceLimiter,
     horizon: Horizon,
     solver: DualActiveSet,
-    /// `K = H^-1 F`, row-major: the unconstrained moves are `-K x`.
-    gain: Vec<f64>,
+    /// `-K = -H^-1 F`: the unconstrained moves are `-K x`.
+    unconstrained_gain: DMatrix<f64>,
     /// `H`, row-major, kept for [`DenseQp`] only.
     hessian: Vec<f64>,
     /// The last step's QP, when recording ([`Self::record_qps`]).
     recorded: Option<Box<DenseQp>>,
-    /// One step's transition, row-major, and its jerk input matrix.
-    step_state: Vec<f64>,
-    step_input: Vec<f64>,
+    /// One step's transition and its jerk input matrix.
+    step_state: DMatrix<f64>,
+    step_input: DMatrix<f64>,
     /// Per axis, the low-pass of the aircraft's specific force that gives
     /// the sustained level its forecast returns to.
     sustained_force: [StateSpace<1>; 3],
@@ -730,7 +736,7 @@ impl MpcCueing {
         let mut hessian = DMatrix::<f64>::zeros(variables, variables);
         let mut linear = DMatrix::<f64>::zeros(variables, STATES);
         let mut canal = CanalRows {
-            free_map: Vec::with_capacity(blocks * ROTATIONS),
+            free_map: DMatrix::zeros(blocks * ROTATIONS, STATES),
             forced: vec![[0.0; ROTATIONS]; blocks * blocks],
         };
         for (k, &length) in lengths.iter().enumerate() {
@@ -751,12 +757,12 @@ impl MpcCueing {
                 let slack = Horizon::dead_zone_variable(blocks, k, axis);
                 hessian[(slack, slack)] = length * config.angular_velocity_excess_weight[axis];
             }
-            let free = &canal_error * &transition;
             let error_forced = &canal_error * &forced;
+            canal
+                .free_map
+                .rows_mut(k * ROTATIONS, ROTATIONS)
+                .copy_from(&(&canal_error * &transition));
             for axis in 0..ROTATIONS {
-                canal
-                    .free_map
-                    .push(std::array::from_fn(|x| free[(axis, x)]));
                 // Each canal is driven by its own axis's Euler rate only.
                 for j in 0..=k {
                     canal.forced[k * blocks + j][axis] = error_forced[(axis, j * AXES + 3 + axis)];
@@ -802,11 +808,11 @@ impl MpcCueing {
             classical,
             horizon,
             solver,
-            gain: row_major(&gain),
+            unconstrained_gain: -gain,
             hessian: hessian_row_major,
             recorded: None,
-            step_state: row_major(&step_state),
-            step_input: row_major(&step_input),
+            step_state,
+            step_input,
             sustained_force: config
                 .specific_force_sustained_time_constant_s
                 .map(|tau| first_order_low_pass(tau, dt)),
@@ -964,14 +970,11 @@ impl MpcCueing {
             return None;
         }
         self.horizon.update_perception(&self.state);
-        for (row, value) in self.moves.iter_mut().enumerate() {
-            let gain = &self.gain[row * STATES..(row + 1) * STATES];
-            *value = -gain
-                .iter()
-                .zip(&self.state)
-                .map(|(k, x)| k * x)
-                .sum::<f64>();
-        }
+        let n = self.moves.len();
+        self.unconstrained_gain.mul_to(
+            &DVectorView::from_slice(&self.state, STATES),
+            &mut DVectorViewMut::from_slice(&mut self.moves, n),
+        );
         if self.recorded.is_some() {
             self.record_qp();
         }
@@ -1069,16 +1072,15 @@ impl MpcCueing {
     }
 
     fn advance(&mut self, jerk: &[f64; AXES]) {
-        for row in 0..STATES {
-            let transition = &self.step_state[row * STATES..(row + 1) * STATES];
-            let input = &self.step_input[row * AXES..(row + 1) * AXES];
-            self.scratch[row] = transition
-                .iter()
-                .zip(&self.state)
-                .map(|(a, x)| a * x)
-                .sum::<f64>()
-                + input.iter().zip(jerk).map(|(b, j)| b * j).sum::<f64>();
-        }
+        let mut next = DVectorViewMut::from_slice(&mut self.scratch, STATES);
+        self.step_state
+            .mul_to(&DVectorView::from_slice(&self.state, STATES), &mut next);
+        next.gemv(
+            1.0,
+            &self.step_input,
+            &DVectorView::from_slice(jerk, AXES),
+            1.0,
+        );
         std::mem::swap(&mut self.state, &mut self.scratch);
     }
 }
