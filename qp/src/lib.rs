@@ -368,15 +368,14 @@ mod tests {
     /// Box and general constraints given as dense rows `n' u >= b`.
     struct Rows {
         rows: Vec<(Vec<f64>, f64)>,
-        normals_fixed: bool,
+        /// Per row, whether its normal counts as changed since the last solve.
+        moving: Vec<bool>,
     }
 
     impl Rows {
         fn fixed(rows: Vec<(Vec<f64>, f64)>) -> Self {
-            Self {
-                rows,
-                normals_fixed: true,
-            }
+            let moving = vec![false; rows.len()];
+            Self { rows, moving }
         }
     }
 
@@ -406,8 +405,8 @@ mod tests {
         fn violated(&self, id: usize, u: &[f64]) -> bool {
             self.slack(id, u) < -1e-10
         }
-        fn normal_unchanged(&self, _id: usize) -> bool {
-            self.normals_fixed
+        fn normal_unchanged(&self, id: usize) -> bool {
+            !self.moving[id]
         }
     }
 
@@ -562,9 +561,11 @@ mod tests {
     #[test]
     fn kept_factors_follow_drifting_bounds_and_gradients_to_the_cold_optimum() {
         // An 8-variable problem whose gradient and bounds drift from solve to
-        // solve, as the cueing's do, past a rebuild of J; each solve is checked
+        // solve, as the cueing's do, past rebuilds of J; each solve is checked
         // against a fresh solver's. With fixed normals the warm solver holds its
-        // kept rows; with changing ones it re-adds them.
+        // kept rows; rows reported as moved it re-adds. In the mixed case every
+        // other row's normal really turns from solve to solve, as a leg's does
+        // with the pose.
         let n = 8;
         let mut seed = 7;
         let h = {
@@ -574,8 +575,21 @@ mod tests {
         let normals: Vec<Vec<f64>> = (0..24)
             .map(|_| (0..n).map(|_| sequence(&mut seed)).collect())
             .collect();
+        let turn: Vec<Vec<f64>> = (0..24)
+            .map(|_| (0..n).map(|_| 0.3 * sequence(&mut seed)).collect())
+            .collect();
         let g0: Vec<f64> = (0..n).map(|_| 4.0 * sequence(&mut seed)).collect();
-        for normals_fixed in [true, false] {
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        enum Normals {
+            Fixed,
+            AllReportedMoved,
+            EveryOtherTurning,
+        }
+        for mode in [
+            Normals::Fixed,
+            Normals::AllReportedMoved,
+            Normals::EveryOtherTurning,
+        ] {
             let mut warm = DualActiveSet::new(&h).unwrap();
             let mut changes = 0;
             let solves = REFACTOR_LIMIT as usize + 200;
@@ -586,32 +600,53 @@ mod tests {
                     .enumerate()
                     .map(|(i, g)| g * (t + i as f64).cos())
                     .collect();
+                let turning = |i: usize| mode == Normals::EveryOtherTurning && i % 2 == 1;
                 let rows: Vec<(Vec<f64>, f64)> = normals
                     .iter()
                     .enumerate()
-                    .map(|(i, row)| (row.clone(), -0.5 + 0.3 * (0.7 * t + i as f64).sin()))
+                    .map(|(i, row)| {
+                        let angle = if turning(i) {
+                            (0.5 * t + i as f64).sin()
+                        } else {
+                            0.0
+                        };
+                        let normal = row
+                            .iter()
+                            .zip(&turn[i])
+                            .map(|(a, b)| a + angle * b)
+                            .collect();
+                        (normal, -0.5 + 0.3 * (0.7 * t + i as f64).sin())
+                    })
                     .collect();
                 let mut u_cold = unconstrained(&h, &g);
                 DualActiveSet::new(&h)
                     .unwrap()
                     .solve(&mut u_cold, &mut Rows::fixed(rows.clone()), 100)
                     .unwrap();
+                let moving = (0..rows.len())
+                    .map(|i| mode == Normals::AllReportedMoved || turning(i))
+                    .collect();
                 let mut u_warm = unconstrained(&h, &g);
-                let mut constraints = Rows {
-                    rows,
-                    normals_fixed,
-                };
-                changes += warm.solve(&mut u_warm, &mut constraints, 100).unwrap();
+                changes += warm
+                    .solve(&mut u_warm, &mut Rows { rows, moving }, 100)
+                    .unwrap();
                 for (a, b) in u_cold.iter().zip(&u_warm) {
-                    assert!((a - b).abs() < 1e-10, "step {step}: {u_cold:?} {u_warm:?}");
+                    assert!(
+                        (a - b).abs() < 1e-10,
+                        "{mode:?}, step {step}: {u_cold:?} {u_warm:?}"
+                    );
                 }
-                assert!(!warm.active().is_empty(), "step {step}: nothing binds");
+                assert!(
+                    !warm.active().is_empty(),
+                    "{mode:?}, step {step}: nothing binds"
+                );
             }
             let per_solve = changes as f64 / solves as f64;
-            if normals_fixed {
-                assert!(per_solve < 0.5, "{per_solve} changes per solve");
-            } else {
-                assert!(per_solve > 1.0, "{per_solve} changes per solve");
+            eprintln!("{mode:?}: {per_solve:.3} active-set changes per solve");
+            match mode {
+                Normals::Fixed => assert!(per_solve < 0.5, "{per_solve}"),
+                Normals::AllReportedMoved => assert!(per_solve > 1.0, "{per_solve}"),
+                Normals::EveryOtherTurning => {}
             }
         }
     }
