@@ -22,7 +22,8 @@
 //!    reference is within reach again. Braking arms keep the rods within
 //!    [`BRAKING_REACH_LIMIT`] where they stand and along their stop: when
 //!    their own jerks would not, all six take the same share of the way to
-//!    their stopping jerks.
+//!    their stopping jerks. Following arms leave their reference when the
+//!    stop from their next state would take a rod past that limit.
 //! 4. Forward kinematics gives the pose back, `t = J^-1 qdot` and
 //!    `tdot = J^-1 (qddot - Jdot t)`.
 //!
@@ -88,9 +89,13 @@ impl ActuatorState {
     /// The safe jerk after which the acceleration is `-k v` at the step's end,
     /// `k` = [`STOP_RATE`]: the speed then decays to rest without reversing.
     fn stopping_jerk(&self, bounds: &ActuatorBounds, dt: f64) -> f64 {
+        bounds.safe_jerk(self, self.unchecked_stopping_jerk(dt), dt)
+    }
+
+    /// [`Self::stopping_jerk`] before the travel limits are applied.
+    fn unchecked_stopping_jerk(&self, dt: f64) -> f64 {
         let (v, a) = (self.speed, self.acceleration);
-        let wanted = (-STOP_RATE * (v + a * dt) - a) / (dt + STOP_RATE * dt * dt / 2.0);
-        bounds.safe_jerk(self, wanted, dt)
+        (-STOP_RATE * (v + a * dt) - a) / (dt + STOP_RATE * dt * dt / 2.0)
     }
 
     fn mirrored(&self) -> Self {
@@ -200,6 +205,9 @@ const STOP_PREDICTION_STEP_S: f64 = 0.02;
 /// Bisection steps for the share of the coherent stop: `2^-10` of the way
 /// between tracking and stopping.
 const STOP_BISECTIONS: usize = 10;
+/// Following arms skip the prediction of their whole stop when the rods are
+/// this far inside [`BRAKING_REACH_LIMIT`] where it starts and where it ends.
+const FOLLOWING_REACH_BAND: f64 = 0.05;
 
 impl LegGovernor {
     /// The safe jerk after which the state meets `a = a_r + k_v (v_r - v) + k_p (p_r - p)`
@@ -242,6 +250,13 @@ impl LegGovernor {
         }
         self.state
     }
+}
+
+/// Whether every actuator is at rest, as a coherent stop ends.
+fn at_rest(states: &[ActuatorState; 6]) -> bool {
+    states.iter().all(|state| {
+        state.speed.abs() < REJOIN_SPEED_MPS && state.acceleration.abs() < REJOIN_ACCELERATION_MPS2
+    })
 }
 
 /// The largest `x` in `[low, high]` with `safe(x)`, for `safe` true below some
@@ -446,24 +461,35 @@ impl ActuatorSpaceLimiter {
         &self,
         reference: &TaskTrajectory,
     ) -> Result<[ActuatorState; 6], KinematicsError> {
+        let (motion, reach_used) = self.actuator_motion_and_reach(reference)?;
+        if reach_used > ROD_REACH_LIMIT {
+            return Err(KinematicsError::Singular);
+        }
+        Ok(motion)
+    }
+
+    /// The actuator motion of `reference` wherever its rods close, and the
+    /// largest share of its reach a rod uses there.
+    fn actuator_motion_and_reach(
+        &self,
+        reference: &TaskTrajectory,
+    ) -> Result<([ActuatorState; 6], f64), KinematicsError> {
         let ActuatorKinematics {
             positions,
             jacobian,
             reach_used,
         } = self.model.actuator_kinematics(&reference.pose)?;
-        if reach_used > ROD_REACH_LIMIT {
-            return Err(KinematicsError::Singular);
-        }
         let speeds = jacobian * reference.twist;
         let accelerations = jacobian * reference.twist_rate
             + self
                 .model
                 .actuator_jacobian_dot_twist(&reference.pose, &reference.twist)?;
-        Ok(std::array::from_fn(|index| ActuatorState {
+        let motion = std::array::from_fn(|index| ActuatorState {
             position: positions[index],
             speed: speeds[index],
             acceleration: accelerations[index],
-        }))
+        });
+        Ok((motion, reach_used))
     }
 
     /// `reference` scaled towards neutral (pose, twist and twist rate alike) by
@@ -506,7 +532,10 @@ impl ActuatorSpaceLimiter {
             // The stop is no reference to rejoin: the next reachable one is.
             governor.following &= reachable;
         }
-        if self.following() {
+        // Following, each actuator is safe on its own; the rods must also stay
+        // within reach along the stop from where the reference takes them, or
+        // the arms leave it here rather than find out when it is drawn back.
+        if self.following() && self.may_keep_following(&next, &reference.pose) {
             self.braking_reach_before = None;
             self.forward_kinematics.warm_start(reference.pose);
             self.last_output = *reference;
@@ -536,9 +565,10 @@ impl ActuatorSpaceLimiter {
                 // they brake on from there and the output never jumps to them.
                 self.kinematics_failures += 1;
                 self.braking_reach_before = None;
-                if let Ok(held) = self.actuator_motion(&self.last_output) {
+                if let Ok((held, _)) = self.actuator_motion_and_reach(&self.last_output) {
                     for (governor, state) in self.actuators.iter_mut().zip(held) {
                         governor.state = state;
+                        governor.following = false;
                     }
                 }
                 self.last_output
@@ -596,29 +626,80 @@ impl ActuatorSpaceLimiter {
             return 0.0;
         }
         let mut solver = self.forward_kinematics.clone();
-        let step_s = self.dt_s.max(STOP_PREDICTION_STEP_S);
         let mut states = *states;
         let mut most = 0.0f64;
         for _ in 0..=STOP_PREDICTION_STEPS {
-            let positions = LegVector::from_fn(|index, _| states[index].position);
-            let reach = solver
-                .solve_actuator_positions(&self.model, &positions)
-                .ok()
-                .and_then(|(pose, _)| self.model.actuator_kinematics(&pose).ok())
-                .map_or(f64::INFINITY, |actuators| actuators.reach_used);
-            most = most.max(reach);
-            let at_rest = states.iter().all(|state| {
-                state.speed.abs() < REJOIN_SPEED_MPS
-                    && state.acceleration.abs() < REJOIN_ACCELERATION_MPS2
-            });
-            if !most.is_finite() || at_rest {
+            most = most.max(self.reach_of_actuators(&mut solver, &states));
+            if !most.is_finite() || at_rest(&states) {
                 break;
             }
-            for (state, bounds) in states.iter_mut().zip(&self.bounds) {
-                *state = state.advanced(state.stopping_jerk(bounds, step_s), step_s);
-            }
+            self.advance_stop(&mut states);
         }
         most
+    }
+
+    /// Whether arms that follow their reference into `next`, at `pose`, may go
+    /// on following: the rods stay within [`BRAKING_REACH_LIMIT`] along their
+    /// stop from there. A stop is short (its speed decays at [`STOP_RATE`]),
+    /// so when the rods clear the limit by [`FOLLOWING_REACH_BAND`] where it
+    /// starts and where it ends, the points between are not predicted.
+    fn may_keep_following(&self, next: &[ActuatorState; 6], pose: &Pose) -> bool {
+        if self.model.actuator_kind() == ActuatorKind::Linear {
+            return true;
+        }
+        let clear = BRAKING_REACH_LIMIT - FOLLOWING_REACH_BAND;
+        if let Ok(start) = self.model.actuator_kinematics(pose)
+            && start.reach_used <= clear
+            && let Some(lu) = Lu6::new(&start.jacobian)
+        {
+            // Where the stop ends, its jerk within the jerk limit only, and the
+            // pose there to first order from here.
+            let step_s = self.dt_s.max(STOP_PREDICTION_STEP_S);
+            let mut end = *next;
+            for _ in 0..STOP_PREDICTION_STEPS {
+                for (state, bounds) in end.iter_mut().zip(&self.bounds) {
+                    let jerk = state
+                        .unchecked_stopping_jerk(step_s)
+                        .clamp(-bounds.jerk, bounds.jerk);
+                    *state = state.advanced(jerk, step_s);
+                }
+            }
+            let travel = LegVector::from_fn(|index, _| end[index].position - next[index].position);
+            let end_pose = pose + lu.solve(&travel);
+            if self
+                .model
+                .actuator_kinematics(&end_pose)
+                .is_ok_and(|end| end.reach_used <= clear)
+            {
+                return true;
+            }
+        }
+        self.braking_reach(next) <= BRAKING_REACH_LIMIT
+    }
+
+    /// One step of [`STOP_PREDICTION_STEP_S`] (or the period, if longer) of
+    /// the actuators' coherent stop.
+    fn advance_stop(&self, states: &mut [ActuatorState; 6]) {
+        let step_s = self.dt_s.max(STOP_PREDICTION_STEP_S);
+        for (state, bounds) in states.iter_mut().zip(&self.bounds) {
+            *state = state.advanced(state.stopping_jerk(bounds, step_s), step_s);
+        }
+    }
+
+    /// The largest share of its reach any rod uses in the pose that sets the
+    /// actuators at `states`, solved from `solver`'s last pose; infinite where
+    /// none is found.
+    fn reach_of_actuators(
+        &self,
+        solver: &mut ForwardKinematics,
+        states: &[ActuatorState; 6],
+    ) -> f64 {
+        let positions = LegVector::from_fn(|index, _| states[index].position);
+        solver
+            .solve_actuator_positions(&self.model, &positions)
+            .ok()
+            .and_then(|(pose, _)| self.model.actuator_kinematics(&pose).ok())
+            .map_or(f64::INFINITY, |actuators| actuators.reach_used)
     }
 
     /// Pose, twist and twist rate of actuators with these positions, speeds and

@@ -3,7 +3,9 @@
 //! drive the legs far past their stroke.
 
 use cueing::WorkspaceConfig;
-use cueing::leg_limits::{ActuatorBounds, ActuatorSpaceLimiter, ActuatorState, stopping_travel};
+use cueing::leg_limits::{
+    ActuatorBounds, ActuatorSpaceLimiter, ActuatorState, BRAKING_REACH_LIMIT, stopping_travel,
+};
 use cueing::workspace::{Motion1, SoftLimit};
 use platform::{PlatformConfig, PlatformModel, Pose, TaskTrajectory, Twist};
 use proptest::prelude::*;
@@ -495,5 +497,28 @@ fn a_crank_arm_reference_out_of_reach_is_met_before_the_limits_and_left_smoothly
     assert!(
         (most_reach - cueing::leg_limits::ROD_REACH_LIMIT).abs() < 0.01,
         "the rods used {most_reach} of their reach"
+    );
+}
+
+/// A case the far-out property test found: the reference swept the rods
+/// quickly towards their reach while every arm, on its own, was safe to
+/// follow it. When it was drawn back the arms' stop passed the rods through
+/// standing in line (forward kinematics failed for 27 steps and arm 1 then
+/// moved 0.199 rad in one step). The arms now leave such a reference while
+/// their stop still keeps the rods within the braking limit, and forward
+/// kinematics never fails (`check_crank_arms`).
+#[test]
+fn crank_arms_leave_a_fast_reference_before_their_stop_would_take_the_rods_past_reach() {
+    let shares = [1.9167, 1.0965, 1.9064, 0.4838, 0.4330, 1.3042];
+    let frequency = [0.8375, 5.7807, 0.7598, 3.8378, 0.3, 2.1586];
+    let axis_limits = CRANK_AXIS_LIMITS.map(|limit| 3.0 * limit);
+    let amplitude = std::array::from_fn(|axis| shares[axis] * axis_limits[axis]);
+    let most_reach = check_crank_arms(amplitude, frequency, axis_limits).unwrap();
+    eprintln!("most reach {most_reach:.4}");
+    // The stop is predicted in 0.02 s steps, so a rod may pass the limit
+    // between them by a little (0.8516 here).
+    assert!(
+        most_reach <= BRAKING_REACH_LIMIT + 0.01,
+        "a rod used {most_reach} of its reach"
     );
 }
