@@ -653,7 +653,8 @@ impl ActuatorSpaceLimiter {
             && let Some(lu) = Lu6::new(&start.jacobian)
         {
             // Where the stop ends, its jerk within the jerk limit only, and the
-            // pose there to first order from here.
+            // pose there to first order from here (the twist's angular part
+            // taken as Euler-angle increments, as near level).
             let step_s = self.dt_s.max(STOP_PREDICTION_STEP_S);
             let mut end = *next;
             for _ in 0..STOP_PREDICTION_STEPS {
