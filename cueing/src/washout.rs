@@ -527,13 +527,16 @@ impl Washout {
             return output;
         }
 
-        // Advance every state one step, on the washout's own attitude.
-        self.attitude_rad = if washout_alone {
-            Vector3::new(reference.pose[3], reference.pose[4], reference.pose[5])
+        // Advance every state one step, on the washout's own attitude: its
+        // output within the axis limits, before the hold and the leg limits.
+        // (The braked pose of a leg at its limit is not it: the attitude would
+        // jump when the hold starts or stops following.)
+        let own = if washout_alone {
+            limited
         } else {
-            let attitude = self.axis_limits.apply(&unlimited);
-            Vector3::new(attitude[3].value, attitude[4].value, attitude[5].value)
+            self.axis_limits.apply(&unlimited)
         };
+        self.attitude_rad = Vector3::new(own[3].value, own[4].value, own[5].value);
         self.bank.advance(&input, &bank);
         if let (Some(fade), Some((_, _, old))) = (self.fade.as_mut(), faded.as_ref()) {
             fade.from.advance(&input, old);

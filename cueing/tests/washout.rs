@@ -570,3 +570,79 @@ fn a_lost_input_settles_at_neutral_and_then_stays_there() {
     }
     assert!(!paused.settled_at_neutral(tolerance));
 }
+
+/// A case the property test above found (2000 cases): wild input, pauses and
+/// rejected values, then a leg braking at its stroke limit when the hold
+/// finished fading back to the washout. The washout took its attitude from the
+/// braked pose once the hold followed, and from its own output before, so
+/// its rotational rates jumped (the twist changed by 0.019 in a step whose
+/// accelerations allowed 0.0187).
+#[test]
+fn the_attitude_stays_continuous_when_the_hold_rejoins_with_a_leg_braking() {
+    let running = |f: [f64; 3], w: [f64; 3]| {
+        AircraftInput::Running(CueInput {
+            specific_force_mps2: f,
+            angular_velocity_rad_s: w,
+        })
+    };
+    let nan = f64::NAN;
+    let inputs = [
+        (
+            running(
+                [22.433910289039463, 0.0, 0.0],
+                [0.0, 17.811641057259706, 19.22343803575603],
+            ),
+            38,
+        ),
+        (
+            running(
+                [8.979013729985244, 5.256300826370192, -17.995050970288037],
+                [-23.61761699067912, -12.476135877428549, 6.55902101251906],
+            ),
+            96,
+        ),
+        (running([0.0, 0.0, 0.0], [0.0, 0.0, nan]), 166),
+        (running([nan, 0.0, 0.0], [0.0; 3]), 68),
+        (AircraftInput::Paused, 141),
+        (running([nan, 0.0, 0.0], [0.0; 3]), 15),
+        (running([0.0, nan, 0.0], [0.0; 3]), 4),
+        (running([0.0, 0.0, nan], [0.0; 3]), 142),
+        (AircraftInput::Paused, 89),
+        (
+            running(
+                [-19.07373116400697, 4.438834788125614, 1e300],
+                [-18.713124713656153, -13.08489173324814, 1.1436114188131505],
+            ),
+            202,
+        ),
+    ];
+    let model = reference();
+    let mut washout = Washout::new(&WashoutConfig::default(), &model).expect("washout");
+    let dt = washout.dt_s();
+    let mut previous: Option<CueOutput> = None;
+    let mut worst_share = 0.0f64;
+    for (input, steps) in inputs {
+        for _ in 0..steps {
+            let output = washout.step_input(&input);
+            if let Some(before) = previous {
+                let changed = (output.reference.twist - before.reference.twist).amax();
+                let rates = before
+                    .reference
+                    .twist_rate
+                    .amax()
+                    .max(output.reference.twist_rate.amax());
+                worst_share = worst_share.max(changed / ((rates + 1.0) * dt * 1.5));
+            }
+            previous = Some(output);
+        }
+    }
+    eprintln!(
+        "legs braked on {} steps; largest twist change {worst_share:.3} of the bound",
+        washout.leg_limited_steps()
+    );
+    assert!(washout.leg_limited_steps() > 50, "no leg braked");
+    assert!(
+        worst_share <= 1.0,
+        "the twist changed {worst_share} times the bound"
+    );
+}
