@@ -252,6 +252,15 @@ impl LegGovernor {
     }
 }
 
+/// Which limits a predicted coherent stop keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum StopLimits {
+    /// Travel, speed, acceleration and jerk, as the governors' own stops.
+    All,
+    /// The jerk limit alone: a cheap estimate of where the stop ends.
+    JerkOnly,
+}
+
 /// Whether every actuator is at rest, as a coherent stop ends.
 fn at_rest(states: &[ActuatorState; 6]) -> bool {
     states.iter().all(|state| {
@@ -461,24 +470,33 @@ impl ActuatorSpaceLimiter {
         &self,
         reference: &TaskTrajectory,
     ) -> Result<[ActuatorState; 6], KinematicsError> {
-        let (motion, reach_used) = self.actuator_motion_and_reach(reference)?;
-        if reach_used > ROD_REACH_LIMIT {
+        self.reachable_motion(reference).map(|(motion, _)| motion)
+    }
+
+    /// [`Self::actuator_motion`], and the kinematics at the reference's pose.
+    fn reachable_motion(
+        &self,
+        reference: &TaskTrajectory,
+    ) -> Result<([ActuatorState; 6], ActuatorKinematics), KinematicsError> {
+        let (motion, kinematics) = self.actuator_motion_and_kinematics(reference)?;
+        if kinematics.reach_used > ROD_REACH_LIMIT {
             return Err(KinematicsError::Singular);
         }
-        Ok(motion)
+        Ok((motion, kinematics))
     }
 
     /// The actuator motion of `reference` wherever its rods close, and the
-    /// largest share of its reach a rod uses there.
-    fn actuator_motion_and_reach(
+    /// kinematics at its pose.
+    fn actuator_motion_and_kinematics(
         &self,
         reference: &TaskTrajectory,
-    ) -> Result<([ActuatorState; 6], f64), KinematicsError> {
+    ) -> Result<([ActuatorState; 6], ActuatorKinematics), KinematicsError> {
+        let kinematics = self.model.actuator_kinematics(&reference.pose)?;
         let ActuatorKinematics {
             positions,
             jacobian,
-            reach_used,
-        } = self.model.actuator_kinematics(&reference.pose)?;
+            ..
+        } = kinematics;
         let speeds = jacobian * reference.twist;
         let accelerations = jacobian * reference.twist_rate
             + self
@@ -489,7 +507,7 @@ impl ActuatorSpaceLimiter {
             speed: speeds[index],
             acceleration: accelerations[index],
         });
-        Ok((motion, reach_used))
+        Ok((motion, kinematics))
     }
 
     /// `reference` scaled towards neutral (pose, twist and twist rate alike) by
@@ -516,12 +534,15 @@ impl ActuatorSpaceLimiter {
 
     /// The limited trajectory for this step's `reference`.
     pub fn apply(&mut self, reference: &TaskTrajectory) -> TaskTrajectory {
-        let motion = self.actuator_motion(reference);
+        let motion = self.reachable_motion(reference);
         let reachable = motion.is_ok();
-        let wanted = motion.unwrap_or_else(|_| {
-            self.unreachable_references += 1;
-            self.drawn_back(reference)
-        });
+        let (wanted, reference_kinematics) = match motion {
+            Ok((motion, kinematics)) => (motion, Some(kinematics)),
+            Err(_) => {
+                self.unreachable_references += 1;
+                (self.drawn_back(reference), None)
+            }
+        };
         let before = self.actuators;
         let mut next = [ActuatorState::default(); 6];
         for (index, governor) in self.actuators.iter_mut().enumerate() {
@@ -535,7 +556,12 @@ impl ActuatorSpaceLimiter {
         // Following, each actuator is safe on its own; the rods must also stay
         // within reach along the stop from where the reference takes them, or
         // the arms leave it here rather than find out when it is drawn back.
-        if self.following() && self.may_keep_following(&next, &reference.pose) {
+        // (Following implies the reference was reachable, so its kinematics are known.)
+        let keep_following = match (self.following(), &reference_kinematics) {
+            (true, Some(kinematics)) => self.may_keep_following(&next, &reference.pose, kinematics),
+            _ => false,
+        };
+        if keep_following {
             self.braking_reach_before = None;
             self.forward_kinematics.warm_start(reference.pose);
             self.last_output = *reference;
@@ -565,7 +591,7 @@ impl ActuatorSpaceLimiter {
                 // they brake on from there and the output never jumps to them.
                 self.kinematics_failures += 1;
                 self.braking_reach_before = None;
-                if let Ok((held, _)) = self.actuator_motion_and_reach(&self.last_output) {
+                if let Ok((held, _)) = self.actuator_motion_and_kinematics(&self.last_output) {
                     for (governor, state) in self.actuators.iter_mut().zip(held) {
                         governor.state = state;
                         governor.following = false;
@@ -633,37 +659,36 @@ impl ActuatorSpaceLimiter {
             if !most.is_finite() || at_rest(&states) {
                 break;
             }
-            self.advance_stop(&mut states);
+            self.advance_stop(&mut states, StopLimits::All);
         }
         most
     }
 
-    /// Whether arms that follow their reference into `next`, at `pose`, may go
+    /// Whether arms that follow their reference into `next`, at `pose` (whose
+    /// kinematics are `start`), may go
     /// on following: the rods stay within [`BRAKING_REACH_LIMIT`] along their
     /// stop from there. A stop is short (its speed decays at [`STOP_RATE`]),
     /// so when the rods clear the limit by [`FOLLOWING_REACH_BAND`] where it
     /// starts and where it ends, the points between are not predicted.
-    fn may_keep_following(&self, next: &[ActuatorState; 6], pose: &Pose) -> bool {
+    fn may_keep_following(
+        &self,
+        next: &[ActuatorState; 6],
+        pose: &Pose,
+        start: &ActuatorKinematics,
+    ) -> bool {
         if self.model.actuator_kind() == ActuatorKind::Linear {
             return true;
         }
         let clear = BRAKING_REACH_LIMIT - FOLLOWING_REACH_BAND;
-        if let Ok(start) = self.model.actuator_kinematics(pose)
-            && start.reach_used <= clear
+        if start.reach_used <= clear
             && let Some(lu) = Lu6::new(&start.jacobian)
         {
             // Where the stop ends, its jerk within the jerk limit only, and the
             // pose there to first order from here (the twist's angular part
             // taken as Euler-angle increments, as near level).
-            let step_s = self.dt_s.max(STOP_PREDICTION_STEP_S);
             let mut end = *next;
             for _ in 0..STOP_PREDICTION_STEPS {
-                for (state, bounds) in end.iter_mut().zip(&self.bounds) {
-                    let jerk = state
-                        .unchecked_stopping_jerk(step_s)
-                        .clamp(-bounds.jerk, bounds.jerk);
-                    *state = state.advanced(jerk, step_s);
-                }
+                self.advance_stop(&mut end, StopLimits::JerkOnly);
             }
             let travel = LegVector::from_fn(|index, _| end[index].position - next[index].position);
             let end_pose = pose + lu.solve(&travel);
@@ -679,11 +704,17 @@ impl ActuatorSpaceLimiter {
     }
 
     /// One step of [`STOP_PREDICTION_STEP_S`] (or the period, if longer) of
-    /// the actuators' coherent stop.
-    fn advance_stop(&self, states: &mut [ActuatorState; 6]) {
+    /// the actuators' coherent stop, within `limits`.
+    fn advance_stop(&self, states: &mut [ActuatorState; 6], limits: StopLimits) {
         let step_s = self.dt_s.max(STOP_PREDICTION_STEP_S);
         for (state, bounds) in states.iter_mut().zip(&self.bounds) {
-            *state = state.advanced(state.stopping_jerk(bounds, step_s), step_s);
+            let jerk = match limits {
+                StopLimits::All => state.stopping_jerk(bounds, step_s),
+                StopLimits::JerkOnly => state
+                    .unchecked_stopping_jerk(step_s)
+                    .clamp(-bounds.jerk, bounds.jerk),
+            };
+            *state = state.advanced(jerk, step_s);
         }
     }
 

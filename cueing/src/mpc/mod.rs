@@ -165,10 +165,10 @@ impl Horizon {
         }
         for (leg, bounds) in actuators.iter().enumerate() {
             [lower[LEG + leg], upper[LEG + leg]] = bounds.position;
-            upper[24 + leg] = bounds.speed;
-            lower[24 + leg] = -bounds.speed;
-            upper[30 + leg] = bounds.acceleration;
-            lower[30 + leg] = -bounds.acceleration;
+            upper[LEG + 6 + leg] = bounds.speed;
+            lower[LEG + 6 + leg] = -bounds.speed;
+            upper[LEG + 12 + leg] = bounds.acceleration;
+            lower[LEG + 12 + leg] = -bounds.acceleration;
         }
         for rod in 0..6 {
             lower[REACH + rod] = -1.0;
