@@ -150,22 +150,20 @@ impl DashboardArg {
         start_dashboard(address, description(), controls, None, tuning, out).map(Some)
     }
 
-    /// With a dashboard asked for and the classical washout: the gain controls,
-    /// `pipeline` taking their changes; saving writes to `config`'s file.
+    /// With a dashboard asked for: the gain controls of the running cueing
+    /// (the washout's or the MPC's), `pipeline` taking their changes; saving
+    /// writes to `config`'s file.
     fn tuning(
         &self,
         pipeline: &mut impl Lockstep,
         config: &ConfigArg,
     ) -> Option<dashboard::Tuning> {
         self.dashboard?;
-        let cueing::Cueing::Classical(washout) = pipeline.cueing() else {
-            return None;
-        };
-        let washout = *washout.config();
+        let base = pipeline.cueing().retune_base();
         let (mailbox, receiver) = pipeline::retune::gains_mailbox();
         pipeline.take_gains_from(receiver);
         Some(dashboard::Tuning {
-            washout,
+            base,
             config_path: config.config.clone(),
             mailbox,
         })

@@ -247,20 +247,23 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let source = format!("serve instance {}", args.options.instance);
     let scheme = args.options.scheme.name();
     let description = || dashboard::RunDescription::new("serve", &source, &loaded, scheme);
-    // The page's washout gains go to the cueing stage as a message: it checks
-    // them and cross-fades to them as a one-process run does.
-    let (tuning, mut gains_from_page) = match (&args.dashboard.dashboard, loaded.cueing.algorithm) {
-        (Some(_), cueing::Algorithm::Classical) => {
+    // The page's gains go to the cueing stage as a message: it checks them
+    // and changes to them as a one-process run does.
+    let mut start_gains = None;
+    let (tuning, mut gains_from_page) = match &args.dashboard.dashboard {
+        Some(_) => {
+            let base = loaded.build_cueing()?.retune_base();
+            start_gains = Some(base.gains());
             let (mailbox, receiver) = pipeline::retune::gains_mailbox();
             let tuning = dashboard::Tuning {
-                washout: loaded.washout,
+                base,
                 config_path: args.options.config.config.clone(),
                 mailbox,
             };
-            let publisher = owner.publisher::<ipc::WashoutGainsChange>()?;
+            let publisher = pipeline::retune::GainsPublisher::new(&owner, base.algorithm())?;
             (Some(tuning), Some((receiver, publisher, 0u64)))
         }
-        _ => (None, None),
+        None => (None, None),
     };
     let (_dashboard, mut feed) =
         match args
@@ -280,8 +283,8 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
                 // operator's hold, sent every period so a restarted stage
                 // learns it within one.
                 let holds = owner.publisher::<ipc::OperatorHoldState>()?;
-                if gains_from_page.is_some() {
-                    feed.set_washout_gains(cueing::WashoutGains::of(&loaded.washout));
+                if let Some(gains) = start_gains {
+                    feed.set_gains(gains);
                 }
                 (Some(server), Some((feed, holds, 0u64)))
             }
@@ -362,9 +365,9 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
             && let Some(retune) = receiver.poll()
         {
             *sequence += 1;
-            publisher.publish(&pipeline::retune::gains_change(&retune.gains(), *sequence))?;
+            publisher.publish(&retune.gains(), *sequence)?;
             if let Some((running, _, _)) = feed.as_mut() {
-                running.set_washout_gains(retune.gains());
+                running.set_gains(retune.gains());
             }
         }
         if let Some((running, holds, sequence)) = feed.as_mut() {

@@ -9,7 +9,9 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use cueing::{AircraftInput, CueInput, MotionLimits, MpcConfig, MpcCueing, WashoutConfig};
+use cueing::{
+    AircraftInput, CueInput, MotionLimits, MpcConfig, MpcCueing, MpcGains, Retune, WashoutConfig,
+};
 use platform::{GRAVITY_MPS2, PlatformConfig};
 
 /// The default `[envelope]`.
@@ -110,7 +112,45 @@ fn clarabel_distribution(name: &str, input: fn(usize) -> CueInput, steps: usize,
     );
 }
 
+/// Building a gain change (the QP's cost and factors, off the loop), applying
+/// it (in the loop), and the step after, whose solve starts cold; a second of
+/// moderate flying between changes.
+fn retune_times(changes: usize) {
+    let mut mpc = stage();
+    let mut gains = MpcGains::of(mpc.config());
+    let (mut build_us, mut apply_us, mut first_step_us) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..changes {
+        gains.specific_force_weight[0] = if k % 2 == 0 { 60.0 } else { 45.0 };
+        let started = Instant::now();
+        let mut retune =
+            Retune::mpc(mpc.washout_config(), mpc.config(), black_box(&gains)).expect("valid");
+        build_us.push(started.elapsed().as_secs_f64() * 1e6);
+        let started = Instant::now();
+        assert!(mpc.retune(black_box(&mut retune)));
+        apply_us.push(started.elapsed().as_secs_f64() * 1e6);
+        let started = Instant::now();
+        black_box(mpc.step(&moderate(100 * k)));
+        first_step_us.push(started.elapsed().as_secs_f64() * 1e6);
+        for j in 1..100 {
+            mpc.step(&moderate(100 * k + j));
+        }
+    }
+    for (what, times) in [
+        ("build", &mut build_us),
+        ("apply", &mut apply_us),
+        ("first step after", &mut first_step_us),
+    ] {
+        times.sort_by(f64::total_cmp);
+        println!(
+            "mpc/retune {what}: {changes} changes, p50 {:.1} us, largest {:.1} us",
+            times[changes / 2],
+            times[changes - 1]
+        );
+    }
+}
+
 fn mpc_step(c: &mut Criterion) {
+    retune_times(40);
     distribution("moderate", moderate, 20_000);
     distribution("aggressive", aggressive, 20_000);
     clarabel_distribution("moderate", moderate, 20_000, 20);

@@ -4,7 +4,7 @@
 use platform::{ConfigError, PlatformModel};
 
 use crate::config::WashoutConfig;
-use crate::gains::{Retune, WashoutGains};
+use crate::gains::{CueingGains, Retune, RetuneBase};
 use crate::mpc::{Algorithm, CueingConfig, MotionLimits, MpcCueing};
 use crate::washout::{AircraftInput, CueInput, CueOutput, Washout};
 
@@ -90,19 +90,37 @@ impl Cueing {
         }
     }
 
-    /// The classical washout's gains; `None` for the MPC, which has none to tune.
-    pub fn washout_gains(&self) -> Option<WashoutGains> {
+    /// The gains in force.
+    pub fn gains(&self) -> CueingGains {
         match self {
-            Cueing::Classical(washout) => Some(washout.gains()),
-            Cueing::Mpc(_) => None,
+            Cueing::Classical(washout) => CueingGains::Classical(washout.gains()),
+            Cueing::Mpc(mpc) => CueingGains::Mpc(mpc.gains()),
         }
     }
 
-    /// See [`Washout::retune`]; `false` for the MPC.
-    pub fn retune(&mut self, retune: &Retune) -> bool {
+    /// What a change of its gains is built on.
+    pub fn retune_base(&self) -> RetuneBase {
+        match self {
+            Cueing::Classical(washout) => RetuneBase {
+                washout: *washout.config(),
+                cueing: CueingConfig::default(),
+            },
+            Cueing::Mpc(mpc) => RetuneBase {
+                washout: *mpc.washout_config(),
+                cueing: CueingConfig {
+                    algorithm: Algorithm::Mpc,
+                    mpc: *mpc.config(),
+                },
+            },
+        }
+    }
+
+    /// Applies `retune` ([`Washout::retune`], [`MpcCueing::retune`]); `false`
+    /// when it was made for another config or algorithm.
+    pub fn retune(&mut self, retune: &mut Retune) -> bool {
         match self {
             Cueing::Classical(washout) => washout.retune(retune),
-            Cueing::Mpc(_) => false,
+            Cueing::Mpc(mpc) => mpc.retune(retune),
         }
     }
 

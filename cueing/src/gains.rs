@@ -1,11 +1,13 @@
-//! The classical washout's gains a tuner changes while a run goes on
-//! ([`WashoutGains`]), and a change of them made ready off the control loop
-//! ([`Retune`]) for [`crate::Washout::retune`] to cross-fade to.
+//! The gains a tuner changes while a run goes on: the classical washout's
+//! ([`WashoutGains`]) or the MPC's ([`MpcGains`]), and a change of them made
+//! ready off the control loop ([`Retune`]) for [`crate::Washout::retune`] to
+//! cross-fade to or [`crate::MpcCueing::retune`] to plan with.
 
 use platform::ConfigError;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Axes, WashoutConfig};
+use crate::mpc::{Algorithm, CueingConfig, MpcConfig, MpcGains, Plan};
 use crate::washout::Bank;
 
 /// The gains of the translational channel that may change mid-run.
@@ -70,24 +72,26 @@ impl WashoutGains {
         config
     }
 
-    /// Each gain with its table (under `[washout]`) and key.
-    pub fn entries(&self) -> [(&'static str, &'static str, &Axes); 5] {
+    /// Each gain with its config table and key.
+    pub fn entries(&self) -> [(&'static str, &'static str, &[f64]); 5] {
+        const TRANSLATIONAL: &str = "washout.translational";
+        const ROTATIONAL: &str = "washout.rotational";
         let (t, r) = (&self.translational, &self.rotational);
         [
-            ("translational", "scale", &t.scale),
+            (TRANSLATIONAL, "scale", &t.scale),
             (
-                "translational",
+                TRANSLATIONAL,
                 "natural_frequency_rad_s",
                 &t.natural_frequency_rad_s,
             ),
             (
-                "translational",
+                TRANSLATIONAL,
                 "break_frequency_rad_s",
                 &t.break_frequency_rad_s,
             ),
-            ("rotational", "scale", &r.scale),
+            (ROTATIONAL, "scale", &r.scale),
             (
-                "rotational",
+                ROTATIONAL,
                 "natural_frequency_rad_s",
                 &r.natural_frequency_rad_s,
             ),
@@ -95,25 +99,111 @@ impl WashoutGains {
     }
 }
 
-/// A gain change, checked and with its filters discretised: built off the
-/// control loop (it allocates), applied in it without allocating.
+/// The gains of whichever algorithm runs, as a tuner changes them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum CueingGains {
+    Classical(WashoutGains),
+    Mpc(MpcGains),
+}
+
+impl CueingGains {
+    /// Each gain with its config table and key.
+    pub fn entries(&self) -> Vec<(&'static str, &'static str, &[f64])> {
+        match self {
+            CueingGains::Classical(gains) => gains.entries().to_vec(),
+            CueingGains::Mpc(gains) => gains.entries().to_vec(),
+        }
+    }
+}
+
+/// What a gain change is built on: the running stage's configs (the MPC's
+/// used only when it runs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RetuneBase {
+    pub washout: WashoutConfig,
+    pub cueing: CueingConfig,
+}
+
+impl RetuneBase {
+    /// The algorithm the gains are for.
+    pub fn algorithm(&self) -> Algorithm {
+        self.cueing.algorithm
+    }
+
+    /// The gains the base itself sets.
+    pub fn gains(&self) -> CueingGains {
+        match self.cueing.algorithm {
+            Algorithm::Classical => CueingGains::Classical(WashoutGains::of(&self.washout)),
+            Algorithm::Mpc => CueingGains::Mpc(MpcGains::of(&self.cueing.mpc)),
+        }
+    }
+
+    /// A change to `gains`, built and checked (it allocates: off the loop).
+    /// An error names the key and value refused, or the algorithm when the
+    /// gains are the other one's.
+    pub fn retune(&self, gains: &CueingGains) -> Result<Retune, ConfigError> {
+        match (self.cueing.algorithm, gains) {
+            (Algorithm::Classical, CueingGains::Classical(gains)) => {
+                Retune::new(&self.washout, gains)
+            }
+            (Algorithm::Mpc, CueingGains::Mpc(gains)) => {
+                Retune::mpc(&self.washout, &self.cueing.mpc, gains)
+            }
+            _ => Err(ConfigError::Inconsistent {
+                key: "cueing.algorithm".into(),
+                reason: format!(
+                    "these gains are not for the running `{}` cueing",
+                    self.algorithm().name()
+                ),
+            }),
+        }
+    }
+}
+
+/// A gain change, checked and made ready off the control loop (it allocates):
+/// the classical washout's filters discretised, or the MPC's QP built and
+/// factored. Applied in the loop without allocating.
 #[derive(Debug, Clone)]
 pub struct Retune {
-    pub(crate) bank: Bank,
+    pub(crate) change: Change,
+}
+
+#[derive(Debug, Clone)]
+pub(crate) enum Change {
+    Classical(Box<Bank>),
+    Mpc(Box<Plan>),
 }
 
 impl Retune {
-    /// `gains` on top of `config` (the running washout's), checked with the
-    /// config loader's own checks, so a refusal names the key and the value.
+    /// Washout `gains` on top of `config` (the running washout's), checked
+    /// with the config loader's own checks, so a refusal names the key and
+    /// the value.
     pub fn new(config: &WashoutConfig, gains: &WashoutGains) -> Result<Self, ConfigError> {
         let config = gains.applied_to(config);
         config.validate()?;
         Ok(Self {
-            bank: Bank::new(&config),
+            change: Change::Classical(Box::new(Bank::new(&config))),
         })
     }
 
-    pub fn gains(&self) -> WashoutGains {
-        WashoutGains::of(&self.bank.config)
+    /// MPC `gains` on top of `config` (the running MPC's, with `washout` the
+    /// classical washout's it was built with), checked likewise.
+    pub fn mpc(
+        washout: &WashoutConfig,
+        config: &MpcConfig,
+        gains: &MpcGains,
+    ) -> Result<Self, ConfigError> {
+        Ok(Self {
+            change: Change::Mpc(Box::new(Plan::new(washout, &gains.applied_to(config))?)),
+        })
+    }
+
+    /// The gains this change sets.
+    pub fn gains(&self) -> CueingGains {
+        match &self.change {
+            Change::Classical(bank) => CueingGains::Classical(WashoutGains::of(&bank.config)),
+            Change::Mpc(plan) => CueingGains::Mpc(MpcGains::of(plan.config())),
+        }
     }
 }

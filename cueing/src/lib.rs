@@ -10,8 +10,9 @@
 //!   it to neutral and blends back on resume ([`HoldConfig`]).
 //! - [`workspace`] and [`leg_limits`] keep every reference inside the
 //!   platform's stroke, braking in time.
-//! - [`MpcCueing`] is model-predictive cueing with the same step interface;
-//!   [`Cueing`] is whichever `[cueing] algorithm` selects.
+//! - [`MpcCueing`] is model-predictive cueing with the same step interface
+//!   ([`MpcGains`] may change mid-run: [`MpcCueing::retune`]); [`Cueing`] is
+//!   whichever `[cueing] algorithm` selects.
 //! - [`perception`] models the otoliths and semicircular canals and compares what
 //!   a pilot would perceive in the aircraft and on the platform;
 //!   [`scoring`] scores that against perception thresholds ([`PerceptionConfig`]).
@@ -36,8 +37,10 @@ pub use config::{
     Axes, RotationalConfig, TiltConfig, TranslationalConfig, WashoutConfig, WorkspaceConfig,
 };
 pub use dispatch::Cueing;
-pub use gains::{Retune, RotationalGains, TranslationalGains, WashoutGains};
+pub use gains::{
+    CueingGains, Retune, RetuneBase, RotationalGains, TranslationalGains, WashoutGains,
+};
 pub use hold::HoldConfig;
-pub use mpc::{Algorithm, CueingConfig, DenseQp, MotionLimits, MpcConfig, MpcCueing};
+pub use mpc::{Algorithm, CueingConfig, DenseQp, MotionLimits, MpcConfig, MpcCueing, MpcGains};
 pub use scoring::PerceptionConfig;
 pub use washout::{AircraftInput, CueInput, CueOutput, RETUNE_FADE_S, Washout, to_trajectory};

@@ -39,7 +39,7 @@ use crate::filters::{
     StateSpace, double_low_pass, first_order_low_pass, rotational_washout, second_order_low_pass,
     translational_washout,
 };
-use crate::gains::{Retune, WashoutGains};
+use crate::gains::{Change, Retune, WashoutGains};
 use crate::hold::InputHold;
 use crate::leg_limits::ActuatorSpaceLimiter;
 use crate::workspace::{AxisLimiter, Motion1};
@@ -383,17 +383,19 @@ impl Washout {
     /// the new ones' over [`RETUNE_FADE_S`], so position, velocity and
     /// acceleration stay continuous; the limiters still come after. A change
     /// during a fade waits for it to end (the newest one wins). Allocates
-    /// nothing. `retune` must have been made for this washout's config (the
-    /// same rate): one that is not is ignored and `false` returned.
+    /// nothing. `retune` must be a washout change made for this washout's
+    /// config (the same rate): one that is not is ignored and `false` returned.
     pub fn retune(&mut self, retune: &Retune) -> bool {
-        let config = retune.gains().applied_to(&self.config);
-        if config != retune.bank.config {
+        let Change::Classical(bank) = &retune.change else {
+            return false;
+        };
+        if WashoutGains::of(&bank.config).applied_to(&self.config) != bank.config {
             return false;
         }
         if self.fade.is_some() {
-            self.pending = Some(retune.bank.clone());
+            self.pending = Some((**bank).clone());
         } else {
-            self.start_fade(retune.bank.clone());
+            self.start_fade((**bank).clone());
         }
         true
     }

@@ -1,12 +1,13 @@
 //! The MPC cueing stage: legs inside the stroke (checked by the platform's own
 //! inverse kinematics), continuity, washout to neutral on lost input, the
-//! fallback to the classical washout, determinism and config errors. (No
+//! fallback to the classical washout, gain changes mid-run, determinism and
+//! config errors. (No
 //! allocation per step: tests/perception.rs, which has the counting allocator.)
 
 use cueing::perception::{FidelityStream, MotionSample, VestibularModel};
 use cueing::{
-    AircraftInput, CueInput, CueOutput, CueingConfig, MotionLimits, MpcConfig, MpcCueing,
-    PerceptionConfig, WashoutConfig, head_motion,
+    AircraftInput, CueInput, CueOutput, CueingConfig, MotionLimits, MpcConfig, MpcCueing, MpcGains,
+    PerceptionConfig, Retune, WashoutConfig, WashoutGains, head_motion,
 };
 use platform::{ConfigError, PlatformConfig, PlatformModel};
 
@@ -602,4 +603,127 @@ fn blocks_fill_the_horizon_growing_from_the_first() {
     assert!((lengths.iter().sum::<f64>() - config.horizon_s).abs() < 1e-9);
     assert!((lengths[0] - config.first_block_s).abs() < 1e-9);
     assert!(lengths.windows(2).all(|pair| pair[1] > pair[0]));
+}
+
+/// Bolder gains than the shipped ones, every kind moved: scales, weights, the
+/// forecast and the washout terms.
+fn bolder_gains() -> MpcGains {
+    let mut gains = MpcGains::of(&MpcConfig::default());
+    gains.specific_force_scale = [1.5, 1.2, 0.3];
+    gains.specific_force_weight = [135.0, 90.0, 5.0];
+    gains.specific_force_forecast_decay_per_s = [1.0, 1.5, 2.0];
+    gains.specific_force_sustained_time_constant_s = [2.0, 3.4, 1.0];
+    gains.angular_velocity_scale = [0.3, 1.0, 0.2];
+    gains.angular_velocity_weight = [300.0, 50.0, 40.0];
+    gains.position_weight = [0.06, 0.06, 4.0, 0.3, 0.3, 5.0];
+    gains.velocity_weight = [0.1, 0.1, 2.0, 0.5, 0.5, 0.5];
+    gains
+}
+
+#[test]
+fn a_gain_change_keeps_the_motion_continuous_and_the_legs_inside_the_stroke() {
+    // Aggressive input with the legs binding; bolder gains at 15 s, the
+    // shipped ones back at 35 s. Against runs on either set of gains alone:
+    // the same output up to the change; in the second after each change no
+    // larger step of position, velocity or acceleration than the larger of
+    // theirs over the whole run; the legs inside the stroke less the margin.
+    let margin = WashoutConfig::default().workspace.stroke_margin_m;
+    let limits = wide_envelope();
+    let shipped = MpcConfig::default();
+    let bolder = bolder_gains();
+    let mut alone = mpc(&shipped, &limits);
+    let shipped_run = run(&mut alone, 6000, aggressive);
+    let mut bold = mpc(&bolder.applied_to(&shipped), &limits);
+    let bold_run = run(&mut bold, 6000, aggressive);
+    let mut stage = mpc(&shipped, &limits);
+    let mut to_bolder =
+        Retune::mpc(stage.washout_config(), stage.config(), &bolder).expect("valid");
+    let mut back = Retune::mpc(
+        stage.washout_config(),
+        stage.config(),
+        &MpcGains::of(&shipped),
+    )
+    .expect("valid");
+    let changed: Vec<CueOutput> = (0..6000)
+        .map(|k| {
+            if k == 1500 {
+                assert!(stage.retune(&mut to_bolder));
+                assert_eq!(stage.gains(), bolder);
+            }
+            if k == 3500 {
+                assert!(stage.retune(&mut back));
+                assert_eq!(stage.gains(), MpcGains::of(&shipped));
+            }
+            stage.step_input(&aggressive(k))
+        })
+        .collect();
+    assert_eq!(
+        changed[..=1500],
+        shipped_run[..=1500],
+        "nothing moves before"
+    );
+    let shipped_largest = largest_changes(&shipped_run);
+    let bold_largest = largest_changes(&bold_run);
+    let largest = largest_changes(&changed);
+    let around_changes = largest_changes_over(&changed, |k| {
+        (1500..1600).contains(&k) || (3500..3600).contains(&k)
+    });
+    let spare = least_spare_stroke(&reference(), &changed);
+    eprintln!(
+        "largest steps (pose, velocity, acceleration) {largest:?}, in the second after each change {around_changes:?}; \
+         alone: shipped {shipped_largest:?}, bolder {bold_largest:?}; least spare stroke {spare:.5} m; \
+         fallbacks {} (alone {}, {})",
+        stage.fallback_steps(),
+        alone.fallback_steps(),
+        bold.fallback_steps()
+    );
+    for kind in 0..3 {
+        let bound = shipped_largest[kind].max(bold_largest[kind]);
+        assert!(
+            around_changes[kind] <= bound,
+            "{kind}: {around_changes:?} against {bound}"
+        );
+    }
+    assert!(spare >= margin, "a leg came {spare} m from its stroke end");
+    assert!(stage.fallback_steps() <= 2 + alone.fallback_steps().max(bold.fallback_steps()));
+    // The change is in force: after the first, the run follows the bolder
+    // gains' plan, whose pose differs from the shipped one's.
+    let moved = (1600..3500)
+        .map(|k| (changed[k].reference.pose - shipped_run[k].reference.pose).amax())
+        .fold(0.0, f64::max);
+    assert!(moved > 0.01, "the bolder gains changed nothing: {moved}");
+}
+
+#[test]
+fn a_gain_change_for_another_config_or_algorithm_is_ignored_and_bad_gains_name_the_key() {
+    let limits = shipped_limits();
+    let mut stage = mpc(&MpcConfig::default(), &limits);
+    let washout = *stage.washout_config();
+    let mut classical = Retune::new(&washout, &WashoutGains::of(&washout)).expect("valid");
+    assert!(!stage.retune(&mut classical), "a washout change");
+    let longer = MpcConfig {
+        horizon_s: 4.0,
+        ..MpcConfig::default()
+    };
+    let mut other = Retune::mpc(&washout, &longer, &bolder_gains()).expect("valid");
+    assert!(!stage.retune(&mut other), "made for another horizon");
+    assert_eq!(stage.gains(), MpcGains::of(&MpcConfig::default()));
+
+    let mut gains = bolder_gains();
+    gains.specific_force_weight[1] = -3.0;
+    let error = Retune::mpc(&washout, stage.config(), &gains)
+        .expect_err("a negative weight")
+        .to_string();
+    assert!(
+        error.contains("cueing.mpc.specific_force_weight[1]") && error.contains("-3"),
+        "{error}"
+    );
+    gains.specific_force_weight[1] = f64::NAN;
+    let error = Retune::mpc(&washout, stage.config(), &gains)
+        .expect_err("NaN")
+        .to_string();
+    assert!(
+        error.contains("cueing.mpc.specific_force_weight[1]"),
+        "{error}"
+    );
 }

@@ -989,7 +989,7 @@ fn washout_step_does_not_allocate() {
 }
 
 /// The MPC stage shares it too: aggressive input, so constraints enter and
-/// leave the QP's active set every step.
+/// leave the QP's active set every step, and a gain change applied mid-run.
 #[test]
 fn an_mpc_step_does_not_allocate() {
     let model = platform::PlatformConfig::reference_hexapod()
@@ -1021,12 +1021,19 @@ fn an_mpc_step_does_not_allocate() {
         }
     };
     let _ = mpc.step(&input(0));
+    // A gain change, built before (that allocates) and applied mid-run.
+    let mut gains = cueing::MpcGains::of(&config);
+    gains.specific_force_weight[0] *= 2.0;
+    let mut retune = cueing::Retune::mpc(mpc.washout_config(), &config, &gains).expect("valid");
     let before = allocations();
     let mut sink = 0.0;
     for k in 1..3000 {
+        if k == 1500 {
+            assert!(mpc.retune(&mut retune));
+        }
         sink += mpc.step(&input(k)).reference.pose[0];
     }
-    assert_eq!(allocations(), before, "MpcCueing::step allocated");
+    assert_eq!(allocations(), before, "MpcCueing::step or retune allocated");
     assert!(sink.is_finite());
     assert!(mpc.solver_iterations().1 > 5, "the constraints were active");
 }

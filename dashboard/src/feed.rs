@@ -184,7 +184,7 @@ impl LockstepFeed {
             &tick.input,
             engagement,
             held,
-            tick.washout_gains,
+            tick.gains,
             &context,
         );
     }
@@ -239,14 +239,7 @@ impl LockstepFeed {
         frame.leg_force_n = None;
         frame.saturated_mask = 0;
         frame.driver = Some(driver);
-        self.write(
-            tick.time_s,
-            input,
-            engagement,
-            held,
-            tick.washout_gains,
-            &context,
-        );
+        self.write(tick.time_s, input, engagement, held, tick.gains, &context);
     }
 
     fn held(&self) -> bool {
@@ -291,7 +284,7 @@ impl LockstepFeed {
         input: &AircraftInput,
         engagement: Engagement,
         held: bool,
-        washout_gains: Option<cueing::WashoutGains>,
+        gains: cueing::CueingGains,
         context: &TickContext<'_>,
     ) {
         let frame = &mut self.frame;
@@ -303,7 +296,7 @@ impl LockstepFeed {
         }
         frame.engagement = engagement;
         frame.held = held;
-        frame.washout_gains = washout_gains;
+        frame.set_gains(gains);
         frame.real_time_factor = Some(time_s / context.started.elapsed().as_secs_f64().max(1e-9));
         self.writer.write(*frame);
     }

@@ -131,6 +131,18 @@ pub struct Frame {
     /// The classical washout's gains in force (`fly`, `listen`, `replay` on
     /// the classical washout; the page's gain controls show them).
     pub washout_gains: Option<cueing::WashoutGains>,
+    /// The MPC's gains in force, likewise on the MPC.
+    pub mpc_gains: Option<cueing::MpcGains>,
+}
+
+impl Frame {
+    /// The gains in force, in the field of their algorithm.
+    pub fn set_gains(&mut self, gains: cueing::CueingGains) {
+        (self.washout_gains, self.mpc_gains) = match gains {
+            cueing::CueingGains::Classical(gains) => (Some(gains), None),
+            cueing::CueingGains::Mpc(gains) => (None, Some(gains)),
+        };
+    }
 }
 
 /// The rig's geometry, for drawing it.

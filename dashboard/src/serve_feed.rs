@@ -69,10 +69,10 @@ impl<T: Transport> ServeFeed<T> {
         })
     }
 
-    /// The classical washout's gains `serve` started with or last sent to the
-    /// cueing stage (which checks each change as the page did), for the page.
-    pub fn set_washout_gains(&mut self, gains: cueing::WashoutGains) {
-        self.frame.washout_gains = Some(gains);
+    /// The gains `serve` started with or last sent to the cueing stage
+    /// (which checks each change as the page did), for the page.
+    pub fn set_gains(&mut self, gains: cueing::CueingGains) {
+        self.frame.set_gains(gains);
     }
 
     /// Takes in what arrived; `stopping` when a stop was asked for, `held`

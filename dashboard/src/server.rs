@@ -575,8 +575,7 @@ async fn control(
 /// The gain controls' state, or the reply when the run has none.
 fn tuning_of(shared: &Shared) -> Result<std::sync::MutexGuard<'_, TuningState>, Response> {
     let Some(tuning) = &shared.tuning else {
-        let message = "dashboard: this run has no washout gains to change (a log's playback, \
-                       `serve`, or the MPC)";
+        let message = "dashboard: this run has no gains to change (a log's playback)";
         return Err((StatusCode::NOT_FOUND, message).into_response());
     };
     // A handler that panicked holding the lock left the state as it was.

@@ -1,18 +1,18 @@
-//! The washout gain controls: a change from the page, checked as the config
-//! loader checks it and sent to the cueing stage's mailbox, and the gains
-//! saved back to the run's config file.
+//! The gain controls (the classical washout's or the MPC's): a change from
+//! the page, checked as the config loader checks it and sent to the cueing
+//! stage's mailbox, and the gains saved back to the run's config file.
 
 use std::path::PathBuf;
 
 use axum::http::StatusCode;
-use cueing::{Retune, WashoutConfig, WashoutGains};
+use cueing::{Algorithm, CueingGains, MpcGains, RetuneBase, WashoutGains};
 use pipeline::retune::GainsSender;
 use serde::Serialize;
 
 /// What the gain controls act on.
 pub struct Tuning {
-    /// The running washout's config: the gains' base.
-    pub washout: WashoutConfig,
+    /// The running cueing's configs: the gains' base.
+    pub base: RetuneBase,
     /// The config file the run read, where gains are saved; `None` when the
     /// config came from no file (the built-in one, or a log's).
     pub config_path: Option<PathBuf>,
@@ -23,24 +23,26 @@ pub struct Tuning {
 /// The gains as the page last set them.
 pub(crate) struct TuningState {
     tuning: Tuning,
-    gains: WashoutGains,
+    gains: CueingGains,
 }
 
 /// What `GET /gains` and a gain request get back.
 #[derive(Debug, Serialize)]
 pub(crate) struct GainsReply {
     pub command: &'static str,
+    /// `"classical"` or `"mpc"`: whose gains `gains` are.
+    pub algorithm: &'static str,
     pub accepted: bool,
     pub message: String,
     /// The gains last sent to the cueing stage (frames carry the ones in force).
-    pub gains: WashoutGains,
+    pub gains: CueingGains,
     /// Where saving writes, if anywhere.
     pub config_file: Option<String>,
 }
 
 impl TuningState {
     pub(crate) fn new(tuning: Tuning) -> Self {
-        let gains = WashoutGains::of(&tuning.washout);
+        let gains = tuning.base.gains();
         Self { tuning, gains }
     }
 
@@ -52,6 +54,7 @@ impl TuningState {
     ) -> GainsReply {
         GainsReply {
             command,
+            algorithm: self.tuning.base.algorithm().name(),
             accepted,
             message,
             gains: self.gains,
@@ -63,9 +66,16 @@ impl TuningState {
         }
     }
 
-    /// A change: `body` is the JSON of [`WashoutGains`], every gain given.
+    /// A change: `body` is the JSON of [`WashoutGains`] or [`MpcGains`]
+    /// (whichever algorithm runs), every gain given.
     pub(crate) fn apply(&mut self, body: &str) -> (StatusCode, GainsReply) {
-        let gains: WashoutGains = match serde_json::from_str(body) {
+        let parsed = match self.tuning.base.algorithm() {
+            Algorithm::Classical => {
+                serde_json::from_str::<WashoutGains>(body).map(CueingGains::Classical)
+            }
+            Algorithm::Mpc => serde_json::from_str::<MpcGains>(body).map(CueingGains::Mpc),
+        };
+        let gains = match parsed {
             Ok(gains) => gains,
             Err(error) => {
                 let message = format!(
@@ -75,14 +85,19 @@ impl TuningState {
                 return (StatusCode::BAD_REQUEST, self.reply("gains", false, message));
             }
         };
-        match Retune::new(&self.tuning.washout, &gains) {
+        match self.tuning.base.retune(&gains) {
             Ok(retune) => {
                 self.tuning.mailbox.send(retune);
                 self.gains = gains;
-                let message = format!(
-                    "gains sent: the washout cross-fades to them over {} s",
-                    cueing::RETUNE_FADE_S
-                );
+                let message = match gains {
+                    CueingGains::Classical(_) => format!(
+                        "gains sent: the washout cross-fades to them over {} s",
+                        cueing::RETUNE_FADE_S
+                    ),
+                    CueingGains::Mpc(_) => {
+                        "gains sent: the MPC plans with them from its next step".to_string()
+                    }
+                };
                 (StatusCode::OK, self.reply("gains", true, message))
             }
             Err(error) => (
@@ -103,7 +118,7 @@ impl TuningState {
                 self.reply("save-gains", false, message),
             );
         };
-        match pipeline::config::save_washout_gains(path, &self.gains) {
+        match pipeline::config::save_gains(path, &self.gains) {
             Ok(keys) if keys.is_empty() => {
                 let message = format!("{} already has these gains", path.display());
                 (StatusCode::OK, self.reply("save-gains", true, message))

@@ -105,7 +105,7 @@ fn a_held_base_is_parking_and_the_frame_carries_the_gains_sent() {
     let mut feedback = transport.publisher::<LegFeedback>().expect("publisher");
     let mut gains = cueing::WashoutGains::of(&config.washout);
     gains.translational.scale[0] *= 0.5;
-    feed.set_washout_gains(gains);
+    feed.set_gains(cueing::CueingGains::Classical(gains));
     let legs = config
         .model
         .legs(&platform::Pose::from([0.05, 0.0, 0.0, 0.0, 0.0, 0.0]))

@@ -190,6 +190,37 @@ pub struct WashoutGainsChange {
     pub gains: [[f64; 3]; 5],
 }
 
+/// A change of the MPC's gains, for the cueing stage (`serve`'s dashboard
+/// sends it). `gains` holds, in order: `cueing.mpc.specific_force_scale`,
+/// `.specific_force_weight`, `.specific_force_forecast_decay_per_s`,
+/// `.specific_force_sustained_time_constant_s`, `.angular_velocity_scale`,
+/// `.angular_velocity_weight` (each x y z or roll pitch yaw), then
+/// `.position_weight` and `.velocity_weight` (each x y z roll pitch yaw). The
+/// cueing stage checks it as the config loader would and refuses what that
+/// refuses.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("motioncue::MpcGainsChange")]
+#[repr(C)]
+pub struct MpcGainsChange {
+    /// Counts changes from 1; the stage takes each once.
+    pub sequence: u64,
+    pub gains: [f64; MpcGainsChange::VALUES],
+}
+
+impl MpcGainsChange {
+    /// Values in `gains`: six of three, two of six.
+    pub const VALUES: usize = 30;
+}
+
+impl Default for MpcGainsChange {
+    fn default() -> Self {
+        Self {
+            sequence: 0,
+            gains: [0.0; Self::VALUES],
+        }
+    }
+}
+
 /// The operator's hold, for the cueing stage (`serve` sends it every
 /// supervisor period while it has a dashboard): while `held` is 1 the stage
 /// marks its references not engaged, so the platform fades to neutral and
@@ -350,6 +381,7 @@ mod tests {
         assert_eq!(size_of::<LegFeedback>(), 16 + 48 + 8);
         assert_eq!(size_of::<Telemetry>(), 16 + 6 * 48 + 16 + 8);
         assert_eq!(size_of::<OperatorHoldState>(), 16);
+        assert_eq!(size_of::<MpcGainsChange>(), 8 + 30 * 8);
         assert_eq!(
             size_of::<InputStatus>(),
             16 + 8 + 8 * wire::DropReason::ALL.len()

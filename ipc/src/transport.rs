@@ -21,7 +21,7 @@ use std::sync::{Arc, Mutex};
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::{
-    ActuatorCommand, AircraftMotion, InputStatus, LegFeedback, OperatorHoldState,
+    ActuatorCommand, AircraftMotion, InputStatus, LegFeedback, MpcGainsChange, OperatorHoldState,
     PlatformReference, Telemetry, WashoutGainsChange,
 };
 
@@ -80,6 +80,9 @@ impl Message for InputStatus {
 }
 impl Message for WashoutGainsChange {
     const TOPIC: &'static str = "WashoutGains";
+}
+impl Message for MpcGainsChange {
+    const TOPIC: &'static str = "MpcGains";
 }
 impl Message for OperatorHoldState {
     const TOPIC: &'static str = "OperatorHold";

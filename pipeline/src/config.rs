@@ -239,19 +239,24 @@ fn load_text_with(
 }
 
 /// Writes `gains` into the config file at `path`: only the keys whose values
-/// differ from the file's own (or its defaults), in their `[washout.*]`
-/// tables, with every other line and comment kept. The edited file is loaded
-/// and checked as any config is before it replaces the old one, through a
-/// temporary file and a rename, so the file is never half written. Returns
-/// the keys written (none when nothing changed).
-pub fn save_washout_gains(
-    path: &Path,
-    gains: &cueing::WashoutGains,
-) -> anyhow::Result<Vec<String>> {
+/// differ from the file's own (or its defaults), in their tables
+/// (`[washout.*]`, `[cueing.mpc]`), with every other line and comment kept.
+/// The edited file is loaded and checked as any config is before it replaces
+/// the old one, through a temporary file and a rename, so the file is never
+/// half written. Returns the keys written (none when nothing changed).
+pub fn save_gains(path: &Path, gains: &cueing::CueingGains) -> anyhow::Result<Vec<String>> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read config {}", path.display()))?;
     let source = path.display().to_string();
-    let file_gains = cueing::WashoutGains::of(&load_text(&text, &source)?.washout);
+    let file = load_text(&text, &source)?;
+    let file_gains = match gains {
+        cueing::CueingGains::Classical(_) => {
+            cueing::CueingGains::Classical(cueing::WashoutGains::of(&file.washout))
+        }
+        cueing::CueingGains::Mpc(_) => {
+            cueing::CueingGains::Mpc(cueing::MpcGains::of(&file.cueing.mpc))
+        }
+    };
     let mut document: toml_edit::DocumentMut = text
         .parse()
         .with_context(|| format!("cannot parse config {source}"))?;
@@ -262,20 +267,29 @@ pub fn save_washout_gains(
         if values == file_values {
             continue;
         }
-        let washout = document
-            .entry("washout")
-            .or_insert_with(|| toml_edit::Item::Table(toml_edit::Table::new()));
-        let Some(washout) = washout.as_table_like_mut() else {
-            anyhow::bail!("config {source}: `washout` is not a table");
-        };
-        let channel = washout
-            .entry(table)
-            .or_insert(toml_edit::Item::Table(toml_edit::Table::new()));
-        let Some(channel) = channel.as_table_like_mut() else {
-            anyhow::bail!("config {source}: `washout.{table}` is not a table");
+        let mut item = document.as_item_mut();
+        let mut path = String::new();
+        for name in table.split('.') {
+            path = if path.is_empty() {
+                name.to_string()
+            } else {
+                format!("{path}.{name}")
+            };
+            let Some(parent) = item.as_table_like_mut() else {
+                anyhow::bail!("config {source}: `{path}` is not in a table");
+            };
+            // A table made only to hold another gets no header of its own.
+            let mut new_table = toml_edit::Table::new();
+            new_table.set_implicit(path != table);
+            item = parent
+                .entry(name)
+                .or_insert(toml_edit::Item::Table(new_table));
+        }
+        let Some(table_item) = item.as_table_like_mut() else {
+            anyhow::bail!("config {source}: `{table}` is not a table");
         };
         let mut array: toml_edit::Array = values.iter().copied().collect();
-        match channel.get_mut(key).and_then(|item| item.as_value_mut()) {
+        match table_item.get_mut(key).and_then(|item| item.as_value_mut()) {
             Some(old) => {
                 // Keep the comment after the old value, and its spacing.
                 let decor = old.decor().clone();
@@ -284,10 +298,10 @@ pub fn save_washout_gains(
             }
             None => {
                 array.decor_mut().set_prefix(" ");
-                channel.insert(key, toml_edit::Item::Value(toml_edit::Value::Array(array)));
+                table_item.insert(key, toml_edit::Item::Value(toml_edit::Value::Array(array)));
             }
         }
-        written.push(format!("washout.{table}.{key}"));
+        written.push(format!("{table}.{key}"));
     }
     if written.is_empty() {
         return Ok(written);

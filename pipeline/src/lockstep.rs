@@ -40,8 +40,8 @@ pub struct Tick<'a> {
     pub command: ActuatorCommand,
     /// The reference and record when the washout stepped on this tick.
     pub stepped: Option<(&'a PlatformReference, &'a CueRecord)>,
-    /// The classical washout's gains in force (`None` for the MPC).
-    pub washout_gains: Option<cueing::WashoutGains>,
+    /// The cueing's gains in force.
+    pub gains: cueing::CueingGains,
 }
 
 /// What `fly` and the run's report ask of a one-process pipeline, this one
@@ -69,7 +69,7 @@ pub trait Lockstep {
     fn actuator_totals(&self) -> Option<&crate::position_lockstep::ActuatorTotals> {
         None
     }
-    /// Takes washout gain changes from `receiver` (the dashboard's).
+    /// Takes gain changes from `receiver` (the dashboard's).
     fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver) {
         self.cueing_stage_mut().take_gains_from(receiver);
     }
@@ -220,9 +220,9 @@ impl Pipeline {
         }
         self.controlled.actuate(time_s)?;
         self.tick += 1;
-        let washout_gains = self.cueing.stage.cueing().washout_gains();
+        let gains = self.cueing.stage.cueing().gains();
         Ok(Tick {
-            washout_gains,
+            gains,
             time_s,
             input: *aircraft,
             feedback,

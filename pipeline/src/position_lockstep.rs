@@ -49,8 +49,8 @@ pub struct PositionTick<'a> {
     pub stepped: Option<&'a PositionRecord>,
     /// Where the simulated base stands after the tick.
     pub base_state: DriveState,
-    /// The classical washout's gains in force (`None` for the MPC).
-    pub washout_gains: Option<cueing::WashoutGains>,
+    /// The cueing's gains in force.
+    pub gains: cueing::CueingGains,
 }
 
 /// Figures over every tick of a run, in actuator units (m or rad).
@@ -264,7 +264,7 @@ impl PositionPipeline {
         self.tick += 1;
         Ok(PositionTick {
             base_state: self.base.state(),
-            washout_gains: self.cueing.stage().cueing().washout_gains(),
+            gains: self.cueing.stage().cueing().gains(),
             time_s,
             stepped: if due {
                 self.latest_record.as_ref()

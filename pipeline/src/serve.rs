@@ -14,7 +14,7 @@
 //! place in samples loaned from the transport.
 
 use std::io::Write;
-use std::sync::Arc;
+use std::sync::{Arc, mpsc};
 
 use anyhow::Context;
 use controller::Scheme;
@@ -24,8 +24,8 @@ use cueing::workspace::Motion1;
 use ipc::recording::Frame;
 use ipc::transport::{Publish, Subscribe, Transport};
 use ipc::{
-    ActuatorCommand, AircraftMotion, ControllerStatus, InputStatus, LegFeedback, OperatorHoldState,
-    PlatformReference, Telemetry, WashoutGainsChange, nanos_from_seconds,
+    ActuatorCommand, AircraftMotion, ControllerStatus, InputStatus, LegFeedback, MpcGainsChange,
+    OperatorHoldState, PlatformReference, Telemetry, WashoutGainsChange, nanos_from_seconds,
 };
 use motion_base::envelope::EnvelopeLimiter;
 use motion_base::{DriveCommand, DriveState, Driver};
@@ -275,11 +275,13 @@ fn publish_step<S: Stage, P: Publish<S::Output>>(
 pub struct CueingLoop<T: Transport> {
     motions: T::Subscriber<AircraftMotion>,
     references: T::Publisher<PlatformReference>,
-    /// Washout gain changes from `serve`'s dashboard, checked here and handed
-    /// to the stage through its mailbox.
+    /// Gain changes from `serve`'s dashboard (the washout's or the MPC's),
+    /// built and checked by `retune` and handed to the stage's mailbox.
     gain_changes: T::Subscriber<WashoutGainsChange>,
-    gains_mailbox: crate::retune::GainsSender,
+    mpc_gain_changes: T::Subscriber<MpcGainsChange>,
     last_gain_change: u64,
+    last_mpc_gain_change: u64,
+    retune: RetuneBuilder,
     /// The operator's hold from `serve`'s dashboard, and the stage's hold the
     /// newest one heard sets (none heard: not held).
     holds: T::Subscriber<OperatorHoldState>,
@@ -296,6 +298,7 @@ impl<T: Transport> CueingLoop<T> {
     pub fn new(context: &LoopContext<'_, T>) -> anyhow::Result<Self> {
         let mut cueing = CueingStage::new(context.config)?;
         let (gains_mailbox, receiver) = crate::retune::gains_mailbox();
+        let retune = RetuneBuilder::spawn(cueing.cueing().retune_base(), gains_mailbox)?;
         cueing.take_gains_from(receiver);
         let hold = crate::clock::OperatorHold::default();
         cueing.take_hold_from(hold.clone());
@@ -303,8 +306,10 @@ impl<T: Transport> CueingLoop<T> {
             motions: context.transport.subscriber()?,
             references: context.transport.publisher()?,
             gain_changes: context.transport.subscriber()?,
-            gains_mailbox,
+            mpc_gain_changes: context.transport.subscriber()?,
             last_gain_change: 0,
+            last_mpc_gain_change: 0,
+            retune,
             holds: context.transport.subscriber()?,
             hold,
             cueing,
@@ -317,27 +322,58 @@ impl<T: Transport> CueingLoop<T> {
 }
 
 impl<T: Transport> CueingLoop<T> {
-    /// The washout's gains in force (`None` for the MPC).
-    pub fn washout_gains(&self) -> Option<cueing::WashoutGains> {
-        self.cueing.cueing().washout_gains()
+    /// The gains in force.
+    pub fn gains(&self) -> cueing::CueingGains {
+        self.cueing.cueing().gains()
     }
+}
 
-    /// Checks `change` as the config loader would and hands it to the stage;
-    /// what to say of it.
-    fn take_gain_change(&mut self, change: &WashoutGainsChange) -> String {
-        let cueing::Cueing::Classical(washout) = self.cueing.cueing() else {
-            return "washout gains refused: the MPC cueing has no washout gains".into();
-        };
-        match cueing::Retune::new(washout.config(), &crate::retune::gains_of(change)) {
-            Ok(retune) => {
-                self.gains_mailbox.send(retune);
-                format!(
-                    "washout gains changed: cross-fading to them over {} s",
-                    cueing::RETUNE_FADE_S
-                )
-            }
-            Err(error) => format!("washout gains refused: {error}"),
-        }
+/// Builds the cueing stage's gain changes on a thread of its own (an MPC
+/// change takes milliseconds, about a washout step), checked as the config
+/// loader would check them, and leaves them in the stage's mailbox; says what
+/// became of each.
+struct RetuneBuilder {
+    requests: mpsc::Sender<cueing::CueingGains>,
+    replies: mpsc::Receiver<String>,
+}
+
+impl RetuneBuilder {
+    fn spawn(
+        base: cueing::RetuneBase,
+        mut mailbox: crate::retune::GainsSender,
+    ) -> anyhow::Result<Self> {
+        let (requests, inbox) = mpsc::channel::<cueing::CueingGains>();
+        let (outbox, replies) = mpsc::channel();
+        std::thread::Builder::new()
+            .name("retune".into())
+            .spawn(move || {
+                for gains in inbox {
+                    let what = match gains {
+                        cueing::CueingGains::Classical(_) => "washout gains",
+                        cueing::CueingGains::Mpc(_) => "MPC gains",
+                    };
+                    let reply = match base.retune(&gains) {
+                        Ok(retune) => {
+                            mailbox.send(retune);
+                            match gains {
+                                cueing::CueingGains::Classical(_) => format!(
+                                    "{what} changed: cross-fading to them over {} s",
+                                    cueing::RETUNE_FADE_S
+                                ),
+                                cueing::CueingGains::Mpc(_) => {
+                                    format!("{what} changed: planning with them from the next step")
+                                }
+                            }
+                        }
+                        Err(error) => format!("{what} refused: {error}"),
+                    };
+                    if outbox.send(reply).is_err() {
+                        break;
+                    }
+                }
+            })
+            .context("cannot start the thread that builds gain changes")?;
+        Ok(Self { requests, replies })
     }
 }
 
@@ -384,7 +420,17 @@ impl<T: Transport> Periodic for CueingLoop<T> {
             && change.sequence != self.last_gain_change
         {
             self.last_gain_change = change.sequence;
-            let text = self.take_gain_change(&change);
+            let gains = cueing::CueingGains::Classical(crate::retune::gains_of(&change));
+            self.retune.requests.send(gains).ok();
+        }
+        if let Some(change) = self.mpc_gain_changes.latest()?
+            && change.sequence != self.last_mpc_gain_change
+        {
+            self.last_mpc_gain_change = change.sequence;
+            let gains = cueing::CueingGains::Mpc(crate::retune::mpc_gains_of(&change));
+            self.retune.requests.send(gains).ok();
+        }
+        while let Ok(text) = self.retune.replies.try_recv() {
             say(out, StageName::Cueing, now_s, &text)?;
         }
         if let Some(hold) = self.holds.latest()? {

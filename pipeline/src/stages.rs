@@ -123,7 +123,7 @@ impl CueingStage {
         self.operator_hold = Some(hold);
     }
 
-    /// Takes washout gain changes from `receiver`, polled at each step.
+    /// Takes gain changes from `receiver`, polled at each step.
     pub fn take_gains_from(&mut self, receiver: crate::retune::GainsReceiver) {
         self.retune = Some(receiver);
     }
@@ -164,7 +164,7 @@ impl Stage for CueingStage {
             .is_some_and(crate::clock::OperatorHold::held);
         let engaged = !held && !matches!(input.aircraft, AircraftInput::Lost);
         if let Some(retune) = self.retune.as_mut().and_then(|receiver| receiver.poll()) {
-            self.washout.retune(&retune);
+            self.washout.retune(retune);
         }
         let cue = self.washout.step_input(input.aircraft);
         *reference = PlatformReference {

@@ -5,6 +5,7 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
+use std::time::Duration;
 
 use ipc::transport::{Iceoryx, InProcess, Publish, Subscribe, Transport};
 use ipc::{ActuatorCommand, AircraftMotion, ControllerStatus, LegFeedback, PlatformReference};
@@ -1026,6 +1027,33 @@ fn recovers_from_injected_forces_into_both_end_stops_every_scheme() {
     }
 }
 
+/// Runs `cueing` from `from_s` in 0.1 s slices of the manual clock until it
+/// has said `text` (its gain changes are built on a thread of their own, in
+/// wall-clock time); what it said, and the clock's time then.
+fn run_until_said(cueing: &mut CueingLoop<InProcess>, from_s: f64, text: &str) -> (String, f64) {
+    let deadline = std::time::Instant::now() + Duration::from_secs(20);
+    let mut said = String::new();
+    let mut now_s = from_s;
+    while !said.contains(text) {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "never said {text:?}: {said}"
+        );
+        let mut lockstep = Lockstep::new(vec![&mut *cueing]);
+        lockstep.clock.advance_to(now_s);
+        lockstep.run(now_s + 0.1, |_| {});
+        said += &lockstep.said();
+        now_s += 0.1;
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    // A step more, so the stage has taken what the builder left it.
+    let mut lockstep = Lockstep::new(vec![&mut *cueing]);
+    lockstep.clock.advance_to(now_s);
+    lockstep.run(now_s + 0.1, |_| {});
+    said += &lockstep.said();
+    (said, now_s + 0.1)
+}
+
 /// `serve`'s dashboard sends washout gains as a message: the cueing stage
 /// takes a good change and says so, refuses a bad one naming the key, and takes
 /// each change once.
@@ -1039,42 +1067,79 @@ fn the_cueing_stage_takes_washout_gains_from_the_dashboard() {
     let mut changes = transport
         .publisher::<ipc::WashoutGainsChange>()
         .expect("publisher");
-    let before = cueing.washout_gains().expect("classical");
+    let cueing::CueingGains::Classical(before) = cueing.gains() else {
+        panic!("classical");
+    };
     let mut wanted = before;
     wanted.translational.scale = [0.3, 0.5, 0.05];
     changes
         .publish(&pipeline::retune::gains_change(&wanted, 1))
         .expect("publish");
-    let mut lockstep = Lockstep::new(vec![&mut cueing]);
-    lockstep.run(2.0, |_| {});
-    let said = lockstep.said();
-    drop(lockstep);
-    assert!(said.contains("washout gains changed"), "{said}");
+    let (said, now_s) = run_until_said(&mut cueing, 0.0, "washout gains changed");
+    let (more, now_s) = run_until_said(&mut cueing, now_s, "");
     assert_eq!(
-        said.matches("washout gains").count(),
+        (said + &more).matches("washout gains").count(),
         1,
-        "taken once: {said}"
+        "taken once"
     );
-    assert_eq!(cueing.washout_gains(), Some(wanted));
+    assert_eq!(cueing.gains(), cueing::CueingGains::Classical(wanted));
 
     let mut bad = wanted;
     bad.rotational.natural_frequency_rad_s[1] = -1.0;
     changes
         .publish(&pipeline::retune::gains_change(&bad, 2))
         .expect("publish");
-    let mut lockstep = Lockstep::new(vec![&mut cueing]);
-    lockstep.clock.advance_to(2.0);
-    lockstep.run(3.0, |_| {});
-    let said = lockstep.said();
-    drop(lockstep);
+    let (said, _) = run_until_said(&mut cueing, now_s, "washout gains refused");
     assert!(
-        said.contains("washout gains refused")
-            && said.contains("washout.rotational.natural_frequency_rad_s"),
+        said.contains("washout.rotational.natural_frequency_rad_s"),
         "{said}"
     );
     assert_eq!(
-        cueing.washout_gains(),
-        Some(wanted),
+        cueing.gains(),
+        cueing::CueingGains::Classical(wanted),
+        "the good change stays"
+    );
+}
+
+/// The same for the MPC's gains, under `serve` a message of their own: a good
+/// change is planned with, a bad one refused naming the key.
+#[test]
+fn the_mpc_cueing_stage_takes_its_gains_from_the_dashboard() {
+    let transport = InProcess::new();
+    let mut config = config();
+    config.override_algorithm(Some(cueing::Algorithm::Mpc));
+    let peers = PeerStates::new();
+    let context = context(&transport, &config, &peers);
+    let mut cueing = CueingLoop::new(&context).expect("cueing");
+    let mut changes = transport
+        .publisher::<ipc::MpcGainsChange>()
+        .expect("publisher");
+    let cueing::CueingGains::Mpc(before) = cueing.gains() else {
+        panic!("the MPC");
+    };
+    let mut wanted = before;
+    wanted.specific_force_weight = [30.0, 60.0, 2.0];
+    wanted.velocity_weight[5] = 2.5;
+    changes
+        .publish(&pipeline::retune::mpc_gains_change(&wanted, 1))
+        .expect("publish");
+    let (said, now_s) = run_until_said(&mut cueing, 0.0, "MPC gains changed");
+    assert_eq!(said.matches("MPC gains").count(), 1, "taken once: {said}");
+    assert_eq!(cueing.gains(), cueing::CueingGains::Mpc(wanted));
+
+    let mut bad = wanted;
+    bad.specific_force_sustained_time_constant_s[0] = 0.0;
+    changes
+        .publish(&pipeline::retune::mpc_gains_change(&bad, 2))
+        .expect("publish");
+    let (said, _) = run_until_said(&mut cueing, now_s, "MPC gains refused");
+    assert!(
+        said.contains("cueing.mpc.specific_force_sustained_time_constant_s[0]"),
+        "{said}"
+    );
+    assert_eq!(
+        cueing.gains(),
+        cueing::CueingGains::Mpc(wanted),
         "the good change stays"
     );
 }

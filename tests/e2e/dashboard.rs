@@ -646,3 +646,72 @@ async fn a_crank_arm_rig_shows_its_arms_and_parks_from_the_page() {
     let summary: Value = serde_json::from_str(&summary).expect("JSON");
     assert_eq!(summary["path"], "position", "{summary}");
 }
+
+/// With the MPC, the page shows its gains, in the columns of their axes: a
+/// change through the page is refused without the token, then planned with,
+/// and comes back in the frames as `mpc_gains`.
+#[tokio::test]
+async fn the_mpc_gains_change_from_the_page() {
+    let Some(tools) = browser_tools() else {
+        return;
+    };
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out");
+    let (mut fly, address, token) = fly_with_dashboard_on("300", &out, &["--cueing", "mpc"]);
+    let browser = Browser::open(&tools).await;
+    browser.client.goto(&address).await.expect("the page opens");
+    let timeout = Duration::from_secs(90);
+    browser
+        .wait_for(
+            "return dashboard.frame !== null && dashboard.frame.mpc_gains !== null && \
+             dashboard.frame.washout_gains === null && !document.getElementById('gains').hidden && \
+             document.getElementById('cueing').textContent === 'mpc'",
+            timeout,
+        )
+        .await;
+    let shown = browser
+        .run(
+            "return [document.querySelector('#gains h2').textContent, \
+             document.querySelectorAll('#gain-table input').length]",
+        )
+        .await;
+    assert!(
+        shown[0].as_str().expect("a title").starts_with("MPC gains"),
+        "{shown}"
+    );
+    // Six rows of three values and two of six.
+    assert_eq!(shown[1], json!(30), "{shown}");
+    let field = browser
+        .client
+        .find(Locator::Id("gain-mpc-specific_force_weight-1"))
+        .await
+        .expect("the sway weight field");
+    field.clear().await.expect("clear");
+    field.send_keys("60").await.expect("type a gain");
+    let (status, reply) = browser.press("apply-gains", "").await;
+    assert_eq!(status, 401, "{reply}");
+    let (status, reply) = browser.press("apply-gains", &token).await;
+    assert_eq!(status, 200, "{reply}");
+    assert_eq!(reply["algorithm"], json!("mpc"), "{reply}");
+    assert_eq!(
+        reply["gains"]["specific_force_weight"][1].as_f64(),
+        Some(60.0),
+        "{reply}"
+    );
+    browser
+        .wait_for(
+            "return dashboard.frame.mpc_gains.specific_force_weight[1] === 60 && \
+             document.getElementById('gain-mpc-specific_force_weight-now').textContent.startsWith('45, 60')",
+            timeout,
+        )
+        .await;
+    let (status, reply) = browser.press("emergency", &token).await;
+    assert_eq!(status, 202, "{reply}");
+    let (succeeded, lines) = fly.wait();
+    assert!(succeeded, "{lines:#?}");
+    browser.close().await;
+    let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+    let summary: Value = serde_json::from_str(&summary).expect("JSON");
+    assert_eq!(summary["cueing"], "mpc", "{summary}");
+    assert_eq!(summary["cueing_fallback_steps"], 0, "{summary}");
+}

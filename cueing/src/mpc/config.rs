@@ -286,3 +286,84 @@ impl MpcConfig {
         (0..n).map(|k| scale * ratio.powi(k as i32)).collect()
     }
 }
+
+/// The MPC's settings a tuner changes while a run goes on
+/// ([`crate::MpcCueing::retune`]): the aircraft's scaling and forecast and the
+/// cost's weights, named as in `[cueing.mpc]`. The horizon, the blocks, the
+/// dead zone and every limit stay as configured, so the QP's constraints keep
+/// the platform inside its workspace whatever these are.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MpcGains {
+    pub specific_force_scale: Axes,
+    pub specific_force_weight: Axes,
+    pub specific_force_forecast_decay_per_s: Axes,
+    pub specific_force_sustained_time_constant_s: Axes,
+    pub angular_velocity_scale: Axes,
+    pub angular_velocity_weight: Axes,
+    pub position_weight: [f64; 6],
+    pub velocity_weight: [f64; 6],
+}
+
+impl MpcGains {
+    /// The gains `config` sets.
+    pub fn of(config: &MpcConfig) -> Self {
+        Self {
+            specific_force_scale: config.specific_force_scale,
+            specific_force_weight: config.specific_force_weight,
+            specific_force_forecast_decay_per_s: config.specific_force_forecast_decay_per_s,
+            specific_force_sustained_time_constant_s: config
+                .specific_force_sustained_time_constant_s,
+            angular_velocity_scale: config.angular_velocity_scale,
+            angular_velocity_weight: config.angular_velocity_weight,
+            position_weight: config.position_weight,
+            velocity_weight: config.velocity_weight,
+        }
+    }
+
+    /// `config` with these gains instead of its own.
+    pub fn applied_to(&self, config: &MpcConfig) -> MpcConfig {
+        MpcConfig {
+            specific_force_scale: self.specific_force_scale,
+            specific_force_weight: self.specific_force_weight,
+            specific_force_forecast_decay_per_s: self.specific_force_forecast_decay_per_s,
+            specific_force_sustained_time_constant_s: self.specific_force_sustained_time_constant_s,
+            angular_velocity_scale: self.angular_velocity_scale,
+            angular_velocity_weight: self.angular_velocity_weight,
+            position_weight: self.position_weight,
+            velocity_weight: self.velocity_weight,
+            ..*config
+        }
+    }
+
+    /// Each gain with its config table and key.
+    pub fn entries(&self) -> [(&'static str, &'static str, &[f64]); 8] {
+        const TABLE: &str = "cueing.mpc";
+        [
+            (TABLE, "specific_force_scale", &self.specific_force_scale),
+            (TABLE, "specific_force_weight", &self.specific_force_weight),
+            (
+                TABLE,
+                "specific_force_forecast_decay_per_s",
+                &self.specific_force_forecast_decay_per_s,
+            ),
+            (
+                TABLE,
+                "specific_force_sustained_time_constant_s",
+                &self.specific_force_sustained_time_constant_s,
+            ),
+            (
+                TABLE,
+                "angular_velocity_scale",
+                &self.angular_velocity_scale,
+            ),
+            (
+                TABLE,
+                "angular_velocity_weight",
+                &self.angular_velocity_weight,
+            ),
+            (TABLE, "position_weight", &self.position_weight),
+            (TABLE, "velocity_weight", &self.velocity_weight),
+        ]
+    }
+}

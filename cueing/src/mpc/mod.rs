@@ -31,7 +31,7 @@ mod config;
 use nalgebra::{DMatrix, DVectorView, DVectorViewMut, SVector, Vector3};
 use platform::{ConfigError, PlatformModel, Pose, Twist, euler_rate_matrix};
 
-pub use config::{Algorithm, CueingConfig, MpcConfig};
+pub use config::{Algorithm, CueingConfig, MpcConfig, MpcGains};
 
 use crate::config::WashoutConfig;
 use crate::filters::{StateSpace, first_order_low_pass};
@@ -108,20 +108,21 @@ struct Horizon {
     tolerance: [f64; QUANTITIES],
     /// Perceived angular-velocity error left free, per rotational axis.
     dead_zone: [f64; ROTATIONS],
-    /// `C_w Phi_k`, one row per block end and axis: the perceived
-    /// angular-velocity error's free response, from the whole model state.
-    canal_free_map: DMatrix<f64>,
-    /// `C_w Gamma_k` per block end `k` and block `j`: the effect of block
-    /// `j`'s jerk on rotational axis `i` on that axis's error at `k`.
-    canal_forced: Vec<[f64; ROTATIONS]>,
+    /// The running plan's canal rows.
+    canal: CanalRows,
     /// The error's free response per block end and axis, for this step.
     canal_free: Vec<f64>,
 }
 
 /// The perceived angular-velocity error's rows over the horizon:
 /// `e_k = C_w Phi_k x_0 + C_w Gamma_k U` at each block end `k`.
+#[derive(Debug, Clone, Default)]
 struct CanalRows {
+    /// `C_w Phi_k`, one row per block end and axis: the perceived
+    /// angular-velocity error's free response, from the whole model state.
     free_map: DMatrix<f64>,
+    /// `C_w Gamma_k` per block end `k` and block `j`: the effect of block
+    /// `j`'s jerk on rotational axis `i` on that axis's error at `k`.
     forced: Vec<[f64; ROTATIONS]>,
 }
 
@@ -190,8 +191,7 @@ impl Horizon {
             upper,
             tolerance,
             dead_zone,
-            canal_free_map: canal.free_map,
-            canal_forced: canal.forced,
+            canal,
             canal_free: vec![0.0; blocks * ROTATIONS],
         }
     }
@@ -201,8 +201,8 @@ impl Horizon {
     fn update_perception(&mut self, state: &[f64]) {
         let state = DVectorView::from_slice(state, STATES);
         let mut free =
-            DVectorViewMut::from_slice(&mut self.canal_free, self.canal_free_map.nrows());
-        self.canal_free_map.mul_to(&state, &mut free);
+            DVectorViewMut::from_slice(&mut self.canal_free, self.canal.free_map.nrows());
+        self.canal.free_map.mul_to(&state, &mut free);
     }
 
     /// Constraint rows: the motion rows, then two dead-zone rows per block
@@ -220,7 +220,7 @@ impl Horizon {
     /// `k` for moves `u`.
     fn canal_error(&self, k: usize, axis: usize, u: &[f64]) -> f64 {
         let forced: f64 = (0..=k)
-            .map(|j| self.canal_forced[k * self.blocks + j][axis] * u[j * AXES + 3 + axis])
+            .map(|j| self.canal.forced[k * self.blocks + j][axis] * u[j * AXES + 3 + axis])
             .sum();
         self.canal_free[k * ROTATIONS + axis] + forced
     }
@@ -410,7 +410,7 @@ impl Constraints for Horizon {
             let sign = if side == 0 { 1.0 } else { -1.0 };
             for (j, entry) in support[..=k].iter_mut().enumerate() {
                 let column = j * AXES + 3 + axis;
-                normal[column] = sign * self.canal_forced[k * self.blocks + j][axis];
+                normal[column] = sign * self.canal.forced[k * self.blocks + j][axis];
                 *entry = column;
             }
             let slack = Self::dead_zone_variable(self.blocks, k, axis);
@@ -526,7 +526,6 @@ impl DenseQp {
 /// The model-predictive cueing stage.
 #[derive(Debug, Clone)]
 pub struct MpcCueing {
-    config: MpcConfig,
     model: PlatformModel,
     dt_s: f64,
     classical: Washout,
@@ -537,19 +536,10 @@ pub struct MpcCueing {
     /// legs inside them, a fallback step's follower may not.
     leg_guard: ActuatorSpaceLimiter,
     horizon: Horizon,
-    solver: DualActiveSet,
-    /// `-K = -H^-1 F`: the unconstrained moves are `-K x`.
-    unconstrained_gain: DMatrix<f64>,
-    /// `H`, row-major, kept for [`DenseQp`] only.
-    hessian: Vec<f64>,
+    /// The cost, dynamics and solver the gains in force make.
+    plan: Plan,
     /// The last step's QP, when recording ([`Self::record_qps`]).
     recorded: Option<Box<DenseQp>>,
-    /// One step's transition and its jerk input matrix.
-    step_state: DMatrix<f64>,
-    step_input: DMatrix<f64>,
-    /// Per axis, the low-pass of the aircraft's specific force that gives
-    /// the sustained level its forecast returns to.
-    sustained_force: [StateSpace<1>; 3],
     state: Vec<f64>,
     scratch: Vec<f64>,
     moves: Vec<f64>,
@@ -557,6 +547,112 @@ pub struct MpcCueing {
     fallbacks: u64,
     iterations: u64,
     largest_iterations: usize,
+}
+
+/// What the MPC's gains ([`MpcGains`]) shape: its model's step, the condensed
+/// QP's cost and the solver factored for it, and the dead zone's canal rows.
+/// Built off the loop, at start and for a [`crate::Retune`].
+#[derive(Debug, Clone)]
+pub(crate) struct Plan {
+    config: MpcConfig,
+    dt_s: f64,
+    solver: DualActiveSet,
+    /// `-K = -H^-1 F`: the unconstrained moves are `-K x`.
+    unconstrained_gain: DMatrix<f64>,
+    /// `H`, row-major, kept for [`DenseQp`] only.
+    hessian: Vec<f64>,
+    /// One step's transition and its jerk input matrix.
+    step_state: DMatrix<f64>,
+    step_input: DMatrix<f64>,
+    /// The canal rows until the horizon takes them (empty in the running plan).
+    canal: CanalRows,
+    /// Per axis, the low-pass of the aircraft's specific force that gives
+    /// the sustained level its forecast returns to.
+    sustained_force: [StateSpace<1>; 3],
+}
+
+impl Plan {
+    /// The plan for `config`, at the rate and head position of `washout`.
+    pub(crate) fn new(washout: &WashoutConfig, config: &MpcConfig) -> Result<Self, ConfigError> {
+        config.validate()?;
+        washout.validate()?;
+        let dt = 1.0 / washout.rate_hz;
+        let lengths = config.block_lengths_s();
+        let (a, b, q, canal_error) = continuous_model(config, &washout.head_position_m);
+        let blocks = lengths.len();
+        let moves = blocks * AXES;
+        // The decision variables: the jerk moves, then one dead-zone slack
+        // per block end and rotational axis.
+        let variables = moves + blocks * ROTATIONS;
+        let mut transition = DMatrix::<f64>::identity(STATES, STATES);
+        let mut forced = DMatrix::<f64>::zeros(STATES, moves);
+        let mut hessian = DMatrix::<f64>::zeros(variables, variables);
+        let mut linear = DMatrix::<f64>::zeros(variables, STATES);
+        let mut canal = CanalRows {
+            free_map: DMatrix::zeros(blocks * ROTATIONS, STATES),
+            forced: vec![[0.0; ROTATIONS]; blocks * blocks],
+        };
+        for (k, &length) in lengths.iter().enumerate() {
+            let (ad, bd) = discretise(&a, &b, length);
+            transition = &ad * transition;
+            forced = &ad * forced;
+            let mut block = forced.view_mut((0, k * AXES), (STATES, AXES));
+            block += &bd;
+            let weighted = (&q * &forced) * length;
+            let mut jerks = hessian.view_mut((0, 0), (moves, moves));
+            jerks += forced.transpose() * &weighted;
+            let mut jerk_rows = linear.view_mut((0, 0), (moves, STATES));
+            jerk_rows += weighted.transpose() * &transition;
+            for axis in 0..AXES {
+                hessian[(k * AXES + axis, k * AXES + axis)] += length * config.jerk_weight[axis];
+            }
+            for axis in 0..ROTATIONS {
+                let slack = Horizon::dead_zone_variable(blocks, k, axis);
+                hessian[(slack, slack)] = length * config.angular_velocity_excess_weight[axis];
+            }
+            let error_forced = &canal_error * &forced;
+            canal
+                .free_map
+                .rows_mut(k * ROTATIONS, ROTATIONS)
+                .copy_from(&(&canal_error * &transition));
+            for axis in 0..ROTATIONS {
+                // Each canal is driven by its own axis's Euler rate only.
+                for j in 0..=k {
+                    canal.forced[k * blocks + j][axis] = error_forced[(axis, j * AXES + 3 + axis)];
+                }
+            }
+        }
+        let hessian = (&hessian + hessian.transpose()) * 0.5;
+        let inconsistent = |reason: &str| ConfigError::Inconsistent {
+            key: "cueing.mpc".into(),
+            reason: reason.into(),
+        };
+        let solver = DualActiveSet::new(&hessian)
+            .ok_or_else(|| inconsistent("the QP's Hessian is not positive definite"))?;
+        let hessian_row_major = row_major(&hessian);
+        let gain = hessian
+            .cholesky()
+            .ok_or_else(|| inconsistent("the QP's Hessian is not positive definite"))?
+            .solve(&linear);
+        let (step_state, step_input) = discretise(&a, &b, dt);
+        Ok(Self {
+            config: *config,
+            dt_s: dt,
+            solver,
+            unconstrained_gain: -gain,
+            hessian: hessian_row_major,
+            step_state,
+            step_input,
+            canal,
+            sustained_force: config
+                .specific_force_sustained_time_constant_s
+                .map(|tau| first_order_low_pass(tau, dt)),
+        })
+    }
+
+    pub(crate) fn config(&self) -> &MpcConfig {
+        &self.config
+    }
 }
 
 /// The modal residues `r_i` of `numerator(s) / prod_i (s + p_i)`.
@@ -694,6 +790,14 @@ fn actuator_bounds(
     })
 }
 
+/// Multiplies `states` by `to / from`, unless `from` is 0.
+fn rescale(states: &mut [f64], from: f64, to: f64) {
+    if from != 0.0 {
+        let ratio = to / from;
+        states.iter_mut().for_each(|x| *x *= ratio);
+    }
+}
+
 /// `(A_d, B_d)` for a jerk held over `dt_s`: the exponential of `[[A, B], [0, 0]] dt`.
 fn discretise(a: &DMatrix<f64>, b: &DMatrix<f64>, dt_s: f64) -> (DMatrix<f64>, DMatrix<f64>) {
     let (n, m) = (a.nrows(), b.ncols());
@@ -721,74 +825,16 @@ impl MpcCueing {
         model: &PlatformModel,
         limits: &MotionLimits,
     ) -> Result<Self, ConfigError> {
-        config.validate()?;
         let classical = Washout::new(washout, model)?;
-        let dt = classical.dt_s();
-        let lengths = config.block_lengths_s();
-        let (a, b, q, canal_error) = continuous_model(config, &washout.head_position_m);
-        let blocks = lengths.len();
-        let moves = blocks * AXES;
-        // The decision variables: the jerk moves, then one dead-zone slack
-        // per block end and rotational axis.
-        let variables = moves + blocks * ROTATIONS;
-        let mut transition = DMatrix::<f64>::identity(STATES, STATES);
-        let mut forced = DMatrix::<f64>::zeros(STATES, moves);
-        let mut hessian = DMatrix::<f64>::zeros(variables, variables);
-        let mut linear = DMatrix::<f64>::zeros(variables, STATES);
-        let mut canal = CanalRows {
-            free_map: DMatrix::zeros(blocks * ROTATIONS, STATES),
-            forced: vec![[0.0; ROTATIONS]; blocks * blocks],
-        };
-        for (k, &length) in lengths.iter().enumerate() {
-            let (ad, bd) = discretise(&a, &b, length);
-            transition = &ad * transition;
-            forced = &ad * forced;
-            let mut block = forced.view_mut((0, k * AXES), (STATES, AXES));
-            block += &bd;
-            let weighted = (&q * &forced) * length;
-            let mut jerks = hessian.view_mut((0, 0), (moves, moves));
-            jerks += forced.transpose() * &weighted;
-            let mut jerk_rows = linear.view_mut((0, 0), (moves, STATES));
-            jerk_rows += weighted.transpose() * &transition;
-            for axis in 0..AXES {
-                hessian[(k * AXES + axis, k * AXES + axis)] += length * config.jerk_weight[axis];
-            }
-            for axis in 0..ROTATIONS {
-                let slack = Horizon::dead_zone_variable(blocks, k, axis);
-                hessian[(slack, slack)] = length * config.angular_velocity_excess_weight[axis];
-            }
-            let error_forced = &canal_error * &forced;
-            canal
-                .free_map
-                .rows_mut(k * ROTATIONS, ROTATIONS)
-                .copy_from(&(&canal_error * &transition));
-            for axis in 0..ROTATIONS {
-                // Each canal is driven by its own axis's Euler rate only.
-                for j in 0..=k {
-                    canal.forced[k * blocks + j][axis] = error_forced[(axis, j * AXES + 3 + axis)];
-                }
-            }
-        }
-        let hessian = (&hessian + hessian.transpose()) * 0.5;
-        let inconsistent = |reason: &str| ConfigError::Inconsistent {
-            key: "cueing.mpc".into(),
-            reason: reason.into(),
-        };
-        let solver = DualActiveSet::new(&hessian)
-            .ok_or_else(|| inconsistent("the QP's Hessian is not positive definite"))?;
-        let hessian_row_major = row_major(&hessian);
-        let gain = hessian
-            .cholesky()
-            .ok_or_else(|| inconsistent("the QP's Hessian is not positive definite"))?
-            .solve(&linear);
-        let (step_state, step_input) = discretise(&a, &b, dt);
+        let mut plan = Plan::new(washout, config)?;
+        let dt = plan.dt_s;
         let leg_guard = ActuatorSpaceLimiter::new(model, &washout.workspace, dt)?;
         let horizon = Horizon::new(
-            &lengths,
+            &config.block_lengths_s(),
             &actuator_bounds(model, config, leg_guard.bounds()),
             limits,
             config.angular_velocity_dead_zone_rad_s,
-            canal,
+            std::mem::take(&mut plan.canal),
         );
         let w = config.fallback_frequency_rad_s;
         let fallback_bounds = std::array::from_fn(|axis| ActuatorBounds {
@@ -798,8 +844,8 @@ impl MpcCueing {
             // The full acceleration built up or released in one time constant.
             jerk: w * limits.acceleration[axis],
         });
+        let variables = plan.hessian.len().isqrt();
         Ok(Self {
-            config: *config,
             model: model.clone(),
             dt_s: dt,
             hold: InputHold::new(&washout.hold, dt),
@@ -807,15 +853,8 @@ impl MpcCueing {
             leg_guard,
             classical,
             horizon,
-            solver,
-            unconstrained_gain: -gain,
-            hessian: hessian_row_major,
+            plan,
             recorded: None,
-            step_state,
-            step_input,
-            sustained_force: config
-                .specific_force_sustained_time_constant_s
-                .map(|tau| first_order_low_pass(tau, dt)),
             state: vec![0.0; STATES],
             scratch: vec![0.0; STATES],
             moves: vec![0.0; variables],
@@ -855,7 +894,7 @@ impl MpcCueing {
 
     /// Constraints dropped from the QP's active set over all solves.
     pub fn solver_drops(&self) -> u64 {
-        self.solver.drops()
+        self.plan.solver.drops()
     }
 
     /// Active-set changes over all solves, and the most in one solve.
@@ -863,8 +902,63 @@ impl MpcCueing {
         (self.iterations, self.largest_iterations)
     }
 
+    /// The classical washout's config it was built with (the fallback's).
+    pub fn washout_config(&self) -> &WashoutConfig {
+        self.classical.config()
+    }
+
+    /// The config in force: as built, with the gains of the last retune.
     pub fn config(&self) -> &MpcConfig {
-        &self.config
+        &self.plan.config
+    }
+
+    /// The gains in force.
+    pub fn gains(&self) -> MpcGains {
+        MpcGains::of(&self.plan.config)
+    }
+
+    /// Plans with `retune`'s gains from the next step on. The platform's
+    /// state carries on and only its jerk changes, so pose, velocity and
+    /// acceleration stay continuous and the QP's constraints hold as before.
+    /// The aircraft's perception states are rescaled by the new scales over
+    /// the old (where the old is not 0), as if the new ones had always been
+    /// in force. Allocates nothing: the old plan is left in `retune`, to be
+    /// freed with it. A change not made for this MPC's config (another
+    /// algorithm's, or other settings than the gains) is ignored and `false`
+    /// returned.
+    pub fn retune(&mut self, retune: &mut crate::Retune) -> bool {
+        let crate::gains::Change::Mpc(plan) = &mut retune.change else {
+            return false;
+        };
+        if plan.dt_s != self.dt_s
+            || MpcGains::of(&plan.config).applied_to(&self.plan.config) != plan.config
+        {
+            return false;
+        }
+        let (old, new) = (self.plan.config, plan.config);
+        for axis in 0..3 {
+            let (from, to) = (
+                old.specific_force_scale[axis],
+                new.specific_force_scale[axis],
+            );
+            let otolith = AIRCRAFT_OTOLITH + axis * 2;
+            rescale(&mut self.state[otolith..otolith + 2], from, to);
+            let sustained = AIRCRAFT_SUSTAINED + axis;
+            rescale(&mut self.state[sustained..=sustained], from, to);
+            plan.sustained_force[axis].set_state(SVector::from([self.state[sustained]]));
+            let (from, to) = (
+                old.angular_velocity_scale[axis],
+                new.angular_velocity_scale[axis],
+            );
+            let canal = AIRCRAFT_CANAL + axis * 3;
+            rescale(&mut self.state[canal..canal + 3], from, to);
+        }
+        std::mem::swap(&mut self.plan, plan);
+        // The horizon takes the new plan's canal rows; the old ones go with
+        // the old plan.
+        std::mem::swap(&mut self.horizon.canal, &mut self.plan.canal);
+        std::mem::swap(&mut self.plan.canal, &mut plan.canal);
+        true
     }
 
     /// From now on, write each step's QP out ([`Self::last_qp`]). That
@@ -926,7 +1020,7 @@ impl MpcCueing {
             // the washout terms act and the model settles as the washout's does.
             self.state[PLATFORM_OTOLITH..AIRCRAFT_INPUT].fill(0.0);
             self.state[AIRCRAFT_OTOLITH..].fill(0.0);
-            for filter in &mut self.sustained_force {
+            for filter in &mut self.plan.sustained_force {
                 filter.set_state(SVector::zeros());
             }
         }
@@ -947,7 +1041,7 @@ impl MpcCueing {
     }
 
     fn set_aircraft_input(&mut self) {
-        let c = &self.config;
+        let c = &self.plan.config;
         let input = self.classical.last_input();
         for axis in 0..3 {
             let rest = CueInput::AT_REST.specific_force_mps2[axis];
@@ -958,7 +1052,7 @@ impl MpcCueing {
             let limit = c.angular_velocity_limit_rad_s[axis];
             self.state[AIRCRAFT_INPUT + 3 + axis] = rate.clamp(-limit, limit);
         }
-        for (axis, filter) in self.sustained_force.iter_mut().enumerate() {
+        for (axis, filter) in self.plan.sustained_force.iter_mut().enumerate() {
             filter.step(self.state[AIRCRAFT_INPUT + axis]);
             self.state[AIRCRAFT_SUSTAINED + axis] = filter.state()[0];
         }
@@ -971,24 +1065,24 @@ impl MpcCueing {
         }
         self.horizon.update_perception(&self.state);
         let n = self.moves.len();
-        self.unconstrained_gain.mul_to(
+        self.plan.unconstrained_gain.mul_to(
             &DVectorView::from_slice(&self.state, STATES),
             &mut DVectorViewMut::from_slice(&mut self.moves, n),
         );
         if self.recorded.is_some() {
             self.record_qp();
         }
-        let solved = self.solver.solve(
+        let solved = self.plan.solver.solve(
             &mut self.moves,
             &mut self.horizon,
-            self.config.max_iterations,
+            self.plan.config.max_iterations,
         );
         if let Some(recorded) = self.recorded.as_mut() {
             recorded.solution = solved.is_ok().then(|| self.moves.clone());
         }
         let iterations = match solved {
             Ok(iterations) => iterations,
-            Err(_) => self.config.max_iterations,
+            Err(_) => self.plan.config.max_iterations,
         };
         self.iterations += iterations as u64;
         self.largest_iterations = self.largest_iterations.max(iterations);
@@ -1000,7 +1094,7 @@ impl MpcCueing {
     /// unconstrained optimum `u0` in `moves`, and every constraint's row.
     fn record_qp(&mut self) {
         let n = self.moves.len();
-        let hessian = &self.hessian;
+        let hessian = &self.plan.hessian;
         let linear = (0..n)
             .map(|i| {
                 -hessian[i * n..(i + 1) * n]
@@ -1024,7 +1118,7 @@ impl MpcCueing {
         }
         self.recorded = Some(Box::new(DenseQp {
             variables: n,
-            hessian: self.hessian.clone(),
+            hessian: self.plan.hessian.clone(),
             linear,
             rows,
             lower_bounds,
@@ -1037,7 +1131,7 @@ impl MpcCueing {
     /// axis so that each stays inside its limits (as the leg limiter brakes a
     /// leg, [`ActuatorBounds::safe_jerk`]).
     fn follow(&self, axes: &[[f64; 3]; AXES], classical: &CueOutput) -> [f64; AXES] {
-        let w = self.config.fallback_frequency_rad_s;
+        let w = self.plan.config.fallback_frequency_rad_s;
         let reference = &classical.reference;
         let pose = &reference.pose;
         let to_euler =
@@ -1073,11 +1167,12 @@ impl MpcCueing {
 
     fn advance(&mut self, jerk: &[f64; AXES]) {
         let mut next = DVectorViewMut::from_slice(&mut self.scratch, STATES);
-        self.step_state
+        self.plan
+            .step_state
             .mul_to(&DVectorView::from_slice(&self.state, STATES), &mut next);
         next.gemv(
             1.0,
-            &self.step_input,
+            &self.plan.step_input,
             &DVectorView::from_slice(jerk, AXES),
             1.0,
         );
