@@ -10,6 +10,7 @@ use cueing::{
     PerceptionConfig, Retune, WashoutConfig, WashoutGains, head_motion,
 };
 use platform::{ConfigError, PlatformConfig, PlatformModel};
+use proptest::prelude::*;
 
 const G: f64 = platform::GRAVITY_MPS2;
 
@@ -726,4 +727,92 @@ fn a_gain_change_for_another_config_or_algorithm_is_ignored_and_bad_gains_name_t
         error.contains("cueing.mpc.specific_force_weight[1]"),
         "{error}"
     );
+}
+
+/// Any gains a tuner may set, from a tenth to ten times the shipped weights,
+/// scales up to twice, and forecasts from held to fast.
+fn any_mpc_gains() -> impl Strategy<Value = MpcGains> {
+    let factor = || prop::array::uniform3(-1.0f64..1.0).prop_map(|e| e.map(|e| 10f64.powf(e)));
+    let factor6 = || prop::array::uniform6(-1.0f64..1.0).prop_map(|e| e.map(|e| 10f64.powf(e)));
+    (
+        prop::array::uniform3(0.0f64..2.0),
+        factor(),
+        prop::array::uniform3(0.0f64..10.0),
+        prop::array::uniform3(0.1f64..10.0),
+        prop::array::uniform3(0.0f64..2.0),
+        factor(),
+        factor6(),
+        factor6(),
+    )
+        .prop_map(
+            |(
+                scale,
+                force_weight,
+                decay,
+                sustained,
+                rate_scale,
+                rate_weight,
+                position,
+                velocity,
+            )| {
+                let shipped = MpcGains::of(&MpcConfig::default());
+                let times = |a: &[f64], b: &[f64]| -> Vec<f64> {
+                    a.iter().zip(b).map(|(a, b)| a * b).collect()
+                };
+                let three = |v: Vec<f64>| [v[0], v[1], v[2]];
+                let six = |v: Vec<f64>| std::array::from_fn(|i| v[i]);
+                MpcGains {
+                    specific_force_scale: scale,
+                    specific_force_weight: three(times(
+                        &shipped.specific_force_weight,
+                        &force_weight,
+                    )),
+                    specific_force_forecast_decay_per_s: decay,
+                    specific_force_sustained_time_constant_s: sustained,
+                    angular_velocity_scale: rate_scale,
+                    angular_velocity_weight: three(times(
+                        &shipped.angular_velocity_weight,
+                        &rate_weight,
+                    )),
+                    position_weight: six(times(&shipped.position_weight, &position)),
+                    velocity_weight: six(times(&shipped.velocity_weight, &velocity)),
+                }
+            },
+        )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// Whatever valid gains a tuner picks, and whenever, on aggressive input
+    /// with the legs binding: every reference stays inside the stroke less
+    /// its margin and under the leg speed limit.
+    #[test]
+    fn any_valid_gain_change_keeps_the_legs_inside_the_stroke_and_speed_limit(
+        gains in any_mpc_gains(),
+        at in 100usize..1500,
+        start in 0usize..3000,
+    ) {
+        let model = reference();
+        let workspace = WashoutConfig::default().workspace;
+        let mut stage = mpc(&MpcConfig::default(), &wide_envelope());
+        let mut retune = Retune::mpc(stage.washout_config(), stage.config(), &gains).expect("valid gains");
+        let [min_m, max_m] = model.stroke_m();
+        let margin = workspace.stroke_margin_m;
+        for k in 0..at + 600 {
+            if k == at {
+                prop_assert!(stage.retune(&mut retune));
+            }
+            let output = stage.step_input(&aggressive(start + k));
+            let kinematics = model.legs(&output.reference.pose);
+            let legs = kinematics.lengths_m;
+            prop_assert!(
+                legs.iter().all(|l| *l >= min_m + margin - 1e-9 && *l <= max_m - margin + 1e-9),
+                "step {k}: legs {legs:?}"
+            );
+            let leg_speed = kinematics.leg_velocities(&output.reference.twist).amax();
+            prop_assert!(leg_speed <= workspace.leg_speed_limit_mps + 1e-9, "step {k}: leg speed {leg_speed}");
+        }
+        prop_assert_eq!(stage.gains(), gains);
+    }
 }
