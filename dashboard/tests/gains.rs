@@ -113,6 +113,17 @@ fn run_stage(
     )
 }
 
+/// The gains in force at the stage's next step, of the algorithm `pick` takes.
+fn next_in_force<T>(
+    in_force: &mpsc::Receiver<CueingGains>,
+    pick: impl Fn(CueingGains) -> Option<T>,
+) -> T {
+    let gains = in_force
+        .recv_timeout(Duration::from_secs(5))
+        .expect("a step");
+    pick(gains).unwrap_or_else(|| panic!("the other algorithm's gains: {gains:?}"))
+}
+
 #[test]
 fn gains_need_the_token_are_checked_take_effect_and_save_with_the_comments_kept() {
     let directory = tempfile::tempdir().expect("a directory");
@@ -121,12 +132,11 @@ fn gains_need_the_token_are_checked_take_effect_and_save_with_the_comments_kept(
     let config = pipeline::config::load(Some(&path)).expect("the config");
 
     let (mailbox, in_force, stage) = run_stage(&config);
-    let in_force = || match in_force
-        .recv_timeout(Duration::from_secs(5))
-        .expect("a step")
-    {
-        CueingGains::Classical(gains) => gains,
-        other => panic!("the classical washout's gains, not {other:?}"),
+    let in_force = || {
+        next_in_force(&in_force, |gains| match gains {
+            CueingGains::Classical(gains) => Some(gains),
+            CueingGains::Mpc(_) => None,
+        })
     };
 
     let server = start(&config, Some(path.clone()), mailbox);
@@ -253,12 +263,11 @@ fn mpc_gains_are_checked_take_effect_and_save_into_their_table() {
     std::fs::write(&path, &original).expect("write the config");
     let config = pipeline::config::load(Some(&path)).expect("the config");
     let (mailbox, in_force, stage) = run_stage(&config);
-    let in_force = || match in_force
-        .recv_timeout(Duration::from_secs(5))
-        .expect("a step")
-    {
-        CueingGains::Mpc(gains) => gains,
-        other => panic!("the MPC's gains, not {other:?}"),
+    let in_force = || {
+        next_in_force(&in_force, |gains| match gains {
+            CueingGains::Mpc(gains) => Some(gains),
+            CueingGains::Classical(_) => None,
+        })
     };
     let server = start(&config, Some(path.clone()), mailbox);
     let bearer = format!("Bearer {}", server.token().expect("a token"));

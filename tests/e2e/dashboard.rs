@@ -108,6 +108,23 @@ impl Browser {
             .unwrap_or_else(|error| panic!("{script}: {error}"))
     }
 
+    /// Types `value` into the gain field `field` and applies it: refused
+    /// without the token, then accepted with it; the accepting reply.
+    async fn apply_gain(&self, field: &str, value: &str, token: &str) -> Value {
+        let input = self
+            .client
+            .find(Locator::Id(field))
+            .await
+            .unwrap_or_else(|error| panic!("the gain field {field}: {error}"));
+        input.clear().await.expect("clear");
+        input.send_keys(value).await.expect("type a gain");
+        let (status, reply) = self.press("apply-gains", "").await;
+        assert_eq!(status, 401, "{reply}");
+        let (status, reply) = self.press("apply-gains", token).await;
+        assert_eq!(status, 200, "{reply}");
+        reply
+    }
+
     /// Polls `script` until it returns true.
     async fn wait_for(&self, script: &str, timeout: Duration) {
         let deadline = Instant::now() + timeout;
@@ -228,6 +245,17 @@ fn fly_with_dashboard_on(
     (fly, address, token)
 }
 
+/// Ends `fly`'s run from the page with an emergency park; its summary.
+async fn emergency_park(browser: Browser, fly: &mut Process, token: &str, out: &Path) -> Value {
+    let (status, reply) = browser.press("emergency", token).await;
+    assert_eq!(status, 202, "{reply}");
+    let (succeeded, lines) = fly.wait();
+    assert!(succeeded, "{lines:#?}");
+    browser.close().await;
+    let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&summary).expect("JSON")
+}
+
 fn tick_timing(out: &Path) -> Value {
     let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
     let summary: Value = serde_json::from_str(&summary).expect("JSON");
@@ -314,17 +342,9 @@ async fn the_page_shows_the_rig_moving_and_its_controls_need_the_token() {
 
     // A gain change through the page's controls: refused without the token,
     // then applied, and the new value comes back in the frames.
-    let field = browser
-        .client
-        .find(Locator::Id("gain-translational-scale-0"))
-        .await
-        .expect("the surge scale field");
-    field.clear().await.expect("clear");
-    field.send_keys("0.75").await.expect("type a gain");
-    let (status, reply) = browser.press("apply-gains", "").await;
-    assert_eq!(status, 401, "{reply}");
-    let (status, reply) = browser.press("apply-gains", &token).await;
-    assert_eq!(status, 200, "{reply}");
+    let reply = browser
+        .apply_gain("gain-translational-scale-0", "0.75", &token)
+        .await;
     assert_eq!(
         reply["gains"]["translational"]["scale"][0],
         json!(0.75),
@@ -637,13 +657,7 @@ async fn a_crank_arm_rig_shows_its_arms_and_parks_from_the_page() {
             timeout,
         )
         .await;
-    let (status, reply) = browser.press("emergency", &token).await;
-    assert_eq!(status, 202, "{reply}");
-    let (succeeded, lines) = fly.wait();
-    assert!(succeeded, "{lines:#?}");
-    browser.close().await;
-    let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
-    let summary: Value = serde_json::from_str(&summary).expect("JSON");
+    let summary = emergency_park(browser, &mut fly, &token, &out).await;
     assert_eq!(summary["path"], "position", "{summary}");
 }
 
@@ -681,17 +695,9 @@ async fn the_mpc_gains_change_from_the_page() {
     );
     // Six rows of three values and two of six.
     assert_eq!(shown[1], json!(30), "{shown}");
-    let field = browser
-        .client
-        .find(Locator::Id("gain-mpc-specific_force_weight-1"))
-        .await
-        .expect("the sway weight field");
-    field.clear().await.expect("clear");
-    field.send_keys("60").await.expect("type a gain");
-    let (status, reply) = browser.press("apply-gains", "").await;
-    assert_eq!(status, 401, "{reply}");
-    let (status, reply) = browser.press("apply-gains", &token).await;
-    assert_eq!(status, 200, "{reply}");
+    let reply = browser
+        .apply_gain("gain-mpc-specific_force_weight-1", "60", &token)
+        .await;
     assert_eq!(reply["algorithm"], json!("mpc"), "{reply}");
     assert_eq!(
         reply["gains"]["specific_force_weight"][1].as_f64(),
@@ -705,13 +711,7 @@ async fn the_mpc_gains_change_from_the_page() {
             timeout,
         )
         .await;
-    let (status, reply) = browser.press("emergency", &token).await;
-    assert_eq!(status, 202, "{reply}");
-    let (succeeded, lines) = fly.wait();
-    assert!(succeeded, "{lines:#?}");
-    browser.close().await;
-    let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
-    let summary: Value = serde_json::from_str(&summary).expect("JSON");
+    let summary = emergency_park(browser, &mut fly, &token, &out).await;
     assert_eq!(summary["cueing"], "mpc", "{summary}");
     assert_eq!(summary["cueing_fallback_steps"], 0, "{summary}");
 }
