@@ -331,10 +331,13 @@ impl<T: Transport> CueingLoop<T> {
 /// Builds the cueing stage's gain changes on a thread of its own (an MPC
 /// change takes milliseconds, about a washout step), checked as the config
 /// loader would check them, and leaves them in the stage's mailbox; says what
-/// became of each.
+/// became of each. One change is built at a time and at most one waits, the
+/// newest, so a flood of changes neither queues up nor grows memory.
 struct RetuneBuilder {
-    requests: mpsc::Sender<cueing::CueingGains>,
+    requests: mpsc::SyncSender<cueing::CueingGains>,
     replies: mpsc::Receiver<String>,
+    /// The newest change not yet handed to the builder.
+    waiting: Option<cueing::CueingGains>,
 }
 
 impl RetuneBuilder {
@@ -342,7 +345,7 @@ impl RetuneBuilder {
         base: cueing::RetuneBase,
         mut mailbox: crate::retune::GainsSender,
     ) -> anyhow::Result<Self> {
-        let (requests, inbox) = mpsc::channel::<cueing::CueingGains>();
+        let (requests, inbox) = mpsc::sync_channel::<cueing::CueingGains>(1);
         let (outbox, replies) = mpsc::channel();
         std::thread::Builder::new()
             .name("retune".into())
@@ -373,7 +376,28 @@ impl RetuneBuilder {
                 }
             })
             .context("cannot start the thread that builds gain changes")?;
-        Ok(Self { requests, replies })
+        Ok(Self {
+            requests,
+            replies,
+            waiting: None,
+        })
+    }
+
+    /// Asks for `gains`, replacing any change still waiting.
+    fn request(&mut self, gains: cueing::CueingGains) {
+        self.waiting = Some(gains);
+        self.hand_over();
+    }
+
+    /// Hands the waiting change to the builder if it has room; what it said
+    /// of the changes built since the last call.
+    fn hand_over(&mut self) -> mpsc::TryIter<'_, String> {
+        if let Some(gains) = self.waiting.take()
+            && let Err(mpsc::TrySendError::Full(gains)) = self.requests.try_send(gains)
+        {
+            self.waiting = Some(gains);
+        }
+        self.replies.try_iter()
     }
 }
 
@@ -421,16 +445,16 @@ impl<T: Transport> Periodic for CueingLoop<T> {
         {
             self.last_gain_change = change.sequence;
             let gains = cueing::CueingGains::Classical(crate::retune::gains_of(&change));
-            self.retune.requests.send(gains).ok();
+            self.retune.request(gains);
         }
         if let Some(change) = self.mpc_gain_changes.latest()?
             && change.sequence != self.last_mpc_gain_change
         {
             self.last_mpc_gain_change = change.sequence;
             let gains = cueing::CueingGains::Mpc(crate::retune::mpc_gains_of(&change));
-            self.retune.requests.send(gains).ok();
+            self.retune.request(gains);
         }
-        while let Ok(text) = self.retune.replies.try_recv() {
+        for text in self.retune.hand_over() {
             say(out, StageName::Cueing, now_s, &text)?;
         }
         if let Some(hold) = self.holds.latest()? {

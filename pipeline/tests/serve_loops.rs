@@ -1144,6 +1144,62 @@ fn the_mpc_cueing_stage_takes_its_gains_from_the_dashboard() {
     );
 }
 
+/// A flood of MPC gain changes, a new one every washout step, while each
+/// takes milliseconds to build: none queues up behind the others, and the
+/// newest is the one in force at the end.
+#[test]
+fn a_flood_of_mpc_gain_changes_ends_on_the_newest() {
+    let transport = InProcess::new();
+    let mut config = config();
+    config.override_algorithm(Some(cueing::Algorithm::Mpc));
+    let peers = PeerStates::new();
+    let context = context(&transport, &config, &peers);
+    let mut cueing = CueingLoop::new(&context).expect("cueing");
+    let mut changes = transport
+        .publisher::<ipc::MpcGainsChange>()
+        .expect("publisher");
+    let cueing::CueingGains::Mpc(shipped) = cueing.gains() else {
+        panic!("the MPC");
+    };
+    let changed = |k: u64| {
+        let mut gains = shipped;
+        gains.specific_force_weight[0] = 10.0 + k as f64;
+        gains
+    };
+    let mut said = String::new();
+    let flood = 60;
+    for k in 1..=flood {
+        changes
+            .publish(&pipeline::retune::mpc_gains_change(&changed(k), k))
+            .expect("publish");
+        let mut lockstep = Lockstep::new(vec![&mut cueing]);
+        let now_s = (k - 1) as f64 * 0.01;
+        lockstep.clock.advance_to(now_s);
+        lockstep.run(now_s + 0.01, |_| {});
+        said += &lockstep.said();
+    }
+    let deadline = std::time::Instant::now() + Duration::from_secs(20);
+    let mut now_s = flood as f64 * 0.01;
+    while cueing.gains() != cueing::CueingGains::Mpc(changed(flood)) {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the newest change never came into force: {said}"
+        );
+        let mut lockstep = Lockstep::new(vec![&mut cueing]);
+        lockstep.clock.advance_to(now_s);
+        lockstep.run(now_s + 0.01, |_| {});
+        said += &lockstep.said();
+        now_s += 0.01;
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let built = said.matches("MPC gains changed").count();
+    eprintln!("{flood} changes sent, {built} built");
+    // Sent faster than they are built, most are replaced while they wait
+    // (a queue would build every one).
+    assert!(built >= 1 && built < flood as usize, "{said}");
+    assert!(!said.contains("refused"), "{said}");
+}
+
 /// `serve`'s dashboard parks and engages through the operator's hold: with
 /// the surge held on, the platform fades to neutral and stays there while the
 /// stages go on, then engages again when the hold is released, smoothly both
