@@ -252,7 +252,11 @@ pub fn serve(args: ServeArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let mut start_gains = None;
     let (tuning, mut gains_from_page) = match &args.dashboard.dashboard {
         Some(_) => {
-            let base = loaded.build_cueing()?.retune_base();
+            // The cueing stage's own configs, as it loads them.
+            let base = cueing::RetuneBase {
+                washout: loaded.washout,
+                cueing: loaded.cueing,
+            };
             start_gains = Some(base.gains());
             let (mailbox, receiver) = pipeline::retune::gains_mailbox();
             let tuning = dashboard::Tuning {

@@ -7,7 +7,7 @@ use platform::ConfigError;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Axes, WashoutConfig};
-use crate::mpc::{Algorithm, CueingConfig, MpcConfig, MpcGains, Plan};
+use crate::mpc::{Algorithm, CueingConfig, MpcConfig, MpcGains, NewPlan};
 use crate::washout::Bank;
 
 /// The gains of the translational channel that may change mid-run.
@@ -172,7 +172,7 @@ pub struct Retune {
 #[derive(Debug, Clone)]
 pub(crate) enum Change {
     Classical(Box<Bank>),
-    Mpc(Box<Plan>),
+    Mpc(Box<NewPlan>),
 }
 
 impl Retune {
@@ -195,7 +195,7 @@ impl Retune {
         gains: &MpcGains,
     ) -> Result<Self, ConfigError> {
         Ok(Self {
-            change: Change::Mpc(Box::new(Plan::new(washout, &gains.applied_to(config))?)),
+            change: Change::Mpc(Box::new(NewPlan::new(washout, &gains.applied_to(config))?)),
         })
     }
 
@@ -203,7 +203,7 @@ impl Retune {
     pub fn gains(&self) -> CueingGains {
         match &self.change {
             Change::Classical(bank) => CueingGains::Classical(WashoutGains::of(&bank.config)),
-            Change::Mpc(plan) => CueingGains::Mpc(MpcGains::of(plan.config())),
+            Change::Mpc(new) => CueingGains::Mpc(MpcGains::of(new.plan.config())),
         }
     }
 }

@@ -1027,31 +1027,54 @@ fn recovers_from_injected_forces_into_both_end_stops_every_scheme() {
     }
 }
 
-/// Runs `cueing` from `from_s` in 0.1 s slices of the manual clock until it
-/// has said `text` (its gain changes are built on a thread of their own, in
-/// wall-clock time); what it said, and the clock's time then.
-fn run_until_said(cueing: &mut CueingLoop<InProcess>, from_s: f64, text: &str) -> (String, f64) {
+/// Runs `cueing` on the manual clock from `from_s` for `length_s`; what it said.
+fn run_slice(cueing: &mut CueingLoop<InProcess>, from_s: f64, length_s: f64) -> String {
+    let mut lockstep = Lockstep::new(vec![&mut *cueing]);
+    lockstep.clock.advance_to(from_s);
+    lockstep.run(from_s + length_s, |_| {});
+    lockstep.said()
+}
+
+/// Runs `cueing` from `from_s` in 0.1 s slices of the manual clock until
+/// `done` holds of it and of what it said (its gain changes are built on a
+/// thread of its own, in wall-clock time), then one slice more, so the stage
+/// has taken what the builder left it; what it said, and the clock's time.
+fn run_until(
+    cueing: &mut CueingLoop<InProcess>,
+    from_s: f64,
+    done: impl Fn(&CueingLoop<InProcess>, &str) -> bool,
+) -> (String, f64) {
     let deadline = std::time::Instant::now() + Duration::from_secs(20);
     let mut said = String::new();
     let mut now_s = from_s;
-    while !said.contains(text) {
-        assert!(
-            std::time::Instant::now() < deadline,
-            "never said {text:?}: {said}"
-        );
-        let mut lockstep = Lockstep::new(vec![&mut *cueing]);
-        lockstep.clock.advance_to(now_s);
-        lockstep.run(now_s + 0.1, |_| {});
-        said += &lockstep.said();
+    while !done(cueing, &said) {
+        assert!(std::time::Instant::now() < deadline, "never done: {said}");
+        said += &run_slice(cueing, now_s, 0.1);
         now_s += 0.1;
         std::thread::sleep(Duration::from_millis(2));
     }
-    // A step more, so the stage has taken what the builder left it.
-    let mut lockstep = Lockstep::new(vec![&mut *cueing]);
-    lockstep.clock.advance_to(now_s);
-    lockstep.run(now_s + 0.1, |_| {});
-    said += &lockstep.said();
+    said += &run_slice(cueing, now_s, 0.1);
     (said, now_s + 0.1)
+}
+
+/// [`run_until`] it has said `text`.
+fn run_until_said(cueing: &mut CueingLoop<InProcess>, from_s: f64, text: &str) -> (String, f64) {
+    run_until(cueing, from_s, |_, said| said.contains(text))
+}
+
+/// The reference config on the MPC.
+fn mpc_config() -> LoadedConfig {
+    let mut config = config();
+    config.override_algorithm(Some(cueing::Algorithm::Mpc));
+    config
+}
+
+/// The MPC's gains in force.
+fn mpc_gains(cueing: &CueingLoop<InProcess>) -> cueing::MpcGains {
+    match cueing.gains() {
+        cueing::CueingGains::Mpc(gains) => gains,
+        other => panic!("the MPC's gains, not {other:?}"),
+    }
 }
 
 /// `serve`'s dashboard sends washout gains as a message: the cueing stage
@@ -1106,18 +1129,14 @@ fn the_cueing_stage_takes_washout_gains_from_the_dashboard() {
 #[test]
 fn the_mpc_cueing_stage_takes_its_gains_from_the_dashboard() {
     let transport = InProcess::new();
-    let mut config = config();
-    config.override_algorithm(Some(cueing::Algorithm::Mpc));
+    let config = mpc_config();
     let peers = PeerStates::new();
     let context = context(&transport, &config, &peers);
     let mut cueing = CueingLoop::new(&context).expect("cueing");
     let mut changes = transport
         .publisher::<ipc::MpcGainsChange>()
         .expect("publisher");
-    let cueing::CueingGains::Mpc(before) = cueing.gains() else {
-        panic!("the MPC");
-    };
-    let mut wanted = before;
+    let mut wanted = mpc_gains(&cueing);
     wanted.specific_force_weight = [30.0, 60.0, 2.0];
     wanted.velocity_weight[5] = 2.5;
     changes
@@ -1125,7 +1144,7 @@ fn the_mpc_cueing_stage_takes_its_gains_from_the_dashboard() {
         .expect("publish");
     let (said, now_s) = run_until_said(&mut cueing, 0.0, "MPC gains changed");
     assert_eq!(said.matches("MPC gains").count(), 1, "taken once: {said}");
-    assert_eq!(cueing.gains(), cueing::CueingGains::Mpc(wanted));
+    assert_eq!(mpc_gains(&cueing), wanted);
 
     let mut bad = wanted;
     bad.specific_force_sustained_time_constant_s[0] = 0.0;
@@ -1137,11 +1156,7 @@ fn the_mpc_cueing_stage_takes_its_gains_from_the_dashboard() {
         said.contains("cueing.mpc.specific_force_sustained_time_constant_s[0]"),
         "{said}"
     );
-    assert_eq!(
-        cueing.gains(),
-        cueing::CueingGains::Mpc(wanted),
-        "the good change stays"
-    );
+    assert_eq!(mpc_gains(&cueing), wanted, "the good change stays");
 }
 
 /// A flood of MPC gain changes, a new one every washout step, while each
@@ -1150,17 +1165,14 @@ fn the_mpc_cueing_stage_takes_its_gains_from_the_dashboard() {
 #[test]
 fn a_flood_of_mpc_gain_changes_ends_on_the_newest() {
     let transport = InProcess::new();
-    let mut config = config();
-    config.override_algorithm(Some(cueing::Algorithm::Mpc));
+    let config = mpc_config();
     let peers = PeerStates::new();
     let context = context(&transport, &config, &peers);
     let mut cueing = CueingLoop::new(&context).expect("cueing");
     let mut changes = transport
         .publisher::<ipc::MpcGainsChange>()
         .expect("publisher");
-    let cueing::CueingGains::Mpc(shipped) = cueing.gains() else {
-        panic!("the MPC");
-    };
+    let shipped = mpc_gains(&cueing);
     let changed = |k: u64| {
         let mut gains = shipped;
         gains.specific_force_weight[0] = 10.0 + k as f64;
@@ -1172,26 +1184,12 @@ fn a_flood_of_mpc_gain_changes_ends_on_the_newest() {
         changes
             .publish(&pipeline::retune::mpc_gains_change(&changed(k), k))
             .expect("publish");
-        let mut lockstep = Lockstep::new(vec![&mut cueing]);
-        let now_s = (k - 1) as f64 * 0.01;
-        lockstep.clock.advance_to(now_s);
-        lockstep.run(now_s + 0.01, |_| {});
-        said += &lockstep.said();
+        said += &run_slice(&mut cueing, (k - 1) as f64 * 0.01, 0.01);
     }
-    let deadline = std::time::Instant::now() + Duration::from_secs(20);
-    let mut now_s = flood as f64 * 0.01;
-    while cueing.gains() != cueing::CueingGains::Mpc(changed(flood)) {
-        assert!(
-            std::time::Instant::now() < deadline,
-            "the newest change never came into force: {said}"
-        );
-        let mut lockstep = Lockstep::new(vec![&mut cueing]);
-        lockstep.clock.advance_to(now_s);
-        lockstep.run(now_s + 0.01, |_| {});
-        said += &lockstep.said();
-        now_s += 0.01;
-        std::thread::sleep(Duration::from_millis(1));
-    }
+    let (rest, _) = run_until(&mut cueing, flood as f64 * 0.01, |cueing, _| {
+        mpc_gains(cueing) == changed(flood)
+    });
+    said += &rest;
     let built = said.matches("MPC gains changed").count();
     eprintln!("{flood} changes sent, {built} built");
     // Sent faster than they are built, most are replaced while they wait

@@ -527,7 +527,6 @@ impl DenseQp {
 #[derive(Debug, Clone)]
 pub struct MpcCueing {
     model: PlatformModel,
-    dt_s: f64,
     classical: Washout,
     hold: InputHold,
     /// Per pose axis, the limits a fallback step's follower keeps (the QP's).
@@ -547,11 +546,13 @@ pub struct MpcCueing {
     fallbacks: u64,
     iterations: u64,
     largest_iterations: usize,
+    /// Constraints dropped by the solvers of plans retuned away.
+    retired_drops: u64,
 }
 
-/// What the MPC's gains ([`MpcGains`]) shape: its model's step, the condensed
-/// QP's cost and the solver factored for it, and the dead zone's canal rows.
-/// Built off the loop, at start and for a [`crate::Retune`].
+/// What the MPC's gains ([`MpcGains`]) shape, but for the dead zone's canal
+/// rows (the horizon's, [`NewPlan`]): its model's step, the condensed QP's
+/// cost and the solver factored for it, and the sustained-force filters.
 #[derive(Debug, Clone)]
 pub(crate) struct Plan {
     config: MpcConfig,
@@ -564,14 +565,20 @@ pub(crate) struct Plan {
     /// One step's transition and its jerk input matrix.
     step_state: DMatrix<f64>,
     step_input: DMatrix<f64>,
-    /// The canal rows until the horizon takes them (empty in the running plan).
-    canal: CanalRows,
     /// Per axis, the low-pass of the aircraft's specific force that gives
     /// the sustained level its forecast returns to.
     sustained_force: [StateSpace<1>; 3],
 }
 
-impl Plan {
+/// A plan and its canal rows, built off the loop: at start and for a
+/// [`crate::Retune`].
+#[derive(Debug, Clone)]
+pub(crate) struct NewPlan {
+    pub(crate) plan: Plan,
+    canal: CanalRows,
+}
+
+impl NewPlan {
     /// The plan for `config`, at the rate and head position of `washout`.
     pub(crate) fn new(washout: &WashoutConfig, config: &MpcConfig) -> Result<Self, ConfigError> {
         config.validate()?;
@@ -635,7 +642,7 @@ impl Plan {
             .ok_or_else(|| inconsistent("the QP's Hessian is not positive definite"))?
             .solve(&linear);
         let (step_state, step_input) = discretise(&a, &b, dt);
-        Ok(Self {
+        let plan = Plan {
             config: *config,
             dt_s: dt,
             solver,
@@ -643,13 +650,15 @@ impl Plan {
             hessian: hessian_row_major,
             step_state,
             step_input,
-            canal,
             sustained_force: config
                 .specific_force_sustained_time_constant_s
                 .map(|tau| first_order_low_pass(tau, dt)),
-        })
+        };
+        Ok(Self { plan, canal })
     }
+}
 
+impl Plan {
     pub(crate) fn config(&self) -> &MpcConfig {
         &self.config
     }
@@ -826,7 +835,7 @@ impl MpcCueing {
         limits: &MotionLimits,
     ) -> Result<Self, ConfigError> {
         let classical = Washout::new(washout, model)?;
-        let mut plan = Plan::new(washout, config)?;
+        let NewPlan { plan, canal } = NewPlan::new(washout, config)?;
         let dt = plan.dt_s;
         let leg_guard = ActuatorSpaceLimiter::new(model, &washout.workspace, dt)?;
         let horizon = Horizon::new(
@@ -834,7 +843,7 @@ impl MpcCueing {
             &actuator_bounds(model, config, leg_guard.bounds()),
             limits,
             config.angular_velocity_dead_zone_rad_s,
-            std::mem::take(&mut plan.canal),
+            canal,
         );
         let w = config.fallback_frequency_rad_s;
         let fallback_bounds = std::array::from_fn(|axis| ActuatorBounds {
@@ -844,10 +853,9 @@ impl MpcCueing {
             // The full acceleration built up or released in one time constant.
             jerk: w * limits.acceleration[axis],
         });
-        let variables = plan.hessian.len().isqrt();
+        let variables = plan.unconstrained_gain.nrows();
         Ok(Self {
             model: model.clone(),
-            dt_s: dt,
             hold: InputHold::new(&washout.hold, dt),
             fallback_bounds,
             leg_guard,
@@ -862,12 +870,13 @@ impl MpcCueing {
             fallbacks: 0,
             iterations: 0,
             largest_iterations: 0,
+            retired_drops: 0,
         })
     }
 
     /// The step length (s).
     pub fn dt_s(&self) -> f64 {
-        self.dt_s
+        self.plan.dt_s
     }
 
     /// Inputs rejected as non-finite so far.
@@ -894,7 +903,7 @@ impl MpcCueing {
 
     /// Constraints dropped from the QP's active set over all solves.
     pub fn solver_drops(&self) -> u64 {
-        self.plan.solver.drops()
+        self.retired_drops + self.plan.solver.drops()
     }
 
     /// Active-set changes over all solves, and the most in one solve.
@@ -927,10 +936,11 @@ impl MpcCueing {
     /// algorithm's, or other settings than the gains) is ignored and `false`
     /// returned.
     pub fn retune(&mut self, retune: &mut crate::Retune) -> bool {
-        let crate::gains::Change::Mpc(plan) = &mut retune.change else {
+        let crate::gains::Change::Mpc(change) = &mut retune.change else {
             return false;
         };
-        if plan.dt_s != self.dt_s
+        let plan = &mut change.plan;
+        if plan.dt_s != self.plan.dt_s
             || MpcGains::of(&plan.config).applied_to(&self.plan.config) != plan.config
         {
             return false;
@@ -953,11 +963,9 @@ impl MpcCueing {
             let canal = AIRCRAFT_CANAL + axis * 3;
             rescale(&mut self.state[canal..canal + 3], from, to);
         }
-        std::mem::swap(&mut self.plan, plan);
-        // The horizon takes the new plan's canal rows; the old ones go with
-        // the old plan.
-        std::mem::swap(&mut self.horizon.canal, &mut self.plan.canal);
-        std::mem::swap(&mut self.plan.canal, &mut plan.canal);
+        self.retired_drops += self.plan.solver.drops();
+        std::mem::swap(&mut self.plan, &mut change.plan);
+        std::mem::swap(&mut self.horizon.canal, &mut change.canal);
         true
     }
 
@@ -1005,7 +1013,7 @@ impl MpcCueing {
             .leg_guard
             .apply(&to_trajectory(&self.hold.step(&own, holding)));
         let output = CueOutput {
-            time_s: self.steps as f64 * self.dt_s,
+            time_s: self.steps as f64 * self.plan.dt_s,
             reference,
             tilt_rad: [axes[3][0], axes[4][0]],
             tilt_rate_rad_s: [axes[3][1], axes[4][1]],
@@ -1161,7 +1169,7 @@ impl MpcCueing {
                 speed: v,
                 acceleration: a,
             };
-            self.fallback_bounds[axis].safe_jerk(&state, wanted, self.dt_s)
+            self.fallback_bounds[axis].safe_jerk(&state, wanted, self.plan.dt_s)
         })
     }
 
