@@ -147,6 +147,11 @@ fn legs_stay_inside_the_stroke_less_the_margin_on_aggressive_input() {
     // ... and never closer than the margin (the MPC keeps 1 mm more for the
     // error of its linearisation).
     assert!(spare >= margin, "a leg came {spare} m from its stroke end");
+    // The QP holds the leg limiter's own speed and acceleration limits, so the
+    // limiter after it has nothing to brake (on this input, not even after a
+    // fallback). With the actuators' looser limits in the QP it braked on 261
+    // to 697 steps and bent the pose up to 6.5 mm past its limit.
+    assert_eq!(stage.leg_limited_steps(), 0);
     for output in &outputs {
         for axis in 0..6 {
             assert!(output.reference.pose[axis].abs() <= limits.pose[axis] * (1.0 + 1e-4));
@@ -255,17 +260,22 @@ fn a_sustained_surge_or_sway_is_tilted_in_below_perception_and_held() {
 }
 
 /// Seconds of wrong-sign cue in `axis` (0 surge, 1 sway), scored as `cue`
-/// scores a flight, while the aircraft's specific force there swings as in a
-/// dutch roll or turbulence: 1 m/s^2 at `frequency_rad_s`, for 40 s.
-fn wrong_sign_in_a_swing(config: &MpcConfig, axis: usize, frequency_rad_s: f64) -> f64 {
+/// scores a flight, over `steps` while the aircraft's specific force there is
+/// `force(t)` beyond 1 g.
+fn wrong_sign_seconds(
+    config: &MpcConfig,
+    axis: usize,
+    steps: usize,
+    force: impl Fn(f64) -> f64,
+) -> f64 {
     let mut stage = mpc(config, &shipped_limits());
     let head = WashoutConfig::default().head_position_m;
     let mut fidelity = FidelityStream::new(stage.dt_s()).expect("stream");
-    for k in 0..4000 {
-        let mut force = [0.0, 0.0, -G];
-        force[axis] = (frequency_rad_s * k as f64 * stage.dt_s()).sin();
+    for k in 0..steps {
+        let mut specific_force = [0.0, 0.0, -G];
+        specific_force[axis] = force(k as f64 * stage.dt_s());
         let input = CueInput {
-            specific_force_mps2: force,
+            specific_force_mps2: specific_force,
             angular_velocity_rad_s: [0.0; 3],
         };
         let output = stage.step_input(&AircraftInput::Running(input));
@@ -280,6 +290,12 @@ fn wrong_sign_in_a_swing(config: &MpcConfig, axis: usize, frequency_rad_s: f64) 
     assert_eq!(stage.fallback_steps(), 0);
     let scores = fidelity.finish().expect("samples").scores;
     [scores.fx, scores.fy][axis].wrong_sign_s
+}
+
+/// As [`wrong_sign_seconds`], for 40 s of a swing as in a dutch roll or
+/// turbulence: 1 m/s^2 at `frequency_rad_s`.
+fn wrong_sign_in_a_swing(config: &MpcConfig, axis: usize, frequency_rad_s: f64) -> f64 {
+    wrong_sign_seconds(config, axis, 4000, |t| (frequency_rad_s * t).sin())
 }
 
 #[test]
@@ -306,6 +322,35 @@ fn a_swinging_force_is_forecast_to_swing_back_and_never_cued_the_wrong_way() {
             assert_eq!(with_forecast, 0.0);
         }
     }
+}
+
+#[test]
+fn a_force_that_falls_back_is_not_forecast_to_return() {
+    // A swerve on the ground roll, as in the corpus's take-off: the sway builds
+    // to 3 m/s^2 over 6 s, holds for 2 s and falls back over 10 s. With the
+    // sustained level a plain low-pass of the force, the plan holds the tilt
+    // for a level the force has left, and the tilt, taken out below the roll
+    // threshold, is felt the wrong way at the end (0.22 s; the washout 0.24 s).
+    // Followed back at once, the level leaves no wrong-sign second.
+    let swerve = |t: f64| -> f64 {
+        -3.0 * match t {
+            t if t < 2.0 => 0.0,
+            t if t < 8.0 => (t - 2.0) / 6.0,
+            t if t < 10.0 => 1.0,
+            t if t < 20.0 => 1.0 - (t - 10.0) / 10.0,
+            _ => 0.0,
+        }
+    };
+    let shipped = MpcConfig::default();
+    let plain = MpcConfig {
+        specific_force_sustained_release_s: shipped.specific_force_sustained_time_constant_s,
+        ..shipped
+    };
+    let released = wrong_sign_seconds(&shipped, 1, 3000, swerve);
+    let held = wrong_sign_seconds(&plain, 1, 3000, swerve);
+    eprintln!("wrong-sign sway: {released:.2} s followed back, {held:.2} s a plain low-pass");
+    assert!(held > 0.1, "{held}");
+    assert_eq!(released, 0.0);
 }
 
 #[test]
@@ -582,6 +627,10 @@ fn config_errors_name_the_key() {
         "[cueing.mpc]\nspecific_force_sustained_time_constant_s = [0.0, 1.0, 1.0]",
         "cueing.mpc.specific_force_sustained_time_constant_s[0]",
     );
+    expect_key(
+        "[cueing.mpc]\nspecific_force_sustained_release_s = [0.1, 0.1, 0.0]",
+        "cueing.mpc.specific_force_sustained_release_s[2]",
+    );
     let parsed = CueingConfig::from_toml("[cueing]\nalgorithm = \"mpc\"\n[cueing.mpc]\nblocks = 8")
         .expect("valid");
     assert_eq!(parsed.algorithm, cueing::Algorithm::Mpc);
@@ -614,6 +663,7 @@ fn bolder_gains() -> MpcGains {
     gains.specific_force_weight = [135.0, 90.0, 5.0];
     gains.specific_force_forecast_decay_per_s = [1.0, 1.5, 2.0];
     gains.specific_force_sustained_time_constant_s = [2.0, 3.4, 1.0];
+    gains.specific_force_sustained_release_s = [0.05, 0.3, 0.1];
     gains.angular_velocity_scale = [0.3, 1.0, 0.2];
     gains.angular_velocity_weight = [300.0, 50.0, 40.0];
     gains.position_weight = [0.06, 0.06, 4.0, 0.3, 0.3, 5.0];
@@ -739,6 +789,7 @@ fn any_mpc_gains() -> impl Strategy<Value = MpcGains> {
         factor(),
         prop::array::uniform3(0.0f64..10.0),
         prop::array::uniform3(0.1f64..10.0),
+        prop::array::uniform3(0.01f64..10.0),
         prop::array::uniform3(0.0f64..2.0),
         factor(),
         factor6(),
@@ -750,6 +801,7 @@ fn any_mpc_gains() -> impl Strategy<Value = MpcGains> {
                 force_weight,
                 decay,
                 sustained,
+                release,
                 rate_scale,
                 rate_weight,
                 position,
@@ -769,6 +821,7 @@ fn any_mpc_gains() -> impl Strategy<Value = MpcGains> {
                     )),
                     specific_force_forecast_decay_per_s: decay,
                     specific_force_sustained_time_constant_s: sustained,
+                    specific_force_sustained_release_s: release,
                     angular_velocity_scale: rate_scale,
                     angular_velocity_weight: three(times(
                         &shipped.angular_velocity_weight,

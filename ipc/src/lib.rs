@@ -193,7 +193,8 @@ pub struct WashoutGainsChange {
 /// A change of the MPC's gains, for the cueing stage (`serve`'s dashboard
 /// sends it). `gains` holds, in order: `cueing.mpc.specific_force_scale`,
 /// `.specific_force_weight`, `.specific_force_forecast_decay_per_s`,
-/// `.specific_force_sustained_time_constant_s`, `.angular_velocity_scale`,
+/// `.specific_force_sustained_time_constant_s`,
+/// `.specific_force_sustained_release_s`, `.angular_velocity_scale`,
 /// `.angular_velocity_weight` (each x y z or roll pitch yaw), then
 /// `.position_weight` and `.velocity_weight` (each x y z roll pitch yaw). The
 /// cueing stage checks it as the config loader would and refuses what that
@@ -208,8 +209,8 @@ pub struct MpcGainsChange {
 }
 
 impl MpcGainsChange {
-    /// Values in `gains`: six of three, two of six.
-    pub const VALUES: usize = 30;
+    /// Values in `gains`: seven of three, two of six.
+    pub const VALUES: usize = 33;
 }
 
 impl Default for MpcGainsChange {
@@ -381,7 +382,7 @@ mod tests {
         assert_eq!(size_of::<LegFeedback>(), 16 + 48 + 8);
         assert_eq!(size_of::<Telemetry>(), 16 + 6 * 48 + 16 + 8);
         assert_eq!(size_of::<OperatorHoldState>(), 16);
-        assert_eq!(size_of::<MpcGainsChange>(), 8 + 30 * 8);
+        assert_eq!(size_of::<MpcGainsChange>(), 8 + 33 * 8);
         assert_eq!(
             size_of::<InputStatus>(),
             16 + 8 + 8 * wire::DropReason::ALL.len()

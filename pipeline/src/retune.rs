@@ -99,10 +99,11 @@ pub fn mpc_gains_of(change: &MpcGainsChange) -> MpcGains {
         specific_force_weight: three(3),
         specific_force_forecast_decay_per_s: three(6),
         specific_force_sustained_time_constant_s: three(9),
-        angular_velocity_scale: three(12),
-        angular_velocity_weight: three(15),
-        position_weight: six(18),
-        velocity_weight: six(24),
+        specific_force_sustained_release_s: three(12),
+        angular_velocity_scale: three(15),
+        angular_velocity_weight: three(18),
+        position_weight: six(21),
+        velocity_weight: six(27),
     }
 }
 

@@ -693,8 +693,8 @@ async fn the_mpc_gains_change_from_the_page() {
         shown[0].as_str().expect("a title").starts_with("MPC gains"),
         "{shown}"
     );
-    // Six rows of three values and two of six.
-    assert_eq!(shown[1], json!(30), "{shown}");
+    // Seven rows of three values and two of six.
+    assert_eq!(shown[1], json!(33), "{shown}");
     let reply = browser
         .apply_gain("gain-mpc-specific_force_weight-1", "60", &token)
         .await;

@@ -67,9 +67,12 @@ pub struct MpcConfig {
     /// Rate at which the aircraft's specific force is forecast to return to
     /// its sustained level over the horizon, per axis (1/s); 0 holds it.
     pub specific_force_forecast_decay_per_s: Axes,
-    /// Time constant of the low-pass that gives that sustained level, per
-    /// axis (s).
+    /// Time constant of the low-pass that gives that sustained level while
+    /// the force grows beyond it, per axis (s).
     pub specific_force_sustained_time_constant_s: Axes,
+    /// Time constant with which the sustained level follows the force back
+    /// once the force has fallen below it or changed sign, per axis (s).
+    pub specific_force_sustained_release_s: Axes,
     /// Gain on the aircraft's angular velocity, per axis.
     pub angular_velocity_scale: Axes,
     /// Limit on the scaled angular velocity, per axis (rad/s).
@@ -90,7 +93,9 @@ pub struct MpcConfig {
     pub velocity_weight: [f64; 6],
     /// Weight on the jerk (the decision variable), per pose axis.
     pub jerk_weight: [f64; 6],
-    /// Largest leg acceleration (m/s^2).
+    /// Largest leg acceleration the plan may use (m/s^2), within the leg
+    /// limiter's (`washout.workspace.leg_acceleration_limit_mps2`): a smaller
+    /// one leaves the controller headroom.
     pub leg_acceleration_limit_mps2: f64,
     /// Stroke kept free beyond `washout.workspace.stroke_margin_m` for the
     /// error of the leg lengths' linearisation (m).
@@ -118,6 +123,7 @@ impl Default for MpcConfig {
             specific_force_limit_mps2: [5.0; 3],
             specific_force_forecast_decay_per_s: [2.0, 3.0, 0.0],
             specific_force_sustained_time_constant_s: [3.4, 0.67, 2.0],
+            specific_force_sustained_release_s: [0.1, 0.1, 0.1],
             angular_velocity_scale: [0.0, 0.55, 0.55],
             angular_velocity_limit_rad_s: [0.5; 3],
             specific_force_weight: [45.0, 30.0, 1.25],
@@ -200,6 +206,12 @@ impl MpcConfig {
         each(
             "specific_force_sustained_time_constant_s",
             &self.specific_force_sustained_time_constant_s,
+            0.01,
+            100.0,
+        )?;
+        each(
+            "specific_force_sustained_release_s",
+            &self.specific_force_sustained_release_s,
             0.01,
             100.0,
         )?;
@@ -299,6 +311,7 @@ pub struct MpcGains {
     pub specific_force_weight: Axes,
     pub specific_force_forecast_decay_per_s: Axes,
     pub specific_force_sustained_time_constant_s: Axes,
+    pub specific_force_sustained_release_s: Axes,
     pub angular_velocity_scale: Axes,
     pub angular_velocity_weight: Axes,
     pub position_weight: [f64; 6],
@@ -314,6 +327,7 @@ impl MpcGains {
             specific_force_forecast_decay_per_s: config.specific_force_forecast_decay_per_s,
             specific_force_sustained_time_constant_s: config
                 .specific_force_sustained_time_constant_s,
+            specific_force_sustained_release_s: config.specific_force_sustained_release_s,
             angular_velocity_scale: config.angular_velocity_scale,
             angular_velocity_weight: config.angular_velocity_weight,
             position_weight: config.position_weight,
@@ -328,6 +342,7 @@ impl MpcGains {
             specific_force_weight: self.specific_force_weight,
             specific_force_forecast_decay_per_s: self.specific_force_forecast_decay_per_s,
             specific_force_sustained_time_constant_s: self.specific_force_sustained_time_constant_s,
+            specific_force_sustained_release_s: self.specific_force_sustained_release_s,
             angular_velocity_scale: self.angular_velocity_scale,
             angular_velocity_weight: self.angular_velocity_weight,
             position_weight: self.position_weight,
@@ -337,7 +352,7 @@ impl MpcGains {
     }
 
     /// Each gain with its config table and key.
-    pub fn entries(&self) -> [(&'static str, &'static str, &[f64]); 8] {
+    pub fn entries(&self) -> [(&'static str, &'static str, &[f64]); 9] {
         const TABLE: &str = "cueing.mpc";
         [
             (TABLE, "specific_force_scale", &self.specific_force_scale),
@@ -351,6 +366,11 @@ impl MpcGains {
                 TABLE,
                 "specific_force_sustained_time_constant_s",
                 &self.specific_force_sustained_time_constant_s,
+            ),
+            (
+                TABLE,
+                "specific_force_sustained_release_s",
+                &self.specific_force_sustained_release_s,
             ),
             (
                 TABLE,

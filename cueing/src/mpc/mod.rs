@@ -9,8 +9,9 @@
 //! from gravity in the model; the canals driven by the Euler rates; and the
 //! same organs driven by the aircraft's motion, forecast over the horizon:
 //! its rates held, its specific force returning from where it is to its
-//! sustained level (a low-pass of it) at `specific_force_forecast_decay_per_s`,
-//! so a swing is not planned for as if it lasted.
+//! sustained level ([`SustainedForce`]) at
+//! `specific_force_forecast_decay_per_s`, so a swing is not planned for as if
+//! it lasted.
 //! The cost integrates the perceived specific-force and angular-velocity
 //! errors, the angular-velocity error beyond a dead zone at the perception
 //! thresholds (a slack per block end and axis, heavily weighted), the washout
@@ -565,9 +566,50 @@ pub(crate) struct Plan {
     /// One step's transition and its jerk input matrix.
     step_state: DMatrix<f64>,
     step_input: DMatrix<f64>,
-    /// Per axis, the low-pass of the aircraft's specific force that gives
-    /// the sustained level its forecast returns to.
-    sustained_force: [StateSpace<1>; 3],
+    /// Per axis, the sustained level the aircraft's specific force is
+    /// forecast to return to.
+    sustained_force: [SustainedForce; 3],
+}
+
+/// The level an axis's specific force is forecast to return to: a low-pass
+/// of the force while the force grows beyond it, and a faster one that
+/// follows the force back once it has fallen below the level or changed
+/// sign. A force that has fallen back is then not forecast to return to
+/// where it was, and a tilt held for it is taken out as the force goes.
+#[derive(Debug, Clone)]
+struct SustainedForce {
+    rising: StateSpace<1>,
+    falling: StateSpace<1>,
+}
+
+impl SustainedForce {
+    fn new(rise_s: f64, fall_s: f64, dt_s: f64) -> Self {
+        Self {
+            rising: first_order_low_pass(rise_s, dt_s),
+            falling: first_order_low_pass(fall_s, dt_s),
+        }
+    }
+
+    fn level(&self) -> f64 {
+        self.rising.state()[0]
+    }
+
+    fn set_level(&mut self, level: f64) {
+        self.rising.set_state(SVector::from([level]));
+    }
+
+    /// Advances one step with the aircraft's `force` held; returns the level.
+    fn step(&mut self, force: f64) -> f64 {
+        let level = self.level();
+        if force.abs() < level.abs() || force * level < 0.0 {
+            self.falling.set_state(SVector::from([level]));
+            self.falling.step(force);
+            self.set_level(self.falling.state()[0]);
+        } else {
+            self.rising.step(force);
+        }
+        self.level()
+    }
 }
 
 /// A plan and its canal rows, built off the loop: at start and for a
@@ -650,9 +692,13 @@ impl NewPlan {
             hessian: hessian_row_major,
             step_state,
             step_input,
-            sustained_force: config
-                .specific_force_sustained_time_constant_s
-                .map(|tau| first_order_low_pass(tau, dt)),
+            sustained_force: std::array::from_fn(|axis| {
+                SustainedForce::new(
+                    config.specific_force_sustained_time_constant_s[axis],
+                    config.specific_force_sustained_release_s[axis],
+                    dt,
+                )
+            }),
         };
         Ok(Self { plan, canal })
     }
@@ -766,21 +812,20 @@ fn continuous_model(
     (a, b, q, canal_error)
 }
 
-/// What the QP holds each actuator to: the leg limiter's travel (less the
-/// washout's margin) less `linearisation_margin_m` more, for the error of the
-/// linearisation. Linear legs: the actuators' speed limit and
-/// `leg_acceleration_limit_mps2`. Crank arms: the limiter's speed and
-/// acceleration, and the margin as arm-tip travel (`/` the shortest arm).
+/// What the QP holds each actuator to: the leg limiter's bounds, so that a
+/// solved step never needs the limiter, with its travel less
+/// `linearisation_margin_m` more, for the error of the linearisation (as
+/// arm-tip travel, `/` the shortest arm, on crank arms), and on linear legs
+/// the acceleration also within `leg_acceleration_limit_mps2`.
 fn actuator_bounds(
     model: &PlatformModel,
     config: &MpcConfig,
     guard: &[ActuatorBounds; 6],
 ) -> [ActuatorBounds; 6] {
-    let (margin, speed, acceleration) = match model.crank_arms() {
+    let (margin, acceleration) = match model.crank_arms() {
         None => (
             config.linearisation_margin_m,
-            Some(model.velocity_limit_mps()),
-            Some(config.leg_acceleration_limit_mps2),
+            config.leg_acceleration_limit_mps2,
         ),
         Some(arms) => {
             let shortest_arm_m = arms
@@ -788,13 +833,15 @@ fn actuator_bounds(
                 .iter()
                 .map(|arm| arm.arm_length_m())
                 .fold(f64::INFINITY, f64::min);
-            (config.linearisation_margin_m / shortest_arm_m, None, None)
+            (
+                config.linearisation_margin_m / shortest_arm_m,
+                f64::INFINITY,
+            )
         }
     };
     guard.map(|bounds| ActuatorBounds {
         position: [bounds.position[0] + margin, bounds.position[1] - margin],
-        speed: speed.unwrap_or(bounds.speed),
-        acceleration: acceleration.unwrap_or(bounds.acceleration),
+        acceleration: bounds.acceleration.min(acceleration),
         ..bounds
     })
 }
@@ -955,7 +1002,7 @@ impl MpcCueing {
             rescale(&mut self.state[otolith..otolith + 2], from, to);
             let sustained = AIRCRAFT_SUSTAINED + axis;
             rescale(&mut self.state[sustained..=sustained], from, to);
-            plan.sustained_force[axis].set_state(SVector::from([self.state[sustained]]));
+            plan.sustained_force[axis].set_level(self.state[sustained]);
             let (from, to) = (
                 old.angular_velocity_scale[axis],
                 new.angular_velocity_scale[axis],
@@ -1028,8 +1075,8 @@ impl MpcCueing {
             // the washout terms act and the model settles as the washout's does.
             self.state[PLATFORM_OTOLITH..AIRCRAFT_INPUT].fill(0.0);
             self.state[AIRCRAFT_OTOLITH..].fill(0.0);
-            for filter in &mut self.plan.sustained_force {
-                filter.set_state(SVector::zeros());
+            for level in &mut self.plan.sustained_force {
+                level.set_level(0.0);
             }
         }
         let jerk = match self.solve(&axes) {
@@ -1060,9 +1107,8 @@ impl MpcCueing {
             let limit = c.angular_velocity_limit_rad_s[axis];
             self.state[AIRCRAFT_INPUT + 3 + axis] = rate.clamp(-limit, limit);
         }
-        for (axis, filter) in self.plan.sustained_force.iter_mut().enumerate() {
-            filter.step(self.state[AIRCRAFT_INPUT + axis]);
-            self.state[AIRCRAFT_SUSTAINED + axis] = filter.state()[0];
+        for (axis, level) in self.plan.sustained_force.iter_mut().enumerate() {
+            self.state[AIRCRAFT_SUSTAINED + axis] = level.step(self.state[AIRCRAFT_INPUT + axis]);
         }
     }
 
