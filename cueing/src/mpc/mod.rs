@@ -9,9 +9,9 @@
 //! from gravity in the model; the canals driven by the Euler rates; and the
 //! same organs driven by the aircraft's motion, forecast over the horizon:
 //! its rates held, its specific force returning from where it is to its
-//! sustained level ([`SustainedForce`]) at
-//! `specific_force_forecast_decay_per_s`, so a swing is not planned for as if
-//! it lasted.
+//! sustained level at `specific_force_forecast_decay_per_s` (a low-pass of
+//! it while it grows, following it back faster once it falls), so a swing is
+//! not planned for as if it lasted.
 //! The cost integrates the perceived specific-force and angular-velocity
 //! errors, the angular-velocity error beyond a dead zone at the perception
 //! thresholds (a slack per block end and axis, heavily weighted), the washout
