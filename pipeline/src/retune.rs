@@ -89,22 +89,29 @@ pub fn mpc_gains_change(gains: &MpcGains, sequence: u64) -> MpcGainsChange {
     }
 }
 
-/// The MPC gains an [`MpcGainsChange`] carries.
+/// The MPC gains an [`MpcGainsChange`] carries: read in the order of
+/// [`MpcGains::entries`], which is the fields' (and a struct's fields are
+/// evaluated in the order written).
 pub fn mpc_gains_of(change: &MpcGainsChange) -> MpcGains {
-    let v = &change.gains;
-    let three = |at: usize| [v[at], v[at + 1], v[at + 2]];
-    let six = |at: usize| std::array::from_fn(|axis| v[at + axis]);
+    let mut rest: &[f64] = &change.gains;
     MpcGains {
-        specific_force_scale: three(0),
-        specific_force_weight: three(3),
-        specific_force_forecast_decay_per_s: three(6),
-        specific_force_sustained_time_constant_s: three(9),
-        specific_force_sustained_release_s: three(12),
-        angular_velocity_scale: three(15),
-        angular_velocity_weight: three(18),
-        position_weight: six(21),
-        velocity_weight: six(27),
+        specific_force_scale: take(&mut rest),
+        specific_force_weight: take(&mut rest),
+        specific_force_forecast_decay_per_s: take(&mut rest),
+        specific_force_sustained_time_constant_s: take(&mut rest),
+        specific_force_sustained_release_s: take(&mut rest),
+        angular_velocity_scale: take(&mut rest),
+        angular_velocity_weight: take(&mut rest),
+        position_weight: take(&mut rest),
+        velocity_weight: take(&mut rest),
     }
+}
+
+/// The first `N` values of `rest`, which then starts after them.
+fn take<const N: usize>(rest: &mut &[f64]) -> [f64; N] {
+    let (head, tail) = rest.split_at(N);
+    *rest = tail;
+    head.try_into().expect("split_at gave N values")
 }
 
 /// `serve`'s end of the gain-change messages, for the running algorithm.
@@ -133,5 +140,37 @@ impl<T: Transport> GainsPublisher<T> {
             }
             _ => Ok(()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mpc_gains_come_back_from_their_message_value_for_value() {
+        let mut gains = MpcGains::of(&cueing::MpcConfig::default());
+        let mut value = 0.0;
+        let mut next = || {
+            value += 1.0;
+            value
+        };
+        for axes in [
+            &mut gains.specific_force_scale,
+            &mut gains.specific_force_weight,
+            &mut gains.specific_force_forecast_decay_per_s,
+            &mut gains.specific_force_sustained_time_constant_s,
+            &mut gains.specific_force_sustained_release_s,
+            &mut gains.angular_velocity_scale,
+            &mut gains.angular_velocity_weight,
+        ] {
+            axes.iter_mut().for_each(|v| *v = next());
+        }
+        for pose in [&mut gains.position_weight, &mut gains.velocity_weight] {
+            pose.iter_mut().for_each(|v| *v = next());
+        }
+        let change = mpc_gains_change(&gains, 7);
+        assert_eq!(change.gains[MpcGainsChange::VALUES - 1], value);
+        assert_eq!(mpc_gains_of(&change), gains);
     }
 }
