@@ -755,12 +755,17 @@ pub struct PlantLoop<T: Transport> {
 }
 
 impl<T: Transport> PlantLoop<T> {
-    /// The plant at neutral on its brakes; its first reading is published at once.
+    /// The plant at neutral on its brakes; its first reading is published at
+    /// once, and says it does not follow commands yet: a controller that
+    /// starts before the plant's first tick must not engage on it.
     pub fn new(context: &LoopContext<'_, T>) -> anyhow::Result<Self> {
         let mut feedback_out = context.transport.publisher::<LegFeedback>()?;
         let mut plant = PlantStage::new(context.config)?;
         plant.set_brakes(true);
-        feedback_out.publish(plant.feedback())?;
+        feedback_out.publish(&LegFeedback {
+            flags: LegFeedback::NOT_FOLLOWING,
+            ..*plant.feedback()
+        })?;
         Ok(Self {
             commands: context.transport.subscriber()?,
             feedback_out,

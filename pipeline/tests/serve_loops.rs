@@ -724,6 +724,57 @@ fn a_stalled_machine_carries_on<T: Transport>(transport: T) {
     );
 }
 
+/// A plant whose loop starts after the controller's (its process slower to
+/// get going, as `serve` caught on CI): the reading it publishes on starting
+/// up, before its first tick, already says it holds on its brakes, so the
+/// controller does not engage on it and then drop out again when the first
+/// tick says so. It engages once, when the plant follows its commands.
+fn engages_once_on_a_plant_that_starts_late<T: Transport>(transport: T) {
+    let config = config();
+    let peers = PeerStates::new();
+    let context = context(&transport, &config, &peers);
+    let mut references = transport
+        .publisher::<PlatformReference>()
+        .expect("publisher");
+    let mut commands_seen = transport
+        .subscriber::<ActuatorCommand>()
+        .expect("subscriber");
+    let mut controller = controller_loop(&context);
+    let mut plant = PlantLoop::new(&context).expect("plant");
+    peers.set(StageName::Controller, PeerState::Alive);
+    peers.set(StageName::Plant, PeerState::Alive);
+    for stage in StageName::UPSTREAM {
+        peers.set(stage, PeerState::Alive);
+    }
+    let reference = engaged_at_neutral();
+    let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller]);
+    lockstep.held = vec![(0, 0.0, 0.010)];
+    let mut commands = Vec::new();
+    lockstep.run(1.0, |_| {
+        references.publish(&reference).expect("publish");
+        while let Some(command) = commands_seen.receive().expect("receive") {
+            commands.push(command);
+        }
+    });
+    let said = lockstep.said();
+    assert_eq!(
+        statuses_seen(&commands),
+        [ControllerStatus::Idle, ControllerStatus::Engaging],
+        "{said}"
+    );
+    assert_eq!(said.matches("input live: engaging").count(), 1, "{said}");
+}
+
+#[test]
+fn engages_once_on_a_plant_that_starts_late_in_process() {
+    engages_once_on_a_plant_that_starts_late(InProcess::new());
+}
+
+#[test]
+fn engages_once_on_a_plant_that_starts_late_over_iceoryx2() {
+    engages_once_on_a_plant_that_starts_late(iceoryx());
+}
+
 #[test]
 fn a_stalled_machine_carries_on_in_process() {
     a_stalled_machine_carries_on(InProcess::new());
