@@ -43,6 +43,18 @@ fn controller_loop<T: Transport>(context: &LoopContext<'_, T>) -> ControllerLoop
         .expect("controller")
 }
 
+/// The controller and plant loops, both marked alive.
+fn controller_and_plant<T: Transport>(
+    context: &LoopContext<'_, T>,
+    peers: &PeerStates,
+) -> (ControllerLoop<T>, PlantLoop<T>) {
+    let controller = controller_loop(context);
+    let plant = PlantLoop::new(context).expect("plant");
+    peers.set(StageName::Controller, PeerState::Alive);
+    peers.set(StageName::Plant, PeerState::Alive);
+    (controller, plant)
+}
+
 /// The cueing, controller and plant loops of a simulated server, with the
 /// controller marked alive.
 fn simulated_stages<T: Transport>(
@@ -613,10 +625,7 @@ fn the_controller_stops_on_a_lost_or_frozen_plant<T: Transport>(transport: T, fr
     let mut references = transport
         .publisher::<PlatformReference>()
         .expect("publisher");
-    let mut controller = controller_loop(&context);
-    let mut plant = PlantLoop::new(&context).expect("plant");
-    peers.set(StageName::Controller, PeerState::Alive);
-    peers.set(StageName::Plant, PeerState::Alive);
+    let (mut controller, mut plant) = controller_and_plant(&context, &peers);
     let reference = engaged_at_neutral();
     {
         let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller]);
@@ -739,10 +748,7 @@ fn engages_once_on_a_plant_that_starts_late<T: Transport>(transport: T) {
     let mut commands_seen = transport
         .subscriber::<ActuatorCommand>()
         .expect("subscriber");
-    let mut controller = controller_loop(&context);
-    let mut plant = PlantLoop::new(&context).expect("plant");
-    peers.set(StageName::Controller, PeerState::Alive);
-    peers.set(StageName::Plant, PeerState::Alive);
+    let (mut controller, mut plant) = controller_and_plant(&context, &peers);
     for stage in StageName::UPSTREAM {
         peers.set(stage, PeerState::Alive);
     }
