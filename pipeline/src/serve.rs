@@ -756,19 +756,15 @@ pub struct PlantLoop<T: Transport> {
 
 impl<T: Transport> PlantLoop<T> {
     /// The plant at neutral on its brakes; its first reading is published at
-    /// once, and says it does not follow commands yet: a controller that
-    /// starts before the plant's first tick must not engage on it.
+    /// once, flagged as its ticks flag theirs, so it says it does not follow
+    /// commands yet: a controller that starts before the plant's first tick
+    /// must not engage on it.
     pub fn new(context: &LoopContext<'_, T>) -> anyhow::Result<Self> {
-        let mut feedback_out = context.transport.publisher::<LegFeedback>()?;
         let mut plant = PlantStage::new(context.config)?;
         plant.set_brakes(true);
-        feedback_out.publish(&LegFeedback {
-            flags: LegFeedback::NOT_FOLLOWING,
-            ..*plant.feedback()
-        })?;
-        Ok(Self {
+        let mut plant_loop = Self {
             commands: context.transport.subscriber()?,
-            feedback_out,
+            feedback_out: context.transport.publisher::<LegFeedback>()?,
             plant,
             config: context.config.clone(),
             peers: context.peers.clone(),
@@ -777,7 +773,24 @@ impl<T: Transport> PlantLoop<T> {
             parker: None,
             parker_check: ParkCheck::default(),
             parked: false,
-        })
+        };
+        let first = LegFeedback {
+            flags: plant_loop.flags(),
+            ..*plant_loop.plant.feedback()
+        };
+        plant_loop.feedback_out.publish(&first)?;
+        Ok(plant_loop)
+    }
+
+    /// Its readings' flags: [`LegFeedback::NOT_FOLLOWING`] unless a
+    /// controller's commands drive it (none yet, its own parker, or parked).
+    fn flags(&self) -> u32 {
+        let following = self.parker.is_none() && !self.parked && self.last_command.get().is_some();
+        if following {
+            0
+        } else {
+            LegFeedback::NOT_FOLLOWING
+        }
     }
 
     /// The plant, for what it truly does (tests).
@@ -888,12 +901,10 @@ impl<T: Transport> Periodic for PlantLoop<T> {
         } else if let Some(last) = self.last_command.get().filter(|_| !self.parked) {
             command = *last;
         }
+        let flags = self.flags();
         let mut sample = self.feedback_out.loan()?;
         self.plant.step(now_s, &command, &mut sample)?;
-        let following = self.parker.is_none() && !self.parked && self.last_command.get().is_some();
-        if !following {
-            sample.flags |= LegFeedback::NOT_FOLLOWING;
-        }
+        sample.flags |= flags;
         self.feedback_out.send(sample)?;
         let controller_gone = !self.peers.alive(StageName::Controller);
         if stopping && controller_gone && self.parker.is_none() {
