@@ -43,15 +43,20 @@ fn controller_loop<T: Transport>(context: &LoopContext<'_, T>) -> ControllerLoop
         .expect("controller")
 }
 
-/// The controller and plant loops, both marked alive.
+/// The controller and plant loops, with every stage marked alive (the
+/// cueing and input stages stand for the references a test publishes).
 fn controller_and_plant<T: Transport>(
     context: &LoopContext<'_, T>,
     peers: &PeerStates,
 ) -> (ControllerLoop<T>, PlantLoop<T>) {
     let controller = controller_loop(context);
     let plant = PlantLoop::new(context).expect("plant");
-    peers.set(StageName::Controller, PeerState::Alive);
-    peers.set(StageName::Plant, PeerState::Alive);
+    for stage in [StageName::Controller, StageName::Plant]
+        .into_iter()
+        .chain(StageName::UPSTREAM)
+    {
+        peers.set(stage, PeerState::Alive);
+    }
     (controller, plant)
 }
 
@@ -409,11 +414,7 @@ fn engages_late_and_smoothly_and_fades_on_a_lost_stage<T: Transport>(transport: 
         .subscriber::<ActuatorCommand>()
         .expect("subscriber");
     let mut feedback_seen = transport.subscriber::<LegFeedback>().expect("subscriber");
-    let mut controller = controller_loop(&context);
-    let mut plant = PlantLoop::new(&context).expect("plant");
-    peers.set(StageName::Controller, PeerState::Alive);
-    peers.set(StageName::Cueing, PeerState::Alive);
-    peers.set(StageName::Input, PeerState::Alive);
+    let (mut controller, mut plant) = controller_and_plant(&context, &peers);
     let displaced = [0.05, 0.0, 0.0, 0.0, 0.02, 0.0];
     let reference = |engaged: u32| PlatformReference {
         pose: displaced,
@@ -749,9 +750,6 @@ fn engages_once_on_a_plant_that_starts_late<T: Transport>(transport: T) {
         .subscriber::<ActuatorCommand>()
         .expect("subscriber");
     let (mut controller, mut plant) = controller_and_plant(&context, &peers);
-    for stage in StageName::UPSTREAM {
-        peers.set(stage, PeerState::Alive);
-    }
     let reference = engaged_at_neutral();
     let mut lockstep = Lockstep::new(vec![&mut plant, &mut controller]);
     lockstep.held = vec![(0, 0.0, 0.010)];
